@@ -1,0 +1,49 @@
+"""``cafe-ad <command>``: one command per pipeline stage, plus ``sql`` and ``params``.
+
+Each command lives in its own module with ``add_arguments(parser)`` and ``run(args) -> int``;
+this table is the only place that lists them, so adding a stage is one line here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Optional, Sequence
+
+# command -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "params": ("cafe_ad.stages.params", "apply a parameter profile to params.yaml"),
+    "synth": ("cafe_ad.stages.synth", "write the synthetic nuPlan-format world"),
+    "extract": ("cafe_ad.stages.extract", "scenario metadata and long-tail statistics"),
+    "split": ("cafe_ad.stages.split", "train/val/test split, type ids and dominant-type mask"),
+    "sql": ("cafe_ad.stages.sql", "query every stage output with DuckDB"),
+    "cache": ("cafe_ad.stages.cache", "build the feature cache (Parquet shards)"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cafe-ad", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, (module, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text)
+        p.set_defaults(_module=module)
+        try:
+            importlib.import_module(module).add_arguments(p)
+        except ModuleNotFoundError as err:
+            if err.name != module:
+                raise
+            p.set_defaults(_missing=True)
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    args = build_parser().parse_args(argv)
+    if getattr(args, "_missing", False):
+        print(f"cafe-ad {args.command}: not available in this build", file=sys.stderr)
+        return 2
+    return int(importlib.import_module(args._module).run(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
