@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Optional
 
 import numpy as np
@@ -34,7 +35,7 @@ class Control(enum.IntEnum):
     STOP_SIGN = 2
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # eq=False: arrays make field-wise equality ambiguous
 class Lane:
     """A lane or a lane connector.
 
@@ -72,10 +73,19 @@ class Lane:
     stop_line_id: Optional[int] = None
     signal_group: Optional[int] = None
 
+    @cached_property
+    def s(self) -> np.ndarray:
+        """(N,) float64 cumulative arclength of the centerline, metres (s[0] = 0)."""
+        return polyline_s(self.centerline)
+
     @property
     def length(self) -> float:
-        d = np.diff(self.centerline, axis=0)
-        return float(np.hypot(d[:, 0], d[:, 1]).sum())
+        """Centerline length, metres."""
+        return float(self.s[-1])
+
+    def pose_at(self, s: np.ndarray | float) -> np.ndarray:
+        """(..., 3) float64 (x, y, heading) at arclength(s) ``s`` along the centerline (clamped)."""
+        return polyline_pose_at(self.centerline, self.s, s)
 
 
 @dataclass(frozen=True)

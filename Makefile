@@ -1,0 +1,30 @@
+# One entry point for people and CI. A fresh machine needs only python3 (3.10+) and make.
+#   make repro   set up the virtual environment and run the whole pipeline (dvc repro)
+#   make test    set up the virtual environment and run the test suite (what .ci/run calls)
+#   make bench   print the benchmark figures
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-stamp
+
+.PHONY: setup repro test bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[dev]'
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+repro: setup
+	$(VENV)/bin/dvc repro
+
+test: setup
+	$(PY) -m pytest -n 2 --durations=15
+
+bench: setup
+	$(PY) benchmarks/run_all.py
+
+clean:
+	rm -rf $(VENV) .pytest_cache .hypothesis

@@ -1,0 +1,1 @@
+# paper: real nuPlan at the paper scale. Set data.nuplan_root (or NUPLAN_DATA_ROOT) first.

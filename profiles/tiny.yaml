@@ -1,0 +1,1 @@
+# tiny: the end-to-end test profile (every stage in a few minutes).
