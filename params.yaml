@@ -19,13 +19,270 @@ scenario:
   subsample_ratio: 0.5    # 20 Hz lidar_pc rows -> 10 Hz
 
 # --- synth: the synthetic nuPlan-format world (cafe_ad/synth) ---
-synth: {}
+synth:
+  # Scenario taggers (cafe_ad/synth/taggers): thresholds per type and the labelling frequency.
+  # [C] = nuplan-devkit docs/competition.md (official); INF = the project's own choice (nuPlan
+  # publishes no value). Speeds m/s, accel m/s^2, jerk m/s^3, yaw rate rad/s, distances m, times s.
+  tags:
+    motion:
+      stationary_speed: 0.3     # INF: "stopped" is not quantified; 0.3 = low_magnitude_speed's lower bound [C]
+      low_speed_min: 0.3        # [C] low_magnitude_speed 0.3 < v < 1.2
+      low_speed_max: 1.2        # [C]
+      high_speed_min: 9.0       # [C] high_magnitude_speed v > 9 (medium = the band between, INF)
+      low_accel: 1.0            # INF: "low acceleration" of the speed types, |a_lon| < 1.0
+      high_jerk: 4.0            # INF: high_magnitude_jerk |jerk| > 4.0 (cf. comfort limit 4.13, not a tag value)
+      lat_accel_min: 1.5        # [C] high_lateral_acceleration 1.5 < |a_lat| < 3
+      lat_accel_max: 3.0        # [C]
+      high_yaw_rate: 0.15       # INF: "high yaw rate" not quantified
+      stop_decel: -0.6          # [C] stopping_with_lead a_lon < -0.6 (used by every stopping_* type, INF)
+      stop_speed: 0.3           # [C] stopping_with_lead v < 0.3 (used by every stopping_* type, INF)
+      pull_away_accel: 0.6      # INF: accelerating_at_* a_lon > 0.6 (mirror of stop_decel)
+      pull_away_max_speed: 5.0  # INF: accelerating_at_* only below 5 m/s (pulling away from a stop)
+    lead:
+      lane_path_depth: 2        # INF: ego lane + 2 successor hops is "the ego's lane path"
+      lookahead: 40.0           # INF: farthest lead looked for
+      corridor_half_width: 1.5  # INF: |lateral| bound for bikes/pedestrians ahead (they carry no lane)
+      stop_gap: 6.0             # [C] stopping_with_lead lead distance < 6 (bumper-to-box gap, INF)
+      follow_ego_speed: 3.5     # [C] following_lane_with_lead ego v > 3.5
+      follow_lead_speed: 3.5    # [C] lead v > 3.5
+      follow_gap: 7.5           # [C] longitudinal distance < 7.5
+      slow_lead_gap: 15.0       # INF: following_lane_with_slow_lead gap < 15
+      slow_lead_speed: 3.5      # INF: slow lead = moving but below the [C] following lead speed
+      without_lead_gap: 30.0    # INF: *_without_lead = no lead within 30
+      queue_gap: 10.0           # INF: *_at_traffic_light/stop_sign_with_lead lead gap < 10
+      long_gap_min: 3.0         # [C] behind_long_vehicle 3 < longitudinal distance < 10
+      long_gap_max: 10.0        # [C]
+      long_length: 8.0          # [C] length > 8
+      long_lateral: 0.5         # [C] lateral distance < 0.5
+      bike_gap: 10.0            # INF: behind_bike gap < 10 (behind_long_vehicle's upper bound)
+      pedestrian_gap: 10.0      # INF: behind_pedestrian_on_driveable gap < 10
+    proximity:
+      radius: 8.0               # [C] near_multiple_vehicles / stationary_in_traffic within 8 (to the ego box, INF)
+      min_vehicles: 6           # [C] more than 6 vehicles
+      moving_speed: 0.3         # INF: an agent moves above 0.3 (same as stationary_speed)
+      near_multiple_ego_speed: 6.0  # [C] near_multiple_vehicles ego v > 6
+      pedestrian_radius: 8.0    # INF: the [C] 8 m radius reused for pedestrians
+      min_pedestrians: 3        # INF: near_multiple_pedestrians = more than 3
+      bike_radius: 8.0          # INF
+      min_bikes: 1              # INF: near_multiple_bikes = more than 1
+      long_vehicle_radius: 8.0  # INF: near_long_vehicle
+      high_speed_vehicle_radius: 15.0  # INF: near_high_speed_vehicle
+      high_speed_vehicle_speed: 15.0   # INF: agent v > 15
+      static_object_radius: 15.0       # INF: near_trafficcone/barrier/construction_zone_sign
+      map_query_radius: 20.0    # INF: performance bound, larger than every radius above
+      crossing_ahead: 15.0      # INF: crossed_by_vehicle/bike agent gap ahead < 15
+      crossing_corridor: 2.0    # INF: |lateral| < 2
+      crossing_min_angle: 0.785 # INF: heading differs from the ego's by > 45 deg (and < 135 deg)
+      crossing_speed: 1.0       # INF: crossing agent v > 1
+    map:
+      turn_start_window: 3.0    # INF: starting_* fires within the first 3 m travelled on a connector
+      high_speed_turn: 5.0      # INF: starting_high/low_speed_turn split at 5 m/s
+      stop_line_near: 6.0       # INF: front bumper within 6 of the lane end that carries the stop line
+      stop_line_queue: 30.0     # INF: queued behind a lead within 30 of the stop line
+      crosswalk_probe: 5.0      # INF: *_at_crosswalk = crosswalk within 5 ahead of the front bumper
+      narrow_lane_width: 3.0    # INF: traversing_narrow_lane = lane narrower than 3.0
+      lane_change_min_overlap: 0.5     # INF m^2: ego box area inside the adjacent lane ("in two lanes" [S])
+      lane_change_neighbor_window: 15.0  # INF: changing_lane_with_lead/trail |lon| window in the target lane
+    pedestrian:
+      radius: 8.0               # [C] waiting_for_pedestrian_to_cross distance < 8
+      time_to_intersection: 1.5 # [C] "< 1.5" (the source writes m; read as seconds, INF)
+      corridor_half_width: 1.5  # INF: half-width of the ego's path the pedestrian is about to enter
+    emit:
+      default_interval_s: 1.0   # INF: one tag per type per 1 s of continuous condition (nuPlan labels sparsely)
+      interval_s:               # INF per-type overrides (long-lasting states are tagged less often)
+        stationary: 2.0
+        stationary_in_traffic: 2.0
+        high_magnitude_speed: 2.0
+        medium_magnitude_speed: 2.0
+        following_lane_without_lead: 4.0
+        on_intersection: 2.0
+        on_traffic_light_intersection: 2.0
+      rising_edge_types:        # tagged once per run, at its first frame ("at the start of ..." [C])
+        - starting_left_turn
+        - starting_right_turn
+        - starting_u_turn
+        - starting_straight_traffic_light_intersection_traversal
+        - starting_straight_stop_sign_intersection_traversal
+        - starting_high_speed_turn
+        - starting_low_speed_turn
+        - starting_protected_cross_turn
+        - starting_protected_noncross_turn
+        - starting_unprotected_cross_turn
+        - starting_unprotected_noncross_turn
+        - changing_lane
+        - changing_lane_to_left
+        - changing_lane_to_right
+        - changing_lane_with_lead
+        - changing_lane_with_trail
+        - stopping_with_lead
+        - stopping_at_traffic_light_with_lead
+        - stopping_at_traffic_light_without_lead
+        - stopping_at_stop_sign_with_lead
+        - stopping_at_stop_sign_without_lead
+        - stopping_at_stop_sign_no_crosswalk
+        - stopping_at_crosswalk
+      chunk_frames: 2000        # frames per block of (T, N) agent arrays (memory, not behaviour)
+  town:
+    # Road grid (cafe_ad/synth/town): nodes_x * nodes_y junctions, the perimeter a ring road.
+    nodes_x: 5                       # junctions along the grid's x axis
+    nodes_y: 5                       # junctions along the grid's y axis
+    block_length_m: [150.0, 250.0]   # spacing of adjacent junctions, drawn per grid gap
+    max_rotation_deg: 20.0           # the grid is rotated by a uniform angle in [-max, max]
+    lane_width_m: 3.5                # every lane and connector
+    arterial_period: 2               # grid line i is an arterial when i % period == period // 2
+    arterial_lanes: 2                # lanes per direction on arterials (lane changes happen here)
+    local_lanes: 1                   # lanes per direction on local streets
+    arterial_speed_limits_mps: [11.18, 13.41, 15.65]  # 25 / 30 / 35 mph, drawn per grid line
+    local_speed_limits_mps: [8.94, 11.18]             # 20 / 25 mph, drawn per grid line
+    turn_speed_limit_mps: 6.7        # cap on turning connectors (15 mph)
+    sample_spacing_m: 1.0            # centerline / boundary point spacing
+    corner_setback_m: 7.0            # crossing road edge -> lane end (room for the crosswalk)
+    # Junction control: arterial x arterial crossings may always get lights; other junctions
+    # with 3+ legs draw lights / all-way stop / none by these shares. Ring-road corners: none.
+    arterial_crossings_signalised: true
+    signal_share: 0.35
+    stop_sign_share: 0.4
+    protected_turn_share: 0.5        # signalised junctions with a protected (far-side) turn phase
+    signal_cycle_s: [60.0, 90.0]     # fixed-time cycle length, drawn per junction
+    protected_turn_green_s: 8.0      # green of a protected turn phase
+    yellow_s: 3.0                    # yellow after every green
+    all_red_s: 1.0                   # clearance after every yellow
+    uturn_share: 0.15                # approaches of 4-leg junctions with a u-turn connector
+    uturn_reach_m: 9.0               # how far a u-turn reaches forward before turning back
+    stop_line_depth_m: 0.5           # stop polygon depth along the lane, at the lane end
+    # Areas
+    crosswalk_width_m: 4.0
+    crosswalk_gap_m: 1.0             # stop line -> crosswalk
+    crosswalk_share: 0.8             # legs of controlled junctions with a crosswalk
+    midblock_crosswalk_share: 0.1    # road sections with a mid-block crosswalk
+    walkway_width_m: 2.5             # sidewalks along both road edges
+    curb_gap_m: 0.5                  # road edge -> sidewalk
+    pudo_share: 0.35                 # arterial sections (per direction) with a pickup/drop-off zone
+    pudo_length_m: 40.0              # along the curb lane
+    carpark_share: 0.3               # blocks with a car park reached by a driveway
+    carpark_size_m: [50.0, 35.0]     # (along the road, depth)
+    driveway_length_m: 12.0          # road edge -> car park edge
+    driveway_setback_m: 4.0          # junction size margin around a driveway mouth
+    driveway_speed_limit_mps: 4.5
 
 # --- extract: scenario metadata and long-tail statistics (cafe_ad/scenarios) ---
-extract: {}
+extract:
+  workers: 0          # processes reading logs in parallel; 0 = one per CPU core (--workers overrides)
+  strict: false       # true: an unreadable log fails the stage instead of being reported and skipped
+  static_types:       # types counted as "static" in reports/scenario_stats.json (ego not moving)
+    - stationary
+    - stationary_in_traffic
+    - stationary_at_traffic_light_with_lead
+    - stationary_at_traffic_light_without_lead
+    - stationary_at_crosswalk
+  descriptors:
+    radius_m: 50.0                  # count vehicles/pedestrians/cyclists/static objects within this (centre to centre)
+    lead_corridor_half_width_m: 1.75  # lead vehicle: centre within this lateral offset of the ego heading line (half a 3.5 m lane)
+    lead_max_gap_m: 80.0            # no lead beyond this bumper-to-bumper gap
+    light_lookahead_m: 60.0         # traffic light of the next connector on the expert path within this arc length
+    intersection_horizon_m: 100.0   # distance to the next intersection is NaN beyond this
+    future_horizon_s: 8.0           # "expert moves": displacement over the devkit's 8 s horizon...
+    moving_threshold_m: 1.0         # ...greater than this
 
 # --- split: train/val/test tokens, type ids, dominant-type mask (cafe_ad/scenarios) ---
-split: {}
+split:
+  seed: 0               # every random choice of the split (log assignment, sampling)
+  train_size: 20000     # training scenarios drawn uniformly from the train logs (paper profile: 100000)
+  token_list: null      # file of training tokens, one 16-hex per line (e.g. CAFE-AD's token_list.txt); overrides train_size/max_per_type
+  max_per_type: null    # cap of training scenarios per type; null = no cap
+  test_log_fraction: 0.2  # share of logs assigned whole to test (chosen first)
+  val_log_fraction: 0.1   # share of logs assigned whole to val (from the rest); train/val/test are log-disjoint
+  test_size: null       # cap of test scenarios (uniform sample of the test logs); null = all
+  val_size: null        # cap of val scenarios; null = all
+  filter:               # nuPlan ScenarioFilter semantics (cafe_ad/scenarios/filter.py); null = no restriction
+    scenario_types: null  # keep only these types (a multi-tag token is labelled MAX of its allowed types)
+    num_per_type: null    # at most this many scenarios per type (uniform, seeded)
+    map_names: null       # keep only these maps (log.map_version)
+    scenario_tokens: null # keep only these tokens
+    log_names: null       # keep only these logs (db file names without .db)
 
 # --- cache: PLUTO-style features in Parquet shards (cafe_ad/features) ---
-cache: {}
+cache:
+  radius_m: 120.0             # map, agent and static-object query radius around the ego (PLUTO)
+  sample_rate_hz: 10          # feature frame rate; the 20 Hz logs are read every 2nd frame
+  history_s: 2.0              # 20 past frames + the current one (index 20)
+  future_s: 8.0               # 80 future frames (targets and the expert projection)
+  max_agents: 48              # nearest non-ego agents kept (A = 1 + 48)
+  points_per_side: 20         # 3 sides x 20 points per map polygon (21 resampled -> 20 + vectors)
+  min_speed_for_yaw_rate_mps: 0.2  # yaw rate and steering are 0 below this speed (PLUTO)
+  reference_line:
+    num_points: 120           # L, points per reference line
+    spacing_m: 1.0            # ~ PLUTO's every 4th map point
+    max_length_m: 120.0       # DFS depth over route successors and trim length ahead of the ego
+    max_lanes: 15             # most lanes on one DFS path
+    start_radius_m: 3.0       # start lanes: on-route lanes within 3 m of the ego ...
+    start_min_length_m: 2.0   # ... longer than 2 m ...
+    start_max_heading_error_rad: 1.5707963  # ... with heading error < pi/2
+    prefer_length_ratio: 0.8  # keep paths longer than 0.8 x the longest when there are any
+    duplicate_distance_m: 0.5 # drop a path within 0.5 m of a kept one
+    max_lines: 12             # cap on R (PLUTO keeps all; 12 bounds the padded batch)
+    projection_interval_s: 1.0  # expert projection at t = 1..8 s
+  causal:
+    interaction_distance_m: 4.0  # closest future approach < 4 m gives an interaction label
+    free_path_margin_m: 3.0   # free path: braking distance + 3 m .. leader - 3 m
+    braking_decel_mps2: 4.0   # comfortable braking for the braking distance v^2/(2a)
+    red_light_lookahead_m: 60.0  # red connectors on the ego path this far ahead count
+  cost_map:
+    enabled: false            # the SDF cost map (PLUTO's ESDF loss input); off: 1.4 MB/sample
+    size_px: 600              # 600 x 600 pixels ...
+    resolution_m: 0.2         # ... at 0.2 m/px (120 m square)
+    parked_min_valid_frames: 50   # agents seen >= 50 frames ...
+    parked_max_displacement_m: 1.0  # ... that move < 1 m are carved out as parked
+  split_path: data/split/split.parquet  # the split stage's samples (token, log_name, split, ...)
+  splits: [train, val, test]  # which split values to build
+  out_dir: data/cache         # shards/, index.parquet, summary.json
+  shard_size: 2048            # most samples per shard; a log spills into several beyond that
+  row_group_size: 64          # samples per Parquet row group (the data loader's read unit)
+  workers: 2                  # log-parallel processes (override with --workers)
+  seed: 0                     # data-loader shuffle seed
+
+# --- model: the PLUTO / CAFE-AD planner (cafe_ad/model); `small` sizes train in minutes on 2
+# CPU cores. Paper sizes (profiles/paper.yaml): dim 128, 4 heads, 4 + 4 layers, 12 modes,
+# 64 frequencies, agent levels 32/64/128, points 128/256 (and cache.max_agents 48). ---
+model:
+  dim: 64                       # token width D (paper 128)
+  num_heads: 2                  # attention heads, encoder and decoder (paper 4)
+  encoder_depth: 4              # encoder blocks; APT prunes after blocks 1 and 3 (paper 4)
+  decoder_depth: 2              # planning-decoder layers (paper 4)
+  num_modes: 6                  # longitudinal modes M per reference line (paper 12)
+  reference_line_length_m: 120.0  # reference lines span 120 m; mode interval = this / M
+  history_steps: 21             # history frames incl. the current one -> 20 difference steps
+  future_steps: 80              # 8 s at 10 Hz
+  fourier_frequencies: 16       # learned frequencies per scalar in the Fourier embedding (paper 64)
+  mlp_ratio: 4.0                # FFN hidden / dim in encoder and decoder (PLUTO 4)
+  drop_path: 0.2                # stochastic depth of the last encoder block, linspace from 0 (PLUTO 0.2)
+  decoder_dropout: 0.1          # dropout in the planning decoder (PLUTO 0.1)
+  state_dropout: 0.75           # p of masking each of v, a, steer in the ego encoder in training (PLUTO 0.75)
+  points_hidden: [32, 64]       # PointsEncoder first-MLP widths (paper 128, 256)
+  agent_encoder:                # plain-torch stand-in for PLUTO's NAT + FPN history encoder
+    stem_dim: 16                # Conv1d stem channels (paper 32)
+    level_dims: [16, 32, 64]    # channels per level, length 20 -> 10 -> 5 (paper 32, 64, 128)
+    level_depths: [1, 1, 1]     # transformer blocks per level (paper 2, 2, 2)
+    level_heads: [1, 2, 2]      # heads per level (paper 2, 4, 8)
+    mlp_ratio: 3.0              # level-block MLP hidden / dim (PLUTO 3)
+  apt:                          # APT-Encoder token pruning (CAFE-AD prune_block)
+    prune_after_blocks: [1, 3]  # 0-based blocks pruned before their FFN (released [1, 3])
+    keep_ratio: 0.9             # pi_p: kept fraction of each padded token group (released 0.9)
+    attention_keep_ratio: 0.9   # per-query kept keys per group; == keep_ratio is a no-op (released 0.9)
+    prune_at_inference: false   # the release never prunes at inference
+  relevance_schedule:           # CSFI quantile pi_o: 0.9 -> 0.5 by 0.1 every 100 steps, then reset
+    start_tenths: 9             # 0.9, in tenths so the cycle is exactly 500 steps
+    floor_tenths: 5             # 0.5
+    step_tenths: 1              # 0.1
+    steps_per_value: 100        # optimiser steps per value
+  loss:                         # PLUTO objective
+    contrast_temperature: 0.1   # InfoNCE temperature (PLUTO 0.1)
+    collision_circle_margin_m: 0.2  # subtracted from each ego-circle radius (PLUTO 0.2 m)
+    weights: {reg: 1.0, cls: 1.0, pred: 1.0, contrast: 1.0, collision: 1.0, ref_free: 1.0}  # all 1 in PLUTO
+  optim:                        # AdamW + WarmupCos, per epoch (PLUTO / CAFE-AD trainer)
+    lr: 0.001                   # peak learning rate
+    min_lr: 1.0e-06             # cosine floor (a literal in PLUTO's code)
+    weight_decay: 0.0001        # on Linear/Conv/attention weights only
+    warmup_epochs: 3            # linear warm-up; also the CSFI-free warm-up phase
+    epochs: 25                  # total epochs
+  csfi_seed: 0                  # seed of the CSFI partner and lambda draws

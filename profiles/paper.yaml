@@ -1,1 +1,17 @@
 # paper: real nuPlan at the paper scale. Set data.nuplan_root (or NUPLAN_DATA_ROOT) first.
+
+# The PLUTO / CAFE-AD planner at the paper's size (pluto_model.yaml; 4,245,503 params with the
+# classifier). The paper also uses 48 agents: that is cache.max_agents, not a model key.
+model:
+  dim: 128
+  num_heads: 4
+  encoder_depth: 4
+  decoder_depth: 4
+  num_modes: 12
+  fourier_frequencies: 64
+  points_hidden: [128, 256]
+  agent_encoder:
+    stem_dim: 32
+    level_dims: [32, 64, 128]
+    level_depths: [2, 2, 2]
+    level_heads: [2, 4, 8]

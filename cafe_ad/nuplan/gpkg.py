@@ -33,7 +33,6 @@ from cafe_ad.nuplan.map_layers import (
     META_PROJECTED_CRS_KEY,
     META_TABLE,
     ColumnType,
-    GeometryType,
     MapLayer,
 )
 
@@ -58,8 +57,10 @@ _HEADER_DTYPE = np.dtype(
 
 # The three spatial reference systems every GeoPackage must define (§1.1.2.1.2, Req 11).
 _UNDEFINED_SRS = (
-    ("Undefined cartesian SRS", -1, "NONE", -1, "undefined", "undefined cartesian coordinate reference system"),
-    ("Undefined geographic SRS", 0, "NONE", 0, "undefined", "undefined geographic coordinate reference system"),
+    ("Undefined cartesian SRS", -1, "NONE", -1, "undefined",
+     "undefined cartesian coordinate reference system"),
+    ("Undefined geographic SRS", 0, "NONE", 0, "undefined",
+     "undefined geographic coordinate reference system"),
 )
 WGS84_EPSG = 4326
 
@@ -126,9 +127,6 @@ def encode_geometries(geometry: np.ndarray, srs_id: int) -> list[bytes | None]:
     for i in np.flatnonzero(empty):
         out[i] = empty_head + wkb[i]
     return out
-
-
-@dataclass_free_header := None  # placeholder removed below (keeps the name space clean)
 
 
 def parse_header(blob: bytes) -> tuple[int, int, tuple[float, ...], int]:
@@ -214,27 +212,32 @@ def _write_srs(con: sqlite3.Connection, epsgs: list[int]) -> None:
     con.executemany("INSERT INTO gpkg_spatial_ref_sys VALUES (?, ?, ?, ?, ?, ?)", rows)
 
 
-def _sql_type(name: str, arr: np.ndarray) -> str:
-    schema = LAYER_SCHEMAS.get(name)
-    return "TEXT" if arr.dtype == object else "INTEGER" if arr.dtype.kind in "iub" else "REAL"
+def _dtype_sql_type(arr: np.ndarray) -> str:
+    """SQL type of a column outside the schema, from its numpy dtype."""
+    if arr.dtype == object:
+        return ColumnType.TEXT.value
+    return ColumnType.INTEGER.value if arr.dtype.kind in "iub" else ColumnType.REAL.value
 
 
 def _column_sql_types(layer: MapLayer) -> dict[str, str]:
+    """Column name -> SQL type: the schema's type, else inferred; in the layer's column order."""
     schema = layer.schema
     known = {c.name: c.type.value for c in schema.columns} if schema else {}
-    return {k: known.get(k) or _sql_type(layer.name, v) for k, v in layer.columns.items()}
+    return {k: known.get(k) or _dtype_sql_type(v) for k, v in layer.columns.items()}
 
 
 def _to_sql_values(arr: np.ndarray, sql_type: str) -> list:
+    """Python values for sqlite3: NaN -> NULL; float-held nullable integers -> int."""
     if arr.dtype == object:
         return [None if v is None else str(v) for v in arr]
-    if arr.dtype.kind == "f":
-        nan = np.isnan(arr)
-        vals = arr.astype(np.int64, copy=False) if sql_type == "INTEGER" and not nan.all() else arr
-        values = np.where(nan, 0, arr).astype(np.int64).tolist() if sql_type == "INTEGER" else arr.tolist()
-        del vals
-        return [None if m else v for v, m in zip(values, nan.tolist())]
-    return arr.tolist()
+    if arr.dtype.kind != "f":
+        return arr.tolist()
+    nan = np.isnan(arr)
+    if sql_type == ColumnType.INTEGER.value:
+        values = np.where(nan, 0, arr).astype(np.int64).tolist()
+    else:
+        values = arr.tolist()
+    return [None if m else v for v, m in zip(values, nan.tolist())]
 
 
 def _write_layer(con: sqlite3.Connection, layer: MapLayer, srs_id: int) -> None:
@@ -285,3 +288,177 @@ def _write_meta(con: sqlite3.Connection, meta: Mapping[str, str]) -> None:
         "VALUES (?, 'attributes', ?, '', ?)",
         (META_TABLE, META_TABLE, FIXED_LAST_CHANGE),
     )
+
+
+# --------------------------------------------------------------------------------------------
+# Reading
+# --------------------------------------------------------------------------------------------
+
+
+def _connect(path: Path) -> sqlite3.Connection:
+    """Open read-only; a missing file or a non-SQLite file is a NuPlanFormatError."""
+    path = Path(path)
+    if not path.is_file():
+        raise NuPlanFormatError(path, "GeoPackage file not found")
+    con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True)
+    try:
+        con.execute("SELECT count(*) FROM sqlite_master").fetchone()
+    except sqlite3.DatabaseError as e:
+        con.close()
+        raise NuPlanFormatError(path, f"not a SQLite/GeoPackage database ({e})") from None
+    tables = {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+    missing = {"gpkg_contents", "gpkg_geometry_columns", "gpkg_spatial_ref_sys"} - tables
+    if missing:
+        con.close()
+        raise NuPlanFormatError(path, f"not a GeoPackage: missing table(s) {sorted(missing)}")
+    return con
+
+
+def list_layers(path: Path) -> list[str]:
+    """Names of every table registered in ``gpkg_contents`` (features and attributes), sorted."""
+    con = _connect(path)
+    try:
+        return [r[0] for r in con.execute("SELECT table_name FROM gpkg_contents ORDER BY table_name")]
+    finally:
+        con.close()
+
+
+def read_meta(path: Path) -> dict[str, str]:
+    """The ``meta`` table as key -> value; its absence is a NuPlanFormatError."""
+    con = _connect(path)
+    try:
+        return _read_meta(con, Path(path))
+    finally:
+        con.close()
+
+
+def _read_meta(con: sqlite3.Connection, path: Path) -> dict[str, str]:
+    if not _has_table(con, META_TABLE):
+        raise NuPlanFormatError(path, f"missing the non-spatial '{META_TABLE}' table")
+    try:
+        rows = con.execute(f'SELECT "key", "value" FROM "{META_TABLE}"').fetchall()
+    except sqlite3.DatabaseError as e:
+        raise NuPlanFormatError(path, f"'{META_TABLE}' table has no key/value columns ({e})") from None
+    return {str(k): str(v) for k, v in rows}
+
+
+def read_projected_epsg(path: Path) -> int:
+    """The EPSG code of ``meta.projectedCoordSystem``."""
+    return _projected_epsg(read_meta(path), Path(path))
+
+
+def _projected_epsg(meta: Mapping[str, str], path: Path) -> int:
+    value = meta.get(META_PROJECTED_CRS_KEY)
+    if value is None:
+        raise NuPlanFormatError(path, f"'{META_TABLE}' has no {META_PROJECTED_CRS_KEY} entry")
+    try:
+        code = pyproj.CRS.from_user_input(value).to_epsg()
+    except pyproj.exceptions.CRSError as e:
+        raise NuPlanFormatError(path, f"{META_PROJECTED_CRS_KEY}={value!r} is not a CRS ({e})") from None
+    if code is None:
+        raise NuPlanFormatError(path, f"{META_PROJECTED_CRS_KEY}={value!r} has no EPSG code")
+    return int(code)
+
+
+def _has_table(con: sqlite3.Connection, name: str) -> bool:
+    row = con.execute("SELECT 1 FROM gpkg_contents WHERE table_name = ?", (name,)).fetchone()
+    return row is not None
+
+
+def read_gpkg_layer(path: Path, layer: str) -> MapLayer:
+    """Read one feature table as a ``MapLayer`` in the map's projected CRS.
+
+    Schema columns are coerced to their in-memory dtypes; other columns are kept with a dtype
+    inferred from their SQL type. Rows come in fid order.
+    Raises NuPlanFormatError naming the file and layer for a missing layer or bad content.
+    """
+    path = Path(path)
+    layer = str(layer)
+    con = _connect(path)
+    try:
+        target = _projected_epsg(_read_meta(con, path), path)
+        geo = con.execute(
+            "SELECT column_name, srs_id FROM gpkg_geometry_columns WHERE table_name = ?", (layer,)
+        ).fetchone()
+        if geo is None:
+            raise NuPlanFormatError(path, f"missing feature layer '{layer}'")
+        geom_col, srs_id = geo
+        info = con.execute(f'PRAGMA table_info("{layer}")').fetchall()  # cid, name, type, _, _, pk
+        fid_col = next((r[1] for r in info if r[5] == 1), None)
+        if fid_col is None:
+            raise NuPlanFormatError(path, f"layer '{layer}' has no INTEGER PRIMARY KEY fid")
+        attrs = [(r[1], r[2].upper()) for r in info if r[1] not in (fid_col, geom_col)]
+        select = ", ".join(f'"{c}"' for c in [fid_col, geom_col, *(a for a, _ in attrs)])
+        rows = con.execute(f'SELECT {select} FROM "{layer}" ORDER BY "{fid_col}"').fetchall()
+        source_epsg = _srs_epsg(con, srs_id, path, layer)
+    finally:
+        con.close()
+    data = list(zip(*rows)) if rows else [()] * (2 + len(attrs))
+    fid = np.asarray(data[0], dtype=np.int64)
+    try:
+        geometry = decode_geometries(data[1])
+    except (ValueError, shapely.errors.GEOSException) as e:
+        raise NuPlanFormatError(path, f"layer '{layer}': bad geometry blob ({e})") from None
+    if source_epsg is not None and source_epsg != target:
+        geometry = reproject(geometry, source_epsg, target)
+    schema = LAYER_SCHEMAS.get(layer)
+    columns = {}
+    for (name, sql_type), values in zip(attrs, data[2:]):
+        col = next((c for c in schema.columns if c.name == name), None) if schema else None
+        dtype = col.dtype if col else _dtype_for_sql(sql_type, values)
+        try:
+            columns[name] = _column_array(values, dtype)
+        except (TypeError, ValueError) as e:
+            raise NuPlanFormatError(path, f"layer '{layer}' column '{name}': not {dtype} ({e})") from None
+    result = MapLayer(layer, fid, columns, geometry)
+    try:
+        result.validate()
+    except ValueError as e:
+        raise NuPlanFormatError(path, str(e)) from None
+    return result
+
+
+def _srs_epsg(con: sqlite3.Connection, srs_id: int, path: Path, layer: str) -> int | None:
+    """EPSG code of a gpkg srs_id; None for the undefined systems (no reprojection)."""
+    row = con.execute(
+        "SELECT organization, organization_coordsys_id FROM gpkg_spatial_ref_sys WHERE srs_id = ?",
+        (srs_id,),
+    ).fetchone()
+    if row is None:
+        raise NuPlanFormatError(path, f"layer '{layer}': srs_id {srs_id} not in gpkg_spatial_ref_sys")
+    org, code = row
+    if str(org).upper() != "EPSG" or int(code) <= 0:
+        return None
+    return int(code)
+
+
+def reproject(geometry: np.ndarray, source_epsg: int, target_epsg: int) -> np.ndarray:
+    """Transform shapely geometries between EPSG CRSs (x = easting/longitude, always_xy)."""
+    tf = pyproj.Transformer.from_crs(source_epsg, target_epsg, always_xy=True)
+
+    def fn(coords: np.ndarray) -> np.ndarray:
+        x, y = tf.transform(coords[:, 0], coords[:, 1])
+        return np.column_stack([x, y])
+
+    out = np.empty(len(geometry), dtype=object)
+    out[:] = shapely.transform(geometry, fn) if len(geometry) else []
+    return out
+
+
+def _dtype_for_sql(sql_type: str, values: tuple) -> np.dtype:
+    """In-memory dtype of a column outside the schema (nullable integers become float64)."""
+    if any(t in sql_type for t in _SQL_INT_TYPES):
+        return np.dtype(np.float64 if any(v is None for v in values) else np.int64)
+    if any(t in sql_type for t in _SQL_REAL_TYPES):
+        return np.dtype(np.float64)
+    return np.dtype(object)
+
+
+def _column_array(values: tuple, dtype: np.dtype) -> np.ndarray:
+    if dtype == np.dtype(object):
+        arr = np.empty(len(values), dtype=object)
+        arr[:] = [None if v is None else str(v) for v in values]
+        return arr
+    if dtype == np.dtype(np.float64):
+        return np.array([np.nan if v is None else v for v in values], dtype=np.float64)
+    return np.array(values, dtype=dtype)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -163,11 +164,14 @@ class TrafficLights:
 
     Attributes:
         connector_ids: (C,) int64 lane-connector fids (traffic_light_status.lane_connector_id).
-        status: (T, C) int8 LightStatus.
+        status: (T, C) int8 LightStatus (the plan's state, whether observed or not).
+        observed: (T, C) bool, the connector is near enough to the ego to be reported in that
+            frame (a traffic_light_status row is written only there); None means everywhere.
     """
 
     connector_ids: np.ndarray
     status: np.ndarray
+    observed: Optional[np.ndarray] = None
 
 
 @dataclass

@@ -18,6 +18,31 @@ from typing import Optional
 import numpy as np
 
 
+def polyline_s(xy: np.ndarray) -> np.ndarray:
+    """(N,) float64 cumulative arclength of an (N, 2) polyline, metres (first value 0)."""
+    d = np.diff(np.asarray(xy, dtype=np.float64), axis=0)
+    return np.concatenate([[0.0], np.cumsum(np.hypot(d[:, 0], d[:, 1]))])
+
+
+def polyline_pose_at(xy: np.ndarray, s_cum: np.ndarray, s: np.ndarray | float) -> np.ndarray:
+    """(..., 3) float64 (x, y, heading) at arclength(s) ``s`` along an (N, 2) polyline.
+
+    ``s_cum`` is ``polyline_s(xy)``; ``s`` is clamped to [0, length]. The heading is the one of
+    the segment holding the point (piecewise constant, like the devkit's discrete path).
+    """
+    s = np.clip(np.asarray(s, dtype=np.float64), 0.0, s_cum[-1])
+    x = np.interp(s, s_cum, xy[:, 0])
+    y = np.interp(s, s_cum, xy[:, 1])
+    seg = np.clip(np.searchsorted(s_cum, s, side="right") - 1, 0, len(xy) - 2)
+    d = xy[seg + 1] - xy[seg]
+    return np.stack([x, y, np.arctan2(d[..., 1], d[..., 0])], axis=-1)
+
+
+def wrap_angle(a: np.ndarray | float) -> np.ndarray:
+    """Angles wrapped to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
 class Turn(enum.IntEnum):
     """Manoeuvre of a lane connector (nuPlan's LaneConnector types)."""
 
@@ -143,3 +168,135 @@ class RoadNetwork:
     roadblock_successors: dict[int, tuple[int, ...]]
     intersections: dict[int, Intersection]
     areas: dict[str, list[Area]] = field(default_factory=dict)
+    _segments: Optional["LaneSegments"] = field(default=None, init=False, repr=False, compare=False)
+
+    # -- lane geometry ------------------------------------------------------------------------
+    def lane_polyline_s(self, lane_id: int) -> np.ndarray:
+        """(N,) cumulative arclength (m) of the lane's or connector's centerline."""
+        return self.lanes[lane_id].s
+
+    def pose_at(self, lane_id: int, s: np.ndarray | float) -> np.ndarray:
+        """(..., 3) (x, y, heading) at arclength(s) ``s`` (m) along lane ``lane_id``."""
+        return self.lanes[lane_id].pose_at(s)
+
+    def roadblock_of(self, lane_id: int) -> int:
+        """The roadblock (or roadblock connector) id holding ``lane_id``."""
+        return self.lanes[lane_id].roadblock_id
+
+    def area_list(self, kind: str) -> list[Area]:
+        """The areas of one kind ('crosswalk', 'walkway', ...); empty when the town has none."""
+        return self.areas.get(kind, [])
+
+    @property
+    def segments(self) -> "LaneSegments":
+        """All centerline segments of the town, built on first use (for projections)."""
+        if self._segments is None:
+            self._segments = LaneSegments.from_lanes(self.lanes)
+        return self._segments
+
+    def project(
+        self,
+        points: np.ndarray,
+        max_distance_m: float,
+        heading: np.ndarray | None = None,
+        max_heading_diff_rad: float | None = None,
+    ) -> "LaneProjection":
+        """Project (Q, 2) points to their nearest lane or connector centerline.
+
+        Only centerlines within ``max_distance_m`` count; with ``heading`` (Q,) given, only
+        segments whose direction is within ``max_heading_diff_rad`` of it. Exact within the radius.
+        """
+        return self.segments.project(points, max_distance_m, heading, max_heading_diff_rad)
+
+
+@dataclass(frozen=True)
+class LaneProjection:
+    """Points projected to lane centerlines (struct of arrays, Q points).
+
+    Attributes:
+        lane_id: (Q,) int64 lane or connector id (-1 where ``valid`` is False).
+        s: (Q,) float64 arclength of the foot point along that lane, metres.
+        lateral: (Q,) float64 signed offset from the centerline, metres (+ = left of the
+            driving direction).
+        distance: (Q,) float64 |lateral| at the foot point, or inf where invalid.
+        heading: (Q,) float64 direction of the centerline at the foot point, radians.
+        valid: (Q,) bool, False where no centerline qualified.
+    """
+
+    lane_id: np.ndarray
+    s: np.ndarray
+    lateral: np.ndarray
+    distance: np.ndarray
+    heading: np.ndarray
+    valid: np.ndarray
+
+
+@dataclass(frozen=True)
+class LaneSegments:
+    """Every centerline segment of a town, struct of arrays (S segments), with a KD-tree.
+
+    Attributes:
+        start, end: (S, 2) float64 segment end points.
+        lane_id: (S,) int64 owning lane id.
+        s0: (S,) float64 arclength of ``start`` along its lane.
+        max_len: longest segment, metres (bounds the midpoint-vs-segment distance gap).
+        tree: scipy cKDTree over the segment midpoints.
+    """
+
+    start: np.ndarray
+    end: np.ndarray
+    lane_id: np.ndarray
+    s0: np.ndarray
+    max_len: float
+    tree: object
+
+    @classmethod
+    def from_lanes(cls, lanes: dict[int, Lane]) -> "LaneSegments":
+        from scipy.spatial import cKDTree
+
+        ids = sorted(lanes)
+        start = np.concatenate([lanes[i].centerline[:-1] for i in ids])
+        end = np.concatenate([lanes[i].centerline[1:] for i in ids])
+        lane_id = np.concatenate([np.full(len(lanes[i].centerline) - 1, i, np.int64) for i in ids])
+        s0 = np.concatenate([lanes[i].s[:-1] for i in ids])
+        seg_len = np.hypot(*(end - start).T)
+        return cls(start, end, lane_id, s0, float(seg_len.max()), cKDTree(0.5 * (start + end)))
+
+    def project(self, points, max_distance_m, heading=None, max_heading_diff_rad=None):
+        """See ``RoadNetwork.project``."""
+        pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
+        n = len(pts)
+        # A segment within r of p has its midpoint within r + len/2: query that ball, then filter.
+        hits = self.tree.query_ball_point(pts, max_distance_m + 0.5 * self.max_len)
+        counts = np.fromiter((len(h) for h in hits), np.int64, n)
+        q = np.repeat(np.arange(n), counts)
+        seg = np.fromiter((j for h in hits for j in h), np.int64, int(counts.sum()))
+        a, b, p = self.start[seg], self.end[seg], pts[q]
+        ab = b - a
+        len2 = np.maximum((ab**2).sum(1), np.finfo(float).tiny)
+        t = np.clip(((p - a) * ab).sum(1) / len2, 0.0, 1.0)
+        foot = a + t[:, None] * ab
+        dist = np.hypot(*(p - foot).T)
+        seg_heading = np.arctan2(ab[:, 1], ab[:, 0])
+        ok = dist <= max_distance_m
+        if heading is not None:
+            hd = np.abs(wrap_angle(np.asarray(heading, dtype=np.float64)[q] - seg_heading))
+            ok &= hd <= max_heading_diff_rad
+        cost = np.where(ok, dist, np.inf)
+        # Per query point, the candidate of least cost (lexsort keeps the choice deterministic).
+        order = np.lexsort((seg, cost, q))
+        first = np.ones(len(order), bool)
+        first[1:] = q[order][1:] != q[order][:-1]
+        best = order[first]
+        out_lane = np.full(n, -1, np.int64)
+        out_s, out_lat = np.zeros(n), np.zeros(n)
+        out_d, out_h = np.full(n, np.inf), np.zeros(n)
+        good = best[np.isfinite(cost[best])]
+        qi = q[good]
+        out_lane[qi] = self.lane_id[seg[good]]
+        out_s[qi] = self.s0[seg[good]] + t[good] * np.sqrt(len2[good])
+        cross = ab[good, 0] * (p[good, 1] - a[good, 1]) - ab[good, 1] * (p[good, 0] - a[good, 0])
+        out_lat[qi] = cross / np.sqrt(len2[good])
+        out_d[qi] = dist[good]
+        out_h[qi] = seg_heading[good]
+        return LaneProjection(out_lane, out_s, out_lat, out_d, out_h, out_lane >= 0)

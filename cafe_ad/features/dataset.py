@@ -1,0 +1,148 @@
+"""Torch data loading of the feature cache: a sharded, deterministic iterable dataset and a
+padding collate.
+
+Epoch order: the row groups of every shard are permuted with ``(seed, epoch)``, and the rows of
+each row group are permuted inside it; this gives one global sequence of samples. DDP rank ``r``
+of ``W`` takes the contiguous slice ``[r * n // W, (r + 1) * n // W)`` (disjoint and covering),
+and each DataLoader worker a contiguous sub-slice of that, so every row group is read whole
+(``ParquetFile.read_row_group``) at most once per worker and epoch.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Iterator, Optional, Sequence
+
+import numpy as np
+import torch
+from torch.utils.data import IterableDataset, get_worker_info
+
+from cafe_ad.features.containers import (
+    AgentBatch, BatchMeta, CausalBatch, FeatureBatch, FeatureSample, MapBatch, ReferenceLineBatch, StaticBatch,
+)
+from cafe_ad.features.store import FeatureStore, RowGroupRef
+
+
+def epoch_order(sizes: Sequence[int], seed: int, epoch: int, shuffle: bool) -> np.ndarray:
+    """(n, 2) int64 (row-group index, row) of every sample in the epoch's order."""
+    sizes = np.asarray(sizes, dtype=np.int64)
+    rng = np.random.default_rng([seed, epoch])
+    groups = rng.permutation(len(sizes)) if shuffle else np.arange(len(sizes))
+    parts = []
+    for g in groups:  # one entry per row group, not per sample
+        rows = rng.permutation(sizes[g]) if shuffle else np.arange(sizes[g])
+        parts.append(np.stack([np.full(sizes[g], g), rows], axis=1))
+    return np.concatenate(parts) if parts else np.zeros((0, 2), np.int64)
+
+
+def contiguous_slice(n: int, part: int, parts: int) -> slice:
+    """Part ``part`` of ``parts`` near-equal contiguous slices of range(n)."""
+    return slice(part * n // parts, (part + 1) * n // parts)
+
+
+class ShardedFeatureDataset(IterableDataset):
+    """Iterates ``FeatureSample`` of a cache folder, for one DDP rank.
+
+    Args:
+        store: the cache. seed: shuffle seed (``cache.seed``). shuffle: permute per epoch.
+        rank, world_size: DDP position (0, 1 without DDP).
+        splits: keep only samples whose ``split`` is in it (None: all).
+    Call ``set_epoch(e)`` before each epoch for a fresh order.
+    """
+
+    def __init__(self, store: FeatureStore, seed: int, shuffle: bool, rank: int = 0, world_size: int = 1,
+                 splits: Optional[Sequence[str]] = None):
+        if not 0 <= rank < world_size:
+            raise ValueError(f"rank {rank} is not in [0, {world_size})")
+        self.store, self.seed, self.shuffle = store, seed, shuffle
+        self.rank, self.world_size = rank, world_size
+        self.splits = None if splits is None else frozenset(splits)
+        self.refs: list[RowGroupRef] = store.row_groups()
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = int(epoch)
+
+    def _rank_order(self) -> np.ndarray:
+        order = epoch_order([r.num_rows for r in self.refs], self.seed, self.epoch, self.shuffle)
+        return order[contiguous_slice(len(order), self.rank, self.world_size)]
+
+    def __len__(self) -> int:
+        """Samples of this rank (before the split filter)."""
+        return len(self._rank_order())
+
+    def __iter__(self) -> Iterator[FeatureSample]:
+        order = self._rank_order()
+        info = get_worker_info()
+        if info is not None:
+            order = order[contiguous_slice(len(order), info.id, info.num_workers)]
+        cached_group, cached = -1, []
+        for g, row in order.tolist():
+            if g != cached_group:
+                cached_group, cached = g, self.store.read_row_group(self.refs[g])
+            sample = cached[row]
+            if self.splits is None or sample.meta.split in self.splits:
+                yield sample
+
+
+def _pad_stack(arrays: Sequence[np.ndarray], dtype: torch.dtype) -> torch.Tensor:
+    """Stack arrays that differ only in their first axis, zero-padded to the largest."""
+    n = max((a.shape[0] for a in arrays), default=0)
+    out = np.zeros((len(arrays), n) + arrays[0].shape[1:], dtype=arrays[0].dtype)
+    for i, a in enumerate(arrays):  # one copy per sample and field
+        out[i, : a.shape[0]] = a
+    return torch.from_numpy(out).to(dtype)
+
+
+def _present(counts: Sequence[int]) -> torch.Tensor:
+    n = max(counts, default=0)
+    return torch.arange(n)[None, :] < torch.tensor(counts)[:, None]
+
+
+_INT_FIELDS = {"category", "polygon_type", "polygon_tl_status", "polygon_id", "interaction_label"}
+
+
+def _group(samples: Sequence[FeatureSample], name: str, cls: type, with_present: bool):
+    objs = [getattr(s, name) for s in samples]
+    kwargs = {}
+    for f in dataclasses.fields(objs[0]):
+        arrays = [getattr(o, f.name) for o in objs]
+        if arrays[0].dtype == np.bool_:
+            dtype = torch.bool
+        elif f.name in _INT_FIELDS:
+            dtype = torch.int64
+        else:
+            dtype = torch.float32
+        kwargs[f.name] = _pad_stack(arrays, dtype)
+    if with_present:
+        first = dataclasses.fields(objs[0])[0].name
+        kwargs["present"] = _present([getattr(o, first).shape[0] for o in objs])
+    return cls(**kwargs)
+
+
+def collate_samples(samples: Sequence[FeatureSample]) -> FeatureBatch:
+    """Pad every variable axis to the batch maximum; padded rows are 0 with masks False."""
+    if not samples:
+        raise ValueError("cannot collate an empty batch")
+    metas = [s.meta for s in samples]
+    meta = BatchMeta(
+        token=[m.token for m in metas], log_name=[m.log_name for m in metas],
+        scenario_type=[m.scenario_type for m in metas], split=[m.split for m in metas],
+        type_id=torch.tensor([m.type_id for m in metas], dtype=torch.int64),
+        dominant=torch.tensor([m.dominant for m in metas], dtype=torch.bool),
+        origin=torch.tensor([[m.origin_x, m.origin_y, m.origin_yaw] for m in metas], dtype=torch.float64),
+    )
+    with_cost = [s.cost_map is not None for s in samples]
+    if any(with_cost) and not all(with_cost):
+        raise ValueError("a batch mixes samples with and without a cost map")
+    cost = torch.from_numpy(np.stack([s.cost_map for s in samples])) if all(with_cost) else None
+    return FeatureBatch(
+        meta=meta,
+        current_state=torch.from_numpy(np.stack([s.current_state for s in samples])).float(),
+        agents=_group(samples, "agents", AgentBatch, True),
+        map=_group(samples, "map", MapBatch, True),
+        static_objects=_group(samples, "static_objects", StaticBatch, True),
+        reference_lines=_group(samples, "reference_lines", ReferenceLineBatch, True),
+        causal=_group(samples, "causal", CausalBatch, False),
+        cost_map=cost,
+    )

@@ -1,0 +1,179 @@
+"""Train/val/test split of scenario tokens, scenario-type ids and the dominant-type mask.
+
+Rules (all random choices seeded by ``split.seed``, each from its own sub-stream):
+
+- Labels: the input is filtered with ``apply_filter``, which keeps **one row per token** labelled
+  with the devkit's ``MAX(type)`` over the tags allowed by the type filter (what the devkit's
+  scenario builder returns with a type filter: its SQL groups by token). A token is one sample.
+- Logs: whole logs go to test first, then to val from the logs left, so test, val and train are
+  log-disjoint. ``n = round(fraction * logs)``, at least one log when the fraction is > 0, and at
+  least one log is always left for train. With a token list, only logs holding no listed token
+  are eligible for test/val, so the list can be honoured exactly.
+- Train: with ``token_list``, exactly the listed tokens (unknown ones are reported, never silently
+  dropped; ``train_size`` and ``max_per_type`` do not apply). Otherwise ``max_per_type`` caps each
+  type (uniform sample) and ``train_size`` scenarios are drawn uniformly from the train logs.
+- val/test: every scenario of their logs, capped by ``val_size``/``test_size`` (uniform sample).
+- Type ids: sorted type names over all split rows. Dominant types: TRAIN count strictly above
+  the mean train count per type (CAFE-AD's ``above_avg_types``; a tie at the mean is not dominant).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+import pandas as pd
+
+from cafe_ad.scenarios.config import SplitConfig
+from cafe_ad.scenarios.filter import ScenarioFilter, apply_filter, sample_per_group
+from cafe_ad.scenarios.stats import count_types
+from cafe_ad.scenarios.type_ids import encode, type_ids
+
+SPLIT_COLUMNS = ("token", "log_name", "map_name", "timestamp_us", "scenario_type", "split", "type_id", "dominant")
+REPORT_FIRST_UNKNOWN = 10  # how many unknown list tokens the report names
+
+
+class Split(str, enum.Enum):
+    TRAIN = "train"
+    VAL = "val"
+    TEST = "test"
+
+
+class _Stream(enum.IntEnum):
+    """Seed sub-streams (the filter uses 1)."""
+
+    LOGS = 2
+    TRAIN_CAP = 3
+    TRAIN_SAMPLE = 4
+    VAL_SAMPLE = 5
+    TEST_SAMPLE = 6
+
+
+@dataclass(frozen=True)
+class SplitResult:
+    """Everything the split stage writes.
+
+    Attributes:
+        table: one row per split scenario, columns SPLIT_COLUMNS, sorted by token.
+        type_ids: {type: id} by sorted name.
+        dominant: the dominant-type mask document (counts, mean, rule, types, ids).
+        report: sizes, log assignment and the token-list check (unknown tokens).
+    """
+
+    table: pd.DataFrame
+    type_ids: dict[str, int]
+    dominant: dict
+    report: dict
+
+
+def read_token_list(path: str) -> list[str]:
+    """Tokens of a list file, one per line (blank lines and '#' comments ignored), lower-cased."""
+    from pathlib import Path
+
+    from cafe_ad.nuplan.errors import NuPlanFormatError
+
+    out: list[str] = []
+    for i, raw in enumerate(Path(path).read_text().splitlines(), 1):
+        tok = raw.split("#", 1)[0].strip().lower()
+        if not tok:
+            continue
+        try:
+            bytes.fromhex(tok)
+        except ValueError:
+            raise NuPlanFormatError(path, f"line {i}: not a hex token: {raw!r}") from None
+        out.append(tok)
+    return out
+
+
+def _num_logs(fraction: float, total: int) -> int:
+    n = int(round(fraction * total))
+    return max(n, 1) if fraction > 0 and total >= 2 else n
+
+
+def assign_logs(logs: np.ndarray, eligible: np.ndarray, cfg: SplitConfig) -> dict[str, Split]:
+    """{log: TEST|VAL} for the held-out logs (the rest is train), seeded."""
+    rng = np.random.default_rng([cfg.seed, _Stream.LOGS])
+    pool = rng.permutation(np.sort(eligible))
+    n_test = _num_logs(cfg.test_log_fraction, len(logs))
+    n_val = _num_logs(cfg.val_log_fraction, len(logs))
+    n_test = min(n_test, len(pool), max(len(logs) - 1, 0))
+    n_val = min(n_val, len(pool) - n_test, max(len(logs) - 1 - n_test, 0))
+    out = {str(log): Split.TEST for log in pool[:n_test]}
+    out.update({str(log): Split.VAL for log in pool[n_test:n_test + n_val]})
+    return out
+
+
+def _sample(mask: np.ndarray, size: Optional[int], rng: np.random.Generator) -> np.ndarray:
+    """Keep ``size`` uniformly chosen True entries of ``mask`` (all when size is None or larger)."""
+    idx = np.flatnonzero(mask)
+    if size is None or size >= len(idx):
+        return mask.copy()
+    out = np.zeros_like(mask)
+    out[rng.choice(idx, size=size, replace=False)] = True
+    return out
+
+
+def make_split(metadata: pd.DataFrame, cfg: SplitConfig, token_list: Optional[Sequence[str]] = None) -> SplitResult:
+    """Split the scenario metadata (columns token, log_name, map_name, timestamp_us, scenario_type)."""
+    table = apply_filter(metadata, ScenarioFilter.from_config(cfg.filter), cfg.seed)
+    logs = np.unique(table["log_name"].to_numpy().astype(str))
+    token = table["token"].to_numpy()
+    listed = None
+    if token_list is not None:
+        listed = pd.unique(pd.Series(list(token_list), dtype=object)).tolist()
+        in_list = table["token"].isin(listed).to_numpy()
+        eligible = np.setdiff1d(logs, table.loc[in_list, "log_name"].to_numpy().astype(str))
+    else:
+        eligible = logs
+    held = assign_logs(logs, eligible, cfg)
+    split = np.full(len(table), Split.TRAIN.value, dtype=object)
+    for part in (Split.TEST, Split.VAL):
+        split[table["log_name"].isin([k for k, v in held.items() if v is part]).to_numpy()] = part.value
+    is_train_log = split == Split.TRAIN.value
+
+    report: dict = {"num_candidates": int(len(table)), "num_logs": int(len(logs)),
+                    "test_logs": sorted(k for k, v in held.items() if v is Split.TEST),
+                    "val_logs": sorted(k for k, v in held.items() if v is Split.VAL)}
+    if listed is not None:
+        train = is_train_log & in_list
+        known = set(token[in_list].tolist())
+        unknown = [t for t in listed if t not in known]
+        report["token_list"] = {"listed": len(listed), "found": len(known), "unknown": len(unknown),
+                                "first_unknown": unknown[:REPORT_FIRST_UNKNOWN]}
+    else:
+        train = is_train_log.copy()
+        if cfg.max_per_type is not None:
+            rng = np.random.default_rng([cfg.seed, _Stream.TRAIN_CAP])
+            cap = np.zeros(len(table), bool)
+            cap[train] = sample_per_group(table["scenario_type"].to_numpy()[train], cfg.max_per_type, rng)
+            train = cap
+        available = int(train.sum())
+        train = _sample(train, cfg.train_size, np.random.default_rng([cfg.seed, _Stream.TRAIN_SAMPLE]))
+        report["train_size_requested"] = cfg.train_size
+        report["train_available"] = available
+    val = _sample(split == Split.VAL.value, cfg.val_size, np.random.default_rng([cfg.seed, _Stream.VAL_SAMPLE]))
+    test = _sample(split == Split.TEST.value, cfg.test_size, np.random.default_rng([cfg.seed, _Stream.TEST_SAMPLE]))
+
+    keep = train | val | test
+    out = table.loc[keep, ["token", "log_name", "map_name", "timestamp_us", "scenario_type"]].copy()
+    out["split"] = split[keep]
+    mapping = type_ids(out["scenario_type"])
+    out["type_id"] = encode(out["scenario_type"].to_numpy(dtype=object), mapping)
+    train_counts = count_types(out.loc[out["split"] == Split.TRAIN.value, "scenario_type"].to_numpy(dtype=object))
+    dominant_types = [t for t, d in zip(train_counts.types, train_counts.dominant) if d]
+    out["dominant"] = out["scenario_type"].isin(dominant_types).to_numpy()
+    out = out.reset_index(drop=True)
+
+    dominant = {
+        "rule": "train count > mean train count per type (types with count > 0)",
+        "mean_count_per_type": train_counts.mean,
+        "train_counts": dict(zip(train_counts.types, (int(c) for c in train_counts.counts))),
+        "dominant_types": sorted(dominant_types),
+        "dominant_type_ids": sorted(mapping[t] for t in dominant_types),
+    }
+    for name in Split:
+        report[f"num_{name.value}"] = int((out["split"] == name.value).sum())
+    report["num_types"] = len(mapping)
+    return SplitResult(out, mapping, dominant, report)

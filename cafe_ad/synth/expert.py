@@ -1,0 +1,217 @@
+"""The expert ego: IDM longitudinal control, pure pursuit on the route with a kinematic bicycle.
+
+The obstacle the IDM reacts to (lead vehicle, red light, stop line, crossing pedestrian, a
+pick-up stop) is found by the fleet logic (the ego is row 0 of ``Fleet``); this module turns the
+commanded acceleration into a human-like motion: reaction delay when pulling away, a jerk limit,
+low-pass noise, a steering-rate limit, and smooth lateral offsets (lane changes, pulling over to
+the curb). The pose is the rear axle, as nuPlan's ego_pose.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cafe_ad.synth.config import ExpertConfig
+from cafe_ad.synth.recording import Pacifica
+from cafe_ad.synth.traffic.lanegeom import NONE, LaneTable, turn_choice
+from cafe_ad.synth.traffic.vehicles import PATH_DEPTH, quintic
+
+STOPPED_MPS = 0.05  # below this the ego counts as standing (reaction delay applies)
+_PROJECTION_WINDOW_M = 30.0  # search the route this far around the last projection
+
+
+@dataclass
+class Route:
+    """The ego's lane path as one polyline: ``lanes`` (indices, in order), vertices ``pts``,
+    cumulative arclength ``cum`` and the lane of each vertex ``vlane``; ``lane_start`` (route s
+    where each route lane begins)."""
+
+    lanes: list[int] = field(default_factory=list)
+    lane_start: list[float] = field(default_factory=list)
+    pts: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    cum: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    vlane: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+
+    @property
+    def length(self) -> float:
+        return float(self.cum[-1]) if len(self.cum) else 0.0
+
+    def append(self, table: LaneTable, lane: int) -> None:
+        cl = table.centerline(lane)
+        if len(self.pts):
+            cl = cl[1:] if np.hypot(*(cl[0] - self.pts[-1])) < 1e-6 else cl
+            d = np.hypot(*np.diff(np.vstack([self.pts[-1:], cl]), axis=0).T)
+            new_cum = self.length + np.cumsum(d)
+        else:
+            d = np.hypot(*np.diff(cl, axis=0).T)
+            new_cum = np.concatenate([[0.0], np.cumsum(d)])
+        self.lane_start.append(self.length if len(self.pts) else 0.0)
+        self.lanes.append(lane)
+        self.pts = np.vstack([self.pts, cl])
+        self.cum = np.concatenate([self.cum, new_cum])
+        self.vlane = np.concatenate([self.vlane, np.full(len(cl), lane, np.int64)])
+
+    def point(self, s: float) -> np.ndarray:
+        s = float(np.clip(s, 0.0, self.length))
+        return np.array([np.interp(s, self.cum, self.pts[:, 0]), np.interp(s, self.cum, self.pts[:, 1])])
+
+    def project(self, xy: np.ndarray, s_hint: float) -> tuple[float, float, int]:
+        """(s, signed lateral (+left), route lane position) of ``xy`` near route arclength ``s_hint``."""
+        lo = max(int(np.searchsorted(self.cum, s_hint - _PROJECTION_WINDOW_M)) - 1, 0)
+        hi = min(int(np.searchsorted(self.cum, s_hint + _PROJECTION_WINDOW_M)) + 1, len(self.cum) - 1)
+        a, b = self.pts[lo:hi], self.pts[lo + 1: hi + 1]
+        ab = b - a
+        l2 = np.maximum((ab**2).sum(1), 1e-12)
+        t = np.clip(((xy - a) * ab).sum(1) / l2, 0.0, 1.0)
+        foot = a + t[:, None] * ab
+        d = np.hypot(*(xy - foot).T)
+        i = int(np.argmin(d))
+        cross = ab[i, 0] * (xy[1] - a[i, 1]) - ab[i, 1] * (xy[0] - a[i, 0])
+        s = float(self.cum[lo + i] + t[i] * np.sqrt(l2[i]))
+        pos = int(np.searchsorted(np.asarray(self.lane_start), s, side="right") - 1)
+        return s, float(cross / np.sqrt(l2[i])), pos
+
+
+@dataclass
+class ExpertState:
+    """Ego motion state: rear-axle pose, speed m/s, acceleration m/s², steering angle rad,
+    yaw rate rad/s, route arclength of the rear axle, lateral offset plan (lane change / curb)."""
+
+    x: float
+    y: float
+    heading: float
+    v: float
+    a: float = 0.0
+    steer: float = 0.0
+    yaw_rate: float = 0.0
+    s: float = 0.0
+    noise: float = 0.0
+    standing_s: float = 0.0
+    offset_from: float = 0.0
+    offset_to: float = 0.0
+    offset_t: float = 0.0
+    offset_total: float = 1.0
+
+
+class Expert:
+    """Drives the ego along its route; ``command`` and ``step`` are called once per frame."""
+
+    def __init__(self, table: LaneTable, cfg: ExpertConfig, rng: np.random.Generator, start_lane: int,
+                 turn_weights: np.ndarray):
+        self.table, self.cfg, self.rng = table, cfg, rng
+        self.turn_weights = turn_weights
+        self.route = Route()
+        self.route.append(table, start_lane)
+        self.extend()
+        x, y = self.route.pts[0]
+        d = self.route.pts[1] - self.route.pts[0]
+        self.state = ExpertState(x=float(x), y=float(y), heading=float(np.arctan2(d[1], d[0])), v=0.0)
+        self.reaction = float(rng.uniform(*cfg.reaction_s))
+        self.lane_pos = 0
+
+    # -- route -------------------------------------------------------------------------------
+    def extend(self) -> None:
+        """Append random successor lanes until the route reaches route_horizon_m ahead."""
+        while self.route.length - self.state_s() < self.cfg.route_horizon_m:
+            last = self.route.lanes[-1]
+            nxt = turn_choice(self.table, self.table.succ[last][None, :], self.turn_weights, self.rng.random(1))[0]
+            if nxt == NONE:
+                break
+            self.route.append(self.table, int(nxt))
+
+    def state_s(self) -> float:
+        return self.state.s if hasattr(self, "state") else 0.0
+
+    def lane(self) -> int:
+        return self.route.lanes[self.lane_pos]
+
+    def path(self) -> np.ndarray:
+        """(K,) the fleet path of the ego: its route lanes from the current one."""
+        p = np.full(PATH_DEPTH, NONE, np.int64)
+        ahead = self.route.lanes[self.lane_pos: self.lane_pos + PATH_DEPTH]
+        p[: len(ahead)] = ahead
+        return p
+
+    def center_s_on_lane(self) -> float:
+        """Arclength of the box centre along the current lane (the fleet's ``s``)."""
+        return self.state.s + Pacifica.REAR_AXLE_TO_CENTER - self.route.lane_start[self.lane_pos]
+
+    def distance_to_lane_end(self) -> float:
+        return self.route.lane_start[self.lane_pos] + self.table.length[self.lane()] - self.state.s
+
+    def change_lane(self, target: int) -> None:
+        """Re-route from the neighbour lane ``target``; the lateral offset decays over the lane-change time."""
+        keep = self.route.lanes[: self.lane_pos]
+        old = self.route
+        self.route = Route()
+        for lane in keep:
+            self.route.append(self.table, lane)
+        self.route.append(self.table, target)
+        self.lane_pos = len(keep)
+        self.extend()
+        s, lat, _ = self.route.project(np.array([self.state.x, self.state.y]), old.lane_start[self.lane_pos] if self.lane_pos < len(old.lane_start) else self.state.s)
+        self.state.s = s
+        self.set_offset(0.0, self.cfg.lane_change_duration_s, start=lat)
+
+    def set_offset(self, target: float, duration: float, start: float | None = None) -> None:
+        """Blend the lateral offset from its current value (or ``start``) to ``target`` over ``duration`` s."""
+        cur = self.offset() if start is None else start
+        st = self.state
+        st.offset_from, st.offset_to, st.offset_t, st.offset_total = cur, target, 0.0, max(duration, 1e-3)
+
+    def offset(self) -> float:
+        st = self.state
+        return st.offset_from + (st.offset_to - st.offset_from) * float(quintic(np.array(st.offset_t / st.offset_total)))
+
+    # -- control -----------------------------------------------------------------------------
+    def command(self, a_idm: float, dt: float) -> float:
+        """Human-like acceleration from the IDM command: reaction delay, noise, jerk limit."""
+        cfg, st = self.cfg, self.state
+        if st.v < STOPPED_MPS:
+            st.standing_s += dt
+            if a_idm > 0 and st.standing_s < self.reaction:
+                a_idm = 0.0
+        else:
+            if st.standing_s > 0:
+                self.reaction = float(self.rng.uniform(*cfg.reaction_s))
+            st.standing_s = 0.0
+        # Ornstein-Uhlenbeck noise: correlated over accel_noise_tau_s, std accel_noise_std
+        k = dt / cfg.accel_noise_tau_s
+        st.noise += -k * st.noise + cfg.accel_noise_std * np.sqrt(2 * k) * self.rng.standard_normal()
+        target = a_idm + (st.noise if st.v > 1.0 and a_idm > -cfg.idm.comfort_decel else 0.0)
+        # jerk limit, except when braking harder is needed (safety first)
+        da = np.clip(target - st.a, -cfg.max_jerk * dt, cfg.max_jerk * dt)
+        a = st.a + da if target > -cfg.idm.comfort_decel else min(st.a + da, target)
+        return float(np.clip(a, -cfg.idm.max_decel, cfg.idm.max_accel))
+
+    def step(self, a: float, dt: float) -> None:
+        """Integrate speed and the kinematic bicycle (rear axle) under pure pursuit."""
+        cfg, st = self.cfg, self.state
+        v_new = max(st.v + a * dt, 0.0)
+        st.a = (v_new - st.v) / dt
+        v_mid = 0.5 * (st.v + v_new)
+        ld = max(cfg.lookahead_min_m, cfg.lookahead_s * v_mid)
+        s_t = st.s + ld
+        p = self.route.point(s_t)
+        p2 = self.route.point(s_t + 0.5)
+        tx, ty = p2 - p
+        n = np.hypot(tx, ty) or 1.0
+        off = self.offset()
+        target = p + off * np.array([-ty / n, tx / n])
+        dx, dy = target[0] - st.x, target[1] - st.y
+        alpha = np.arctan2(dy, dx) - st.heading
+        dist = max(np.hypot(dx, dy), 1e-3)
+        steer = np.arctan(2.0 * Pacifica.WHEEL_BASE * np.sin(alpha) / dist)
+        steer = float(np.clip(steer, -cfg.max_steer_rad, cfg.max_steer_rad))
+        st.steer += float(np.clip(steer - st.steer, -cfg.max_steer_rate * dt, cfg.max_steer_rate * dt))
+        st.yaw_rate = v_mid * np.tan(st.steer) / Pacifica.WHEEL_BASE
+        h_mid = st.heading + 0.5 * st.yaw_rate * dt
+        st.x += v_mid * np.cos(h_mid) * dt
+        st.y += v_mid * np.sin(h_mid) * dt
+        st.heading = float(np.angle(np.exp(1j * (st.heading + st.yaw_rate * dt))))
+        st.v = v_new
+        st.offset_t = min(st.offset_t + dt, st.offset_total)
+        st.s, _, self.lane_pos = self.route.project(np.array([st.x, st.y]), st.s)
+        self.extend()

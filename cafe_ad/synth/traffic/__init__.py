@@ -1,0 +1,1 @@
+"""Background traffic of the synthetic world: vehicles, cyclists, pedestrians and static objects."""

@@ -1,0 +1,169 @@
+"""A small world for the feature tests: a straight two-lane road through a junction, and logs of
+an ego driving east on lane 1 with a lead car, a pedestrian, a cone on the road and a far car.
+
+Map (local metres, shifted by a UTM offset): lane group 100 (lanes 1 at y = 1.75 and 2 at
+y = 5.25) over x 0..100, connectors 10 (1 -> 3, red light) and 11 (2 -> 4) over x 100..110 in
+group connector 300, lane group 200 (lanes 3, 4) over x 110..300; a crosswalk at x 150..154.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from shapely.geometry import LineString, box
+
+from cafe_ad.config import read_yaml, from_mapping
+from cafe_ad.features.builder import MapContext
+from cafe_ad.features.config import FeatureConfig
+from cafe_ad.features.map_features import MapPolylines
+from cafe_ad.nuplan.log_writer import LogWriter, yaw_to_quaternion
+from cafe_ad.nuplan.map_api import MapAPI
+from cafe_ad.nuplan.map_layers import Layer, MapData, MapLayer, layers_from
+from cafe_ad.nuplan.schema import CATEGORY_NAMES
+from cafe_ad.nuplan.tokens import derive_tokens
+
+OX, OY = 664_000.0, 3_997_000.0
+W = 3.5
+MAP_NAME = "us-nv-las-vegas-strip"
+FRAME_US = 50_000
+EGO_X0, EGO_SPEED = 20.0, 5.0  # m, m/s along +x on lane 1 (y = 1.75)
+LEAD_GAP = 10.0  # the lead car's centre is this far ahead of the ego rear axle
+FAR_X = 1000.0  # a car beyond the radius
+CONE_X = 60.0
+PARAMS = Path(__file__).resolve().parents[2] / "params.yaml"
+
+
+def _b(x0, y0, x1, y1):
+    return box(OX + x0, OY + y0, OX + x1, OY + y1)
+
+
+def _l(*pts):
+    return LineString([(OX + x, OY + y) for x, y in pts])
+
+
+def build_map() -> MapData:
+    xa, xb, xc = 100.0, 110.0, 300.0
+    lanes = MapLayer.build(
+        Layer.LANES, [1, 2, 3, 4], [_b(0, 0, xa, W), _b(0, W, xa, 2 * W), _b(xb, 0, xc, W), _b(xb, W, xc, 2 * W)],
+        lane_fid=[1, 2, 3, 4], lane_group_fid=[100, 100, 200, 200], lane_index=[1, 0, 1, 0],
+        left_boundary_fid=[1001, 1002, 1004, 1005], right_boundary_fid=[1000, 1001, 1003, 1004],
+        speed_limit_mps=[15.0, None, 15.0, 15.0],
+    )
+    ends = {10: ((xa, 0.5 * W), (xb, 0.5 * W)), 11: ((xa, 1.5 * W), (xb, 1.5 * W))}
+    conns = MapLayer.build(
+        Layer.LANE_CONNECTORS, [10, 11], [_l(*ends[10]), _l(*ends[11])], exit_lane_fid=[1, 2],
+        entry_lane_fid=[3, 4], lane_group_connector_fid=[300, 300], speed_limit_mps=[10.0, 10.0],
+        traffic_light_stop_line_fids=[None, None], intersection_fid=[400, 400],
+    )
+    lc_polys = MapLayer.build(
+        Layer.LANE_CONNECTOR_POLYGONS, [20, 21], [_b(xa, 0, xb, W), _b(xa, W, xb, 2 * W)],
+        lane_connector_fid=[10, 11], left_boundary_fid=[1006, 1007], right_boundary_fid=[1008, 1006],
+    )
+    paths = {1: ((0, 0.5 * W), (xa, 0.5 * W)), 2: ((0, 1.5 * W), (xa, 1.5 * W)),
+             3: ((xb, 0.5 * W), (xc, 0.5 * W)), 4: ((xb, 1.5 * W), (xc, 1.5 * W))}
+    baselines = MapLayer.build(
+        Layer.BASELINE_PATHS, [31, 32, 33, 34, 40, 41],
+        [_l(*paths[f]) for f in (1, 2, 3, 4)] + [_l(*ends[10]), _l(*ends[11])],
+        lane_fid=[1, 2, 3, 4, None, None], lane_connector_fid=[None, None, None, None, 10, 11],
+    )
+    # Boundary 1000 is stored reversed, to check that sides are aligned with the centerline.
+    bounds = MapLayer.build(
+        Layer.BOUNDARIES, [1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008],
+        [_l((xa, 0), (0, 0)), _l((0, W), (xa, W)), _l((0, 2 * W), (xa, 2 * W)),
+         _l((xb, 0), (xc, 0)), _l((xb, W), (xc, W)), _l((xb, 2 * W), (xc, 2 * W)),
+         _l((xa, W), (xb, W)), _l((xa, 2 * W), (xb, 2 * W)), _l((xa, 0), (xb, 0))],
+        boundary_type_fid=[0] * 9,
+    )
+    groups = MapLayer.build(Layer.LANE_GROUPS, [100, 200], [_b(0, 0, xa, 2 * W), _b(xb, 0, xc, 2 * W)])
+    lgc = MapLayer.build(Layer.LANE_GROUP_CONNECTORS, [300], [_b(xa, 0, xb, 2 * W)],
+                         from_lane_group_fid=[100], to_lane_group_fid=[200], intersection_fid=[400])
+    layers = layers_from(
+        lanes, conns, lc_polys, baselines, bounds, groups, lgc,
+        MapLayer.build(Layer.INTERSECTIONS, [400], [_b(xa, 0, xb, 2 * W)], intersection_type_fid=[1]),
+        MapLayer.build(Layer.CROSSWALKS, [600], [_b(150, 0, 154, 2 * W)]),
+        MapLayer.build(Layer.ROAD_SEGMENTS, [800, 801], [_b(0, 0, xa, 2 * W), _b(xb, 0, xc, 2 * W)]),
+    )
+    return MapData(MAP_NAME, "9.15.1915", 32611, dict(layers))
+
+
+def write_log(path: Path, n_frames: int = 200, seed: int = 0) -> list[str]:
+    """Write the ego + 4 objects log; returns the lidar_pc tokens (20 Hz frames)."""
+    ns = path.stem
+    t = np.arange(n_frames) * FRAME_US * 1e-6
+    ex = OX + EGO_X0 + EGO_SPEED * t
+    ey = np.full(n_frames, OY + 0.5 * W)
+    heading = np.zeros(n_frames)
+    zeros = np.zeros(n_frames)
+    frame_tokens = derive_tokens(ns, "lidar_pc", range(n_frames))
+    pose_tokens = derive_tokens(ns, "ego_pose", range(n_frames))
+    log_token, lidar_token = derive_tokens(ns, "log", [0])[0], derive_tokens(ns, "lidar", [0])[0]
+    scene = derive_tokens(ns, "scene", [0])
+    cat_tokens = dict(zip(CATEGORY_NAMES, derive_tokens(ns, "category", range(len(CATEGORY_NAMES)))))
+    # tracks: lead car, pedestrian (walking +y on the kerb), cone on lane 1, far car
+    tracks = derive_tokens(ns, "track", range(4))
+    cats = ["vehicle", "pedestrian", "traffic_cone", "vehicle"]
+    bx = np.stack([ex - OX + LEAD_GAP, np.full(n_frames, 40.0), np.full(n_frames, CONE_X),
+                   np.full(n_frames, FAR_X)], axis=1) + OX
+    by = np.stack([ey - OY, -2.0 + 0.5 * t, np.full(n_frames, 0.5 * W), np.full(n_frames, 0.5 * W)], axis=1) + OY
+    bvx = np.stack([np.full(n_frames, EGO_SPEED), zeros, zeros, zeros], axis=1)
+    bvy = np.stack([zeros, np.full(n_frames, 0.5), zeros, zeros], axis=1)
+    n_box = n_frames * 4
+    frame_of_box = np.repeat(np.arange(n_frames), 4)
+    track_of_box = np.tile(np.arange(4), n_frames)
+    qw, qx, qy, qz = yaw_to_quaternion(heading)
+    with LogWriter(path) as w:
+        w.write_log(token=log_token, vehicle_name="v", date="2021-09-01", timestamp=1_600_000_000_000_000,
+                    logfile=ns, location="las_vegas", map_version=MAP_NAME)
+        w.write_lidar(token=lidar_token, log_token=log_token, model="test", translation=[0.0, 0.0, 1.5],
+                      rotation=[1.0, 0.0, 0.0, 0.0])
+        w.write_categories(cat_tokens, {n: n for n in cat_tokens})
+        w.write_scenes(token=scene, log_token=log_token, name=["scene-0"], goal_ego_pose_token=[pose_tokens[-1]],
+                       roadblock_ids=[["100", "300", "200"]])
+        ts = 1_600_000_000_000_000 + FRAME_US * np.arange(n_frames, dtype=np.int64)
+        w.write_ego_poses(token=pose_tokens, timestamp=ts, x=ex, y=ey, z=zeros, qw=qw, qx=qx, qy=qy, qz=qz,
+                          vx=np.full(n_frames, EGO_SPEED), vy=zeros, vz=zeros, acceleration_x=zeros,
+                          acceleration_y=zeros, acceleration_z=zeros, angular_rate_x=zeros,
+                          angular_rate_y=zeros, angular_rate_z=zeros, epsg=32611, log_token=log_token)
+        w.write_lidar_pcs(token=frame_tokens, next_token=[*frame_tokens[1:], None],
+                          prev_token=[None, *frame_tokens[:-1]], ego_pose_token=pose_tokens,
+                          lidar_token=lidar_token, scene_token=scene * n_frames,
+                          filename=[f"{i}.pcd" for i in range(n_frames)], timestamp=ts)
+        w.write_tracks(token=tracks, category_token=[cat_tokens[c] for c in cats],
+                       width=[2.0, 0.5, 0.3, 2.0], length=[4.5, 0.5, 0.3, 4.5], height=[1.5] * 4)
+        w.write_lidar_boxes(
+            token=derive_tokens(ns, "lidar_box", range(n_box)), lidar_pc_token=[frame_tokens[f] for f in frame_of_box],
+            track_token=[tracks[k] for k in track_of_box], next_token=[None] * n_box, prev_token=[None] * n_box,
+            x=bx.reshape(-1), y=by.reshape(-1), z=np.zeros(n_box),
+            width=np.tile([2.0, 0.5, 0.3, 2.0], n_frames), length=np.tile([4.5, 0.5, 0.3, 4.5], n_frames),
+            height=np.ones(n_box), vx=bvx.reshape(-1), vy=bvy.reshape(-1), vz=np.zeros(n_box),
+            yaw=np.zeros(n_box), confidence=np.ones(n_box),
+        )
+        w.write_traffic_lights(token=derive_tokens(ns, "traffic_light_status", range(n_frames)),
+                               lidar_pc_token=frame_tokens, lane_connector_id=[10] * n_frames,
+                               status=["red"] * n_frames)
+        w.write_scenario_tags(token=[], lidar_pc_token=[], type=[], agent_track_token=[])
+    return list(frame_tokens)
+
+
+def feature_config(**overrides) -> FeatureConfig:
+    """The repository's ``cache:`` params with top-level overrides."""
+    data = dict(read_yaml(PARAMS)["cache"])
+    data.update(overrides)
+    return from_mapping(FeatureConfig, data)
+
+
+@pytest.fixture(scope="session")
+def world_map() -> MapContext:
+    api = MapAPI(build_map())
+    return MapContext(api, MapPolylines.from_map(api, feature_config().points_per_side))
+
+
+def split_rows(log_name: str, tokens: list[str], split: str = "train") -> pd.DataFrame:
+    return pd.DataFrame({
+        "token": tokens, "log_name": log_name, "map_name": MAP_NAME,
+        "timestamp_us": np.arange(len(tokens), dtype=np.int64), "scenario_type": "following_lane_with_lead",
+        "split": split, "type_id": 3, "dominant": True,
+    })

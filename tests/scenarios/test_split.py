@@ -1,0 +1,108 @@
+"""The split: deterministic, log-disjoint, token lists honoured, caps, dominant mask on train."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cafe_ad.scenarios.config import FilterConfig, SplitConfig
+from cafe_ad.scenarios.filter import ScenarioFilter, apply_filter
+from cafe_ad.scenarios.split import make_split, read_token_list
+
+NO_FILTER = FilterConfig(None, None, None, None, None)
+CFG = SplitConfig(seed=3, train_size=150, token_list=None, max_per_type=None, test_log_fraction=0.2,
+                  val_log_fraction=0.2, test_size=None, val_size=None, filter=NO_FILTER)
+TYPES = ["stationary", "high_magnitude_speed", "changing_lane", "starting_left_turn"]
+
+
+def _metadata(n_logs: int = 10, per_log: int = 40, seed: int = 0) -> pd.DataFrame:
+    rng = np.random.default_rng(seed)
+    n = n_logs * per_log
+    tok = [f"{i:016x}" for i in range(n)]
+    return pd.DataFrame({
+        "token": tok, "log_name": [f"log{i // per_log:02d}" for i in range(n)],
+        "map_name": np.where(np.arange(n) // per_log % 2, "us-ma-boston", "us-nv-las-vegas-strip"),
+        "timestamp_us": np.arange(n, dtype=np.int64),
+        "scenario_type": rng.choice(TYPES, n, p=[0.6, 0.3, 0.05, 0.05]),
+    })
+
+
+def test_deterministic_and_seed_sensitive() -> None:
+    md = _metadata()
+    a, b = make_split(md, CFG), make_split(md.sample(frac=1.0, random_state=1), CFG)
+    pd.testing.assert_frame_equal(a.table, b.table)
+    c = make_split(md, dataclasses.replace(CFG, seed=4))
+    assert not a.table["token"].equals(c.table["token"]) or a.report["test_logs"] != c.report["test_logs"]
+
+
+def test_logs_are_disjoint_between_splits() -> None:
+    res = make_split(_metadata(), CFG)
+    logs = res.table.groupby("split")["log_name"].apply(set)
+    assert set(logs.index) == {"train", "val", "test"}
+    assert not (logs["train"] & logs["test"]) and not (logs["val"] & logs["test"]) and not (logs["train"] & logs["val"])
+    assert len(res.report["test_logs"]) == 2 and len(res.report["val_logs"]) == 2
+    assert res.report["num_train"] == 150 and (res.table["split"] == "test").sum() == 80
+
+
+def test_max_per_type_caps_train() -> None:
+    res = make_split(_metadata(), dataclasses.replace(CFG, train_size=10_000, max_per_type=20))
+    counts = res.table.loc[res.table["split"] == "train", "scenario_type"].value_counts()
+    assert counts.max() <= 20 and counts["stationary"] == 20
+
+
+def test_token_list_is_honoured_exactly_and_unknown_reported() -> None:
+    md = _metadata()
+    listed = md["token"].iloc[[0, 5, 41, 399]].tolist() + ["ffffffffffffff01", "ffffffffffffff02"]
+    res = make_split(md, dataclasses.replace(CFG, train_size=1), listed)
+    train = res.table.loc[res.table["split"] == "train", "token"]
+    assert sorted(train) == sorted(listed[:4])
+    assert res.report["token_list"] == {"listed": 6, "found": 4, "unknown": 2,
+                                        "first_unknown": ["ffffffffffffff01", "ffffffffffffff02"]}
+    held = set(res.report["test_logs"]) | set(res.report["val_logs"])
+    assert not held & {"log00", "log01", "log09"}
+
+
+def test_read_token_list(tmp_path) -> None:
+    p = tmp_path / "tokens.txt"
+    p.write_text("00AB12cd34ef5678\n\n# comment\n0011223344556677  # trailing\n")
+    assert read_token_list(str(p)) == ["00ab12cd34ef5678", "0011223344556677"]
+    p.write_text("nothex\n")
+    with pytest.raises(ValueError, match="line 1"):
+        read_token_list(str(p))
+
+
+def test_dominant_mask_uses_train_counts_with_tie() -> None:
+    # train logs only: counts a=6, b=4, c=2 (mean 4): b ties and is not dominant
+    types = ["a"] * 6 + ["b"] * 4 + ["c"] * 2
+    md = pd.DataFrame({"token": [f"{i:016x}" for i in range(12)], "log_name": "L", "map_name": "m",
+                       "timestamp_us": np.arange(12), "scenario_type": types})
+    cfg = dataclasses.replace(CFG, train_size=100, test_log_fraction=0.0, val_log_fraction=0.0)
+    res = make_split(md, cfg)
+    assert res.dominant["dominant_types"] == ["a"] and res.dominant["mean_count_per_type"] == 4.0
+    assert res.type_ids == {"a": 0, "b": 1, "c": 2}
+    assert res.table.loc[res.table["dominant"], "scenario_type"].unique().tolist() == ["a"]
+    assert res.table["type_id"].tolist() == [res.type_ids[t] for t in res.table["scenario_type"]]
+
+
+def test_multi_tag_token_gets_max_of_allowed_types() -> None:
+    md = pd.DataFrame({"token": ["t1", "t1", "t1", "t2"], "log_name": "L", "map_name": "m",
+                       "timestamp_us": [0, 0, 0, 1],
+                       "scenario_type": ["changing_lane", "stationary", "high_magnitude_speed", "stationary"]})
+    all_types = apply_filter(md, ScenarioFilter(), 0)
+    assert all_types.set_index("token")["scenario_type"].to_dict() == {"t1": "stationary", "t2": "stationary"}
+    some = apply_filter(md, ScenarioFilter(scenario_types=("changing_lane", "high_magnitude_speed")), 0)
+    assert some.set_index("token")["scenario_type"].to_dict() == {"t1": "high_magnitude_speed"}
+
+
+def test_filter_fields() -> None:
+    md = _metadata()
+    f = apply_filter(md, ScenarioFilter(map_names=("us-ma-boston",), log_names=("log01", "log02", "log03")), 0)
+    assert set(f["log_name"]) == {"log01", "log03"}
+    f = apply_filter(md, ScenarioFilter(num_per_type=5), 7)
+    assert f["scenario_type"].value_counts().max() == 5
+    pd.testing.assert_frame_equal(f, apply_filter(md, ScenarioFilter(num_per_type=5), 7))
+    f = apply_filter(md, ScenarioFilter(scenario_tokens=tuple(md["token"][:3])), 0)
+    assert f["token"].tolist() == md["token"][:3].tolist()
