@@ -20,6 +20,113 @@ scenario:
 
 # --- synth: the synthetic nuPlan-format world (cafe_ad/synth) ---
 synth:
+  # The synthetic world (cafe_ad/synth): logs of an expert ego driving through traffic in the four
+  # towns. Default profile: 12 logs x 150 s = 30 min of driving (the devkit drops the first 2 and
+  # last 2 scenes of each log, so a log needs > 4 scenes to contribute scenarios).
+  seed: 20240601          # root seed: per-log seeds and the towns derive from it
+  logs: 12                # number of log DBs
+  log_duration_s: 150.0   # driving per log
+  scene_duration_s: 20.0  # nuPlan scenes are at most ~20 s (docs/nuplan_schema.md)
+  split: trainval         # nuplan-v1.1/splits/<split>/
+  workers: 2              # processes generating logs in parallel (--workers overrides)
+  naming:
+    start_date: "2021.05.12"       # date of the first log; log k is start_date + k days
+    vehicles: [12, 18, 26, 35, 39] # log vehicles 'veh-NN' (cycled)
+    location_weights:              # share of logs per location (Las Vegas dominates nuPlan)
+      us-nv-las-vegas-strip: 0.55
+      us-pa-pittsburgh-hazelwood: 0.15
+      us-ma-boston: 0.15
+      sg-one-north: 0.15
+    lidar_offset_us: 1350          # ego_pose.timestamp = lidar_pc.timestamp - offset (close, not equal)
+  traffic:
+    idm:                           # background drivers (Treiber's IDM; urban values)
+      max_accel: 1.4               # m/s^2
+      comfort_decel: 2.0           # m/s^2
+      min_gap_m: 2.0               # standstill bumper gap
+      time_headway_s: 1.4
+      delta: 4.0
+      max_decel: 6.0               # emergency braking bound
+    vehicles:
+      car_length_m: [4.3, 5.2]
+      car_width_m: [1.8, 2.1]
+      car_height_m: [1.4, 1.9]
+      long_fraction: 0.04          # buses and trucks
+      long_length_m: [9.0, 13.0]   # > 8 m: "long vehicle" (behind_long_vehicle, [C])
+      long_width_m: 2.55
+      long_height_m: 3.2
+      speed_factor: [0.8, 1.05]    # desired speed / speed limit, per vehicle
+      turn_weights: [0.6, 0.2, 0.2, 0.02]  # STRAIGHT, LEFT, RIGHT, UTURN at each junction
+      lane_change_rate_per_s: 0.01 # discretionary lane changes per vehicle-second
+      lane_change_duration_s: 4.0
+      lane_change_gap_m: 4.0       # bumper gap needed in the target lane (plus speed terms)
+      parked_curb_offset_m: 3.0    # parked car centre from the outer lane's centerline
+    intersections:
+      stop_speed_mps: 0.2          # "stopped" at a stop sign
+      stop_window_m: 3.0           # ... within this of the stop line
+      stop_wait_s: 1.0             # full stop before going
+      request_distance_m: 5.0      # extra reach of a connector request beyond the IDM gap
+      stop_margin_m: 0.5           # stop this far before lines / crosswalks
+      conflict_distance_m: 2.5     # connectors closer than this conflict (one vehicle at a time)
+    pedestrians:
+      size_m: [0.6, 0.6, 1.75]     # width, length, height
+      speed_mps: [1.0, 1.6]
+      walkway_per_100m: 2.0        # pedestrians per 100 m of curb (scaled by the episode)
+      crossing_rate_per_s: 0.03    # new crossing pedestrians per crosswalk-second
+      crossing_gap_s: 5.0          # start crossing when no vehicle arrives within this time
+      curb_offset_m: 2.0           # walking line beyond the outer lane boundary
+    cyclists:
+      fraction: 0.04               # share of spawned road users on outer lanes
+      size_m: [0.7, 1.8, 1.7]
+      speed_mps: [3.5, 6.0]
+      edge_offset_m: 0.9           # towards the curb from the lane centerline
+    statics:
+      zone_length_m: [15.0, 35.0]
+      cone_spacing_m: 3.0
+      cone_size_m: [0.4, 0.4, 0.7]
+      barrier_size_m: [0.5, 2.0, 1.0]
+      sign_size_m: [0.6, 0.3, 1.5]
+      zone_lateral_m: 1.55         # cones stand at the curb edge of the lane (partly in it)
+      generic_per_100m: 0.8        # bins, posts at the curb
+      generic_size_m: [0.6, 0.6, 1.0]
+      generic_curb_offset_m: 2.6
+    vehicles_per_100m: 2.0         # moving vehicles per 100 m of lane
+    parked_per_100m: 4.0           # parked cars per 100 m of outer lane
+    spawn_radius_m: 80.0           # agents live (and are recorded) within this of the ego
+    spawn_min_distance_m: 50.0     # new agents appear no closer than this (after the start)
+    spawn_interval_s: 1.0
+    max_vehicles: 60
+  expert:
+    idm:                           # the ego: a little more cautious than the background
+      max_accel: 1.2
+      comfort_decel: 1.8
+      min_gap_m: 2.5
+      time_headway_s: 1.5
+      delta: 4.0
+      max_decel: 6.0
+    speed_factor: [0.85, 1.05]     # desired speed / speed limit, drawn per episode
+    accel_noise_std: 0.15          # m/s^2, correlated noise on the acceleration command
+    accel_noise_tau_s: 2.0
+    reaction_s: [0.4, 1.2]         # delay before pulling away from a stop
+    lookahead_s: 1.0               # pure pursuit lookahead = max(min, lookahead_s * v)
+    lookahead_min_m: 4.0
+    max_steer_rad: 0.6
+    max_steer_rate: 0.8            # rad/s
+    max_jerk: 3.0                  # m/s^3 on the acceleration command
+    lane_change_duration_s: 4.0
+    pudo_dwell_s: [15.0, 40.0]     # time standing at a pick-up / drop-off stop
+    pudo_offset_m: 0.6             # shift towards the curb when pulling over
+    route_horizon_m: 250.0
+  episodes:                        # the mix; weight = relative frequency, duration_s = (lo, hi)
+    cruise:               {weight: 3.0, duration_s: [20.0, 40.0], traffic_factor: 0.6, parked_factor: 0.5, pedestrian_factor: 0.5, traffic_speed_factor: 1.0}
+    urban:                {weight: 3.0, duration_s: [20.0, 40.0], traffic_factor: 1.0, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 1.0}
+    congestion:           {weight: 2.0, duration_s: [20.0, 40.0], traffic_factor: 4.0, parked_factor: 2.0, pedestrian_factor: 1.0, traffic_speed_factor: 0.4}
+    red_light_queue:      {weight: 2.0, duration_s: [20.0, 40.0], traffic_factor: 2.0, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 0.9}
+    pickup_dropoff:       {weight: 1.5, duration_s: [30.0, 50.0], traffic_factor: 1.0, parked_factor: 1.0, pedestrian_factor: 1.5, traffic_speed_factor: 1.0}
+    crossing_pedestrians: {weight: 0.6, duration_s: [15.0, 25.0], traffic_factor: 1.0, parked_factor: 1.0, pedestrian_factor: 2.0, traffic_speed_factor: 1.0}
+    long_vehicle:         {weight: 0.6, duration_s: [15.0, 30.0], traffic_factor: 0.8, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 1.0}
+    construction:         {weight: 0.5, duration_s: [15.0, 30.0], traffic_factor: 1.0, parked_factor: 0.5, pedestrian_factor: 0.5, traffic_speed_factor: 1.0}
+    lane_change:          {weight: 0.2, duration_s: [10.0, 20.0], traffic_factor: 0.8, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 1.0}
+    waiting:              {weight: 1.5, duration_s: [30.0, 60.0], traffic_factor: 0.7, parked_factor: 1.5, pedestrian_factor: 1.0, traffic_speed_factor: 1.0}
   # Scenario taggers (cafe_ad/synth/taggers): thresholds per type and the labelling frequency.
   # [C] = nuplan-devkit docs/competition.md (official); INF = the project's own choice (nuPlan
   # publishes no value). Speeds m/s, accel m/s^2, jerk m/s^3, yaw rate rad/s, distances m, times s.
@@ -92,6 +199,11 @@ synth:
       interval_s:               # INF per-type overrides (long-lasting states are tagged less often)
         stationary: 2.0
         stationary_in_traffic: 2.0
+        stationary_at_traffic_light_with_lead: 2.0
+        stationary_at_traffic_light_without_lead: 2.0
+        stationary_at_crosswalk: 2.0
+        near_long_vehicle: 2.0
+        following_lane_with_slow_lead: 2.0
         high_magnitude_speed: 2.0
         medium_magnitude_speed: 2.0
         following_lane_without_lead: 4.0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import pandas as pd
@@ -11,12 +10,11 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent / "scenarios"))
-from conftest import Box, write_log, write_params  # noqa: E402
+from tests.scenarios.logbuilder import Box, write_log, write_params
 
-from cafe_ad.cli import main  # noqa: E402
-from cafe_ad.db import connect, sqlite_extension_path, views  # noqa: E402
-from cafe_ad.scenarios.queries import QUERIES  # noqa: E402
+from cafe_ad.cli import main
+from cafe_ad.db import connect, sqlite_extension_path, views
+from cafe_ad.scenarios.queries import QUERIES
 
 Q = {q.name: q.sql for q in QUERIES}
 

@@ -131,7 +131,8 @@ def project_to_polyline(
     rel_best = np.take_along_axis(rel, best[..., None, None], axis=-2)[..., 0, :]
     d_best = d[r_idx, best]
     cross = d_best[..., 0] * rel_best[..., 1] - d_best[..., 1] * rel_best[..., 0]
-    dist = np.sqrt(np.take_along_axis(dist2, best[..., None], axis=-1)[..., 0])
-    lateral = np.sign(cross) * dist
     ok = seg_ok.any(axis=-1)[None, :]
+    dist2_best = np.take_along_axis(dist2, best[..., None], axis=-1)[..., 0]
+    dist = np.sqrt(np.where(ok, dist2_best, 0.0))  # lines without a valid segment: no distance
+    lateral = np.sign(cross) * dist
     return np.where(ok, arc, 0.0).T, np.where(ok, lateral, 0.0).T

@@ -35,6 +35,7 @@ from cafe_ad.nuplan.tokens import to_blob
 _EGO_COLS = "ep.x, ep.y, ep.qw, ep.qx, ep.qy, ep.qz, ep.vx, ep.vy, ep.acceleration_x, ep.acceleration_y"
 _MERGED_LIDARS = f"SELECT token FROM lidar WHERE channel = '{MERGED_POINT_CLOUD}'"
 _UNKNOWN_CATEGORY = -1
+_MISSING_FRAME = -1  # timestamp of a requested token that is not a lidar_pc
 _CATEGORY_CASE = (
     "CASE c.name " + " ".join(f"WHEN '{n}' THEN {int(t)}" for n, t in CATEGORY_TYPES.items())
     + f" ELSE {_UNKNOWN_CATEGORY} END"
@@ -76,23 +77,28 @@ def _hex(col: str) -> str:
     return f"CASE WHEN {col} IS NULL THEN NULL ELSE lower(hex({col})) END"
 
 
-def _columns(rows: list[tuple], n: int) -> list[tuple]:
-    """Transpose fetched rows into n column tuples (empty tuples for no rows)."""
-    return list(zip(*rows)) if rows else [()] * n
-
-
-def _obj(col: Sequence[Any]) -> np.ndarray:
-    out = np.empty(len(col), dtype=object)
-    out[:] = col
+def _obj(values: Sequence[Any]) -> np.ndarray:
+    out = np.empty(len(values), dtype=object)
+    out[:] = values
     return out
 
 
-def _f64(col: Sequence[Any]) -> np.ndarray:
-    return np.array(col, dtype=np.float64).reshape(len(col))
+# Column kinds of a fetch spec: tokens/strings as objects, floats (NULL -> NaN), integers.
+_OBJ, _F64, _I64, _I8 = "O", "f8", "i8", "i1"
 
 
-def _i64(col: Sequence[Any]) -> np.ndarray:
-    return np.array(col, dtype=np.int64).reshape(len(col))
+def _to_arrays(rows: list[tuple], spec: Sequence[tuple[str, str]]) -> dict[str, np.ndarray]:
+    """Fetched rows -> one contiguous array per named column (structured-array conversion in C,
+    several times faster than transposing in Python). Raises TypeError on NULL in an int column."""
+    table = np.fromiter(rows, dtype=np.dtype(list(spec)), count=len(rows))
+    return {name: np.ascontiguousarray(table[name]) for name, _ in spec}
+
+
+_SCENARIO_SPEC = (("token", _OBJ), ("timestamp_us", _I64), ("map_name", _OBJ), ("scenario_type", _OBJ))
+_EGO_SPEC = (("token", _OBJ), ("timestamp_us", _I64), *((k, _F64) for k in
+             ("x", "y", "qw", "qx", "qy", "qz", "vx", "vy", "ax", "ay")))
+_BOX_SPEC = (("frame", _I64), ("token", _OBJ), ("track_token", _OBJ), ("category", _I8),
+             *((k, _F64) for k in ("x", "y", "z", "yaw", "width", "length", "height", "vx", "vy")))
 
 
 def _split_roadblocks(text: Optional[str]) -> list[str]:
@@ -135,6 +141,14 @@ class LogDB:
             return self._conn.execute(sql, params).fetchall()
         except sqlite3.DatabaseError as err:
             raise NuPlanFormatError(self.path, f"corrupt or unreadable database while reading {what}: {err}") from None
+
+    def _fetch(self, sql: str, spec: Sequence[tuple[str, str]], params: Sequence[Any] = (),
+               what: str = "the log") -> dict[str, np.ndarray]:
+        rows = self._rows(sql, params, what)
+        try:
+            return _to_arrays(rows, spec)
+        except (TypeError, ValueError) as err:
+            raise NuPlanFormatError(self.path, f"bad value (NULL or wrong type) in {what}: {err}") from None
 
     def _validate(self) -> None:
         for table in REQUIRED_TABLES:
@@ -220,25 +234,26 @@ class LogDB:
             {('WHERE ' + ' AND '.join(where)) if where else ''}
             GROUP BY lp.token, lp.timestamp, l.map_version
             ORDER BY lp.timestamp ASC"""
-        tok, ts, maps, typ = _columns(self._rows(sql, params, "the scenario listing"), 4)
-        return ScenarioRows(_obj(tok), _i64(ts), _obj(maps), _obj(typ))
+        c = self._fetch(sql, _SCENARIO_SPEC, params, "the scenario listing")
+        return ScenarioRows(c["token"], c["timestamp_us"], c["map_name"], c["scenario_type"])
 
     # -- ego ---------------------------------------------------------------------------------
-    def _ego_states(self, rows: list[tuple], with_scene: bool = False) -> EgoStates:
-        cols = _columns(rows, 13 if with_scene else 12)
-        tok, ts = _obj(cols[0]), _i64(cols[1])
-        x, y, qw, qx, qy, qz, vx, vy, ax, ay = (_f64(c) for c in cols[2:12])
-        scene = _obj(cols[12]) if with_scene else None
-        return EgoStates(tok, ts, x, y, quaternion_to_yaw(qw, qx, qy, qz), vx, vy, ax, ay, scene)
+    def _ego_states(self, sql: str, params: Sequence[Any], with_scene: bool = False) -> EgoStates:
+        """Rows of (lidar_pc token, timestamp, _EGO_COLS[, scene token]) -> EgoStates."""
+        spec = _EGO_SPEC + ((("scene_token", _OBJ),) if with_scene else ())
+        c = self._fetch(sql, spec, params, "ego poses")
+        heading = quaternion_to_yaw(c["qw"], c["qx"], c["qy"], c["qz"])
+        return EgoStates(c["token"], c["timestamp_us"], c["x"], c["y"], heading, c["vx"], c["vy"],
+                         c["ax"], c["ay"], c.get("scene_token"))
 
     def ego_state(self, token: str) -> EgoStates:
         """Ego state at one lidar_pc (length 1): get_ego_state_for_lidarpc_token_from_db."""
         sql = (f"SELECT lower(hex(lp.token)), lp.timestamp, {_EGO_COLS} FROM ego_pose AS ep "
                "INNER JOIN lidar_pc AS lp ON lp.ego_pose_token = ep.token WHERE lp.token = ?")
-        rows = self._rows(sql, (to_blob(token),), "ego_pose")
-        if not rows:
+        ego = self._ego_states(sql, (to_blob(token),))
+        if not len(ego):
             raise KeyError(f"{self.path}: no lidar_pc with token {token}")
-        return self._ego_states(rows)
+        return ego
 
     def sampled_ego_states(self, token: str, sample_indexes: Sequence[int], future: bool) -> EgoStates:
         """get_sampled_ego_states_from_db: MergedPointCloud frames at row offsets ``sample_indexes``
@@ -257,42 +272,55 @@ class LogDB:
             WHERE (o.row_num - 1) IN ({', '.join('?' * len(idx))})
             ORDER BY o.timestamp ASC"""
         self._lidar_pc_timestamp(token)
-        return self._ego_states(self._rows(sql, [to_blob(token), *idx], "sampled ego states"))
+        return self._ego_states(sql, [to_blob(token), *idx])
 
     def ego_poses_all(self) -> EgoStates:
         """Ego state at every MergedPointCloud lidar_pc of the log, by timestamp, with scene tokens."""
         sql = (f"SELECT lower(hex(lp.token)), lp.timestamp, {_EGO_COLS}, {_hex('lp.scene_token')} "
                "FROM lidar_pc AS lp INNER JOIN ego_pose AS ep ON lp.ego_pose_token = ep.token "
                f"WHERE lp.lidar_token IN ({_MERGED_LIDARS}) ORDER BY lp.timestamp ASC")
-        return self._ego_states(self._rows(sql, what="ego poses"), with_scene=True)
+        return self._ego_states(sql, (), with_scene=True)
 
     # -- objects and lights ------------------------------------------------------------------
     def tracked_objects(self, token: str) -> TrackedObjects:
         """Boxes at one frame: get_tracked_objects_for_lidarpc_token_from_db."""
         return self.tracked_objects_for([token])
 
+    def _load_frames(self, tokens: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+        """Fill TEMP table cafe_frames with ``tokens``; return per-request (token, timestamp_us).
+
+        Per-row frame columns are then broadcast with numpy instead of being fetched per box
+        (fetching is per-cell Python work). A token not in lidar_pc gets timestamp -1 and no rows.
+        """
+        self._temp_tokens("cafe_frames", tokens)
+        c = self._fetch("SELECT f.idx, lp.timestamp FROM cafe_frames AS f "
+                        "INNER JOIN lidar_pc AS lp ON lp.token = f.token", (("idx", _I64), ("ts", _I64)), what="lidar_pc")
+        timestamps = np.full(len(tokens), _MISSING_FRAME, dtype=np.int64)
+        timestamps[c["idx"]] = c["ts"]
+        return _obj([str(t).lower() for t in tokens]), timestamps
+
     def tracked_objects_for(self, tokens: Sequence[str]) -> TrackedObjects:
         """Boxes at many frames in one query, grouped by ``frame`` (index into ``tokens``)."""
-        self._temp_tokens("cafe_frames", tokens)
+        frame_tokens, frame_ts = self._load_frames(tokens)
         sql = f"""
-            SELECT f.idx, lower(hex(lp.token)), lp.timestamp, lower(hex(lb.token)), lower(hex(lb.track_token)),
-                   {_CATEGORY_CASE}, c.name, lb.x, lb.y, lb.z, lb.yaw, lb.width, lb.length, lb.height, lb.vx, lb.vy
+            SELECT f.idx, lower(hex(lb.token)), lower(hex(lb.track_token)), {_CATEGORY_CASE},
+                   lb.x, lb.y, lb.z, lb.yaw, lb.width, lb.length, lb.height, lb.vx, lb.vy
             FROM cafe_frames AS f
             INNER JOIN lidar_pc AS lp ON lp.token = f.token
             INNER JOIN lidar_box AS lb ON lb.lidar_pc_token = f.token
             INNER JOIN track AS t ON t.token = lb.track_token
             INNER JOIN category AS c ON c.token = t.category_token
             ORDER BY f.idx, lb.rowid"""
-        cols = _columns(self._rows(sql, what="tracked objects"), 16)
-        category = np.array(cols[5], dtype=np.int8).reshape(len(cols[5]))
+        c = self._fetch(sql, _BOX_SPEC, what="tracked objects")
+        frame, category = c["frame"], c["category"]
         if np.any(category == _UNKNOWN_CATEGORY):
-            bad = sorted({n for n, c in zip(cols[6], category) if c == _UNKNOWN_CATEGORY}, key=str)
+            known = ", ".join(f"'{n}'" for n in CATEGORY_TYPES)
+            bad = [r[0] for r in self._rows(f"SELECT DISTINCT name FROM category WHERE name NOT IN ({known})")]
             raise NuPlanFormatError(self.path, f"unknown category name(s) {bad}")
-        x, y, z, yaw, w, l, h, vx, vy = (_f64(c) for c in cols[7:16])
         is_agent = np.isin(category, [int(t) for t in AGENT_TYPES])
-        return TrackedObjects(_i64(cols[0]), _obj(cols[1]), _i64(cols[2]), _obj(cols[3]), _obj(cols[4]),
-                              category, x, y, z, yaw, w, l, h,
-                              np.where(is_agent, vx, 0.0), np.where(is_agent, vy, 0.0))
+        return TrackedObjects(frame, frame_tokens[frame], frame_ts[frame], c["token"], c["track_token"],
+                              category, c["x"], c["y"], c["z"], c["yaw"], c["width"], c["length"], c["height"],
+                              np.where(is_agent, c["vx"], 0.0), np.where(is_agent, c["vy"], 0.0))
 
     def traffic_lights(self, token: str) -> TrafficLights:
         """Lights at one frame: get_traffic_light_status_for_lidarpc_token_from_db."""
@@ -300,16 +328,16 @@ class LogDB:
 
     def traffic_lights_for(self, tokens: Sequence[str]) -> TrafficLights:
         """Lights at many frames in one query, grouped by ``frame`` (index into ``tokens``)."""
-        self._temp_tokens("cafe_frames", tokens)
+        frame_tokens, frame_ts = self._load_frames(tokens)
         sql = f"""
-            SELECT f.idx, lower(hex(lp.token)), lp.timestamp, tl.lane_connector_id, {_STATUS_CASE}
+            SELECT f.idx, tl.lane_connector_id, {_STATUS_CASE}
             FROM cafe_frames AS f
             INNER JOIN lidar_pc AS lp ON lp.token = f.token
             INNER JOIN traffic_light_status AS tl ON tl.lidar_pc_token = f.token
             ORDER BY f.idx, tl.rowid"""
-        cols = _columns(self._rows(sql, what="traffic lights"), 5)
-        return TrafficLights(_i64(cols[0]), _obj(cols[1]), _i64(cols[2]), _i64(cols[3]),
-                             np.array(cols[4], dtype=np.int8).reshape(len(cols[4])))
+        c = self._fetch(sql, (("frame", _I64), ("lane", _I64), ("status", _I8)), what="traffic lights")
+        frame = c["frame"]
+        return TrafficLights(frame, frame_tokens[frame], frame_ts[frame], c["lane"], c["status"])
 
     # -- scenes, routes, goals, windows ------------------------------------------------------
     def roadblock_ids(self, token: str) -> list[str]:
@@ -347,8 +375,8 @@ class LogDB:
         sql = (f"SELECT lower(hex(st.lidar_pc_token)), st.type, {_hex('st.agent_track_token')} "
                "FROM scenario_tag AS st LEFT JOIN lidar_pc AS lp ON lp.token = st.lidar_pc_token "
                "ORDER BY lp.timestamp ASC, st.type ASC, st.rowid ASC")
-        tok, typ, agent = _columns(self._rows(sql, what="scenario tags"), 3)
-        return TagRows(_obj(tok), _obj(typ), _obj(agent))
+        c = self._fetch(sql, (("token", _OBJ), ("type", _OBJ), ("agent", _OBJ)), what="scenario tags")
+        return TagRows(c["token"], c["type"], c["agent"])
 
     def window_tokens(self, token: str, duration_s: float, offset_s: float, subsample_ratio: float) -> list[str]:
         """MergedPointCloud frames of a scenario window (get_sampled_sensor_tokens_in_time_window_from_db):

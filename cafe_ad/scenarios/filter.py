@@ -15,6 +15,8 @@ from typing import Optional
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
+import pyarrow.compute as pc
 
 from cafe_ad.scenarios.config import FilterConfig
 
@@ -51,9 +53,16 @@ def _isin(col: pd.Series, allowed: Optional[tuple[str, ...]]) -> np.ndarray:
 
 
 def one_row_per_token(table: pd.DataFrame) -> pd.DataFrame:
-    """Collapse (token, type) rows to one row per token with the devkit's MAX(type) label."""
-    ordered = table.sort_values(["token", "scenario_type"], kind="stable")
-    return ordered.drop_duplicates("token", keep="last").reset_index(drop=True)
+    """Collapse (token, type) rows to one row per token with the devkit's MAX(type) label.
+
+    Sorted by token. Sorting runs in Arrow (C++), which keeps 1M rows at well under a second.
+    """
+    keys = pa.table({"token": pa.array(table["token"].to_numpy(dtype=object), pa.string()),
+                     "type": pa.array(table["scenario_type"].to_numpy(dtype=object), pa.string())})
+    order = pc.sort_indices(keys, sort_keys=[("token", "ascending"), ("type", "ascending")]).to_numpy()
+    tok = keys.column("token").take(order).to_numpy(zero_copy_only=False)
+    last = np.r_[tok[1:] != tok[:-1], True] if len(tok) else np.zeros(0, bool)
+    return table.iloc[order[last]].reset_index(drop=True)
 
 
 def sample_per_group(groups: np.ndarray, limit: int, rng: np.random.Generator) -> np.ndarray:
@@ -81,4 +90,4 @@ def apply_filter(table: pd.DataFrame, flt: ScenarioFilter, seed: int) -> pd.Data
     if flt.num_per_type is not None:
         rng = np.random.default_rng([seed, RNG_NUM_PER_TYPE])
         out = out.loc[sample_per_group(out["scenario_type"].to_numpy(), flt.num_per_type, rng)]
-    return out.sort_values("token", kind="stable").reset_index(drop=True)
+    return out.reset_index(drop=True)

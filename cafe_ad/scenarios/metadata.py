@@ -46,11 +46,11 @@ SCENARIO_SCHEMA = pa.schema([
     ("num_cyclists", pa.int32()),
     ("num_static", pa.int32()),             # cones, barriers, czone signs, generic objects
     ("has_lead", pa.bool_()),
-    ("lead_gap_m", pa.float64()),           # bumper to bumper, NaN without lead
+    ("lead_gap_m", pa.float64()),           # bumper to bumper, NULL without lead
     ("lead_speed_mps", pa.float64()),
     ("light_status", pa.string()),          # green/yellow/red/unknown of the next route connector
     ("light_connector_id", pa.int64()),     # its lane_connectors fid, -1 none
-    ("intersection_distance_m", pa.float64()),  # NaN when none within the horizon
+    ("intersection_distance_m", pa.float64()),  # NULL when none within the horizon
     ("future_displacement_m", pa.float64()),    # over descriptors.future_horizon_s
     ("expert_moves", pa.bool_()),
 ])
@@ -156,7 +156,8 @@ def extract_log(path: Path, cfg: DescriptorConfig, route_map: Optional[RouteMap]
         "num_types_at_token": n_at_token[inverse],
     }
     columns.update({k: np.asarray(v)[inverse] for k, v in per_frame.items()})
-    table = pa.table({f.name: pa.array(columns[f.name], type=f.type) for f in SCENARIO_SCHEMA},
+    # from_pandas: NaN ("none", e.g. no lead) is stored as NULL, so SQL aggregates skip it
+    table = pa.table({f.name: pa.array(columns[f.name], type=f.type, from_pandas=True) for f in SCENARIO_SCHEMA},
                      schema=SCENARIO_SCHEMA)
     duration = float(ego.timestamp_us[-1] - ego.timestamp_us[0]) / 1e6 if len(ego) else 0.0
     log_row = {"log_name": log_name_of(path), "file": str(path), "location": info.location,

@@ -141,7 +141,8 @@ class Area:
 
     id: int
     polygon: "object"  # shapely Polygon
-    kind: str  # 'crosswalk' | 'walkway' | 'carpark' | 'pudo' | 'stop_line' | 'road_segment' | 'generic_drivable'
+    # 'crosswalk' | 'walkway' | 'carpark' | 'pudo' | 'stop_line' | 'road_segment' | 'generic_drivable'
+    kind: str
     stop_type: Optional[int] = None  # stop_polygon_type_fid for stop lines (0 ped, 1 stop sign, 2 light)
 
 
@@ -158,6 +159,10 @@ class RoadNetwork:
         roadblock_successors: roadblock id -> successor roadblock ids (route graph).
         intersections: id -> Intersection.
         areas: kind -> list of Area.
+
+    Geometry helpers: ``lane_polyline_s``, ``pose_at``, ``project`` (points -> lane, s, lateral,
+    via a KD-tree over all centerline segments, built on first use), ``roadblock_of``,
+    ``area_list``. Route helpers live in ``cafe_ad.synth.routing``.
     """
 
     location: str

@@ -21,7 +21,8 @@ def is_connected(net: RoadNetwork, lane_ids: Sequence[int]) -> bool:
     return all(b in net.lanes[a].successors for a, b in zip(lane_ids[:-1], lane_ids[1:]))
 
 
-def random_route(net: RoadNetwork, rng: np.random.Generator, start_lane: int, min_length_m: float) -> list[int]:
+def random_route(net: RoadNetwork, rng: np.random.Generator, start_lane: int,
+                 min_length_m: float) -> list[int]:
     """A random lane path from ``start_lane`` (included) over successors, at least ``min_length_m``
     long. Lanes not yet on the path are preferred, so the walk does not circle when it can go on.
 

@@ -18,6 +18,10 @@ from shapely.geometry import LineString, box
 from cafe_ad.config import read_yaml, from_mapping
 from cafe_ad.features.builder import MapContext
 from cafe_ad.features.config import FeatureConfig
+from cafe_ad.features.containers import (
+    AgentCategory, AgentFeatures, CausalFeatures, FeatureSample, MapFeatures, ReferenceLineFeatures,
+    SampleMeta, StaticFeatures,
+)
 from cafe_ad.features.map_features import MapPolylines
 from cafe_ad.nuplan.log_writer import LogWriter, yaw_to_quaternion
 from cafe_ad.nuplan.map_api import MapAPI
@@ -167,3 +171,52 @@ def split_rows(log_name: str, tokens: list[str], split: str = "train") -> pd.Dat
         "timestamp_us": np.arange(len(tokens), dtype=np.int64), "scenario_type": "following_lane_with_lead",
         "split": split, "type_id": 3, "dominant": True,
     })
+
+
+# --- random samples of given sizes (store, collate and loader tests) ---
+T, F, P, L, K = 101, 80, 20, 120, 8
+
+
+
+def random_sample(token_index: int, n_agents: int, n_map: int, n_static: int, n_ref: int, n_free: int,
+                  seed: int, cost_px: int | None = None, split: str = "train") -> FeatureSample:
+    rng = np.random.default_rng(seed)
+    f32 = lambda *s: rng.normal(size=s).astype(np.float32)  # noqa: E731
+    b = lambda *s: rng.random(s) < 0.5  # noqa: E731
+    A = 1 + n_agents
+    cat = rng.integers(1, 4, A).astype(np.int8)
+    cat[0] = AgentCategory.EGO
+    meta = SampleMeta(token=f"{token_index:016x}", log_name="log", scenario_type="stationary", type_id=4,
+                      dominant=bool(token_index % 2), split=split, timestamp_us=token_index, origin_x=1.5,
+                      origin_y=-2.0, origin_yaw=0.25)
+    return FeatureSample(
+        meta=meta, current_state=f32(7),
+        agents=AgentFeatures(f32(A, T, 2), f32(A, T), f32(A, T, 2), f32(A, T, 2), cat, b(A, T), f32(A, F, 3)),
+        map=MapFeatures(f32(n_map, 3, P, 2), f32(n_map, 3, P, 2), f32(n_map, 3, P), f32(n_map, 3),
+                        rng.integers(0, 3, n_map).astype(np.int8), b(n_map), rng.integers(0, 4, n_map).astype(np.int8),
+                        b(n_map), f32(n_map), b(n_map, P), rng.integers(0, 10**9, n_map)),
+        static_objects=StaticFeatures(f32(n_static, 2), f32(n_static), f32(n_static, 2),
+                                      rng.integers(0, 4, n_static).astype(np.int8), np.ones(n_static, bool)),
+        reference_lines=ReferenceLineFeatures(f32(n_ref, L, 2), f32(n_ref, L, 2), f32(n_ref, L), b(n_ref, L),
+                                              f32(n_ref, K, 2)),
+        causal=CausalFeatures(b(A), f32(A), b(n_map), rng.integers(-80, 80, A).astype(np.int16),
+                              f32(n_free, 3), np.ones(n_free, bool)),
+        cost_map=None if cost_px is None else f32(cost_px, cost_px),
+    )
+
+
+@pytest.fixture(scope="session")
+def make_sample():
+    """``make_sample(i, agents, map, static, ref, free, seed=, cost_px=, split=)`` -> FeatureSample."""
+    return random_sample
+
+
+@pytest.fixture(scope="session")
+def fw():
+    """The world's constants and writers, for test modules (conftest is not importable)."""
+    import types
+
+    return types.SimpleNamespace(
+        CONE_X=CONE_X, EGO_SPEED=EGO_SPEED, EGO_X0=EGO_X0, LEAD_GAP=LEAD_GAP, W=W, LOCAL_ORIGIN=(OX, OY),
+        feature_config=feature_config, split_rows=split_rows, write_log=write_log, build_map=build_map,
+    )

@@ -9,7 +9,7 @@ import torch
 from cafe_ad.model.apt import KeptTokens, TokenGroups, kept_count, select_tokens
 from cafe_ad.model.encoder import PruneSettings, SceneEncoder
 
-from conftest import make_batch
+from tests.model.fake_batch import make_batch
 
 
 def test_kept_count_is_exact_ceil():

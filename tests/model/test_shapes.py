@@ -10,7 +10,7 @@ from cafe_ad.model.csfi import CsfiInputs
 from cafe_ad.model.planner_model import CafeModel
 from cafe_ad.model.variants import VARIANTS, get_variant
 
-from conftest import FUTURE, make_batch
+from tests.model.fake_batch import FUTURE, make_batch
 
 N_TYPES = 5
 

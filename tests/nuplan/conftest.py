@@ -53,7 +53,7 @@ def make_log(
     frames_per_scene: int = 20,
     n_agents: int = 3,
     n_lights: int = 2,
-    tags: Mapping[int, Sequence[str]] = {},
+    tags: Optional[Mapping[int, Sequence[str]]] = None,
     start_us: int = 1_600_000_000_000_000,
     seed: int = 0,
 ) -> BuiltLog:
@@ -88,7 +88,7 @@ def make_log(
         "status": rng.choice(LIGHT_STATUS, n_tl),
     }
     tag_list = [(f, t, track_tokens[0] if (n_agents and k % 2 == 0) else None)
-                for f, types in tags.items() for k, t in enumerate(types)]
+                for f, types in (tags or {}).items() for k, t in enumerate(types)]
 
     qw, qx, qy, qz = yaw_to_quaternion(heading)
     zeros = np.zeros(n_frames)

@@ -268,3 +268,21 @@ def test_writer_rejects_bad_rows(tmp_path: Path) -> None:
         with LogWriter(target) as w:
             w.write_traffic_lights(token=["00"], lidar_pc_token=["01"], lane_connector_id=[1], status=["blue"])
     assert list(tmp_path.iterdir()) == []
+
+
+def test_same_inputs_same_bytes(log_builder) -> None:
+    """Deterministic output; rewriting replaces an existing target."""
+    first = log_builder(name="same", tags={3: ["stationary"]}).path.read_bytes()
+    again = log_builder(name="same", tags={3: ["stationary"]}).path
+    assert again.read_bytes() == first
+    assert log_builder(name="same", tags={3: ["stationary"]}, seed=1).path.read_bytes() != first
+
+
+def test_scenario_config_from_params() -> None:
+    from cafe_ad.config import ParamsError, from_mapping
+    from cafe_ad.nuplan.scenario import load_scenario_config
+
+    cfg = load_scenario_config(Path(__file__).resolve().parents[2] / "params.yaml")
+    assert cfg.step == int(1.0 / cfg.subsample_ratio) and cfg.duration_s > 0
+    with pytest.raises(ParamsError, match="subsample_ratio"):
+        from_mapping(ScenarioConfig, {"duration_s": 15.0, "offset_s": -3.0, "subsample_ratio": 0.0})

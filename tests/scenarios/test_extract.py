@@ -12,7 +12,7 @@ import pytest
 from cafe_ad.cli import main
 from cafe_ad.scenarios.descriptors import EGO_LENGTH_M, EGO_REAR_AXLE_TO_CENTER_M
 
-from conftest import Box, write_log, write_params
+from tests.scenarios.logbuilder import Box, write_log, write_params
 
 # 6 scenes of 20 frames: the devkit keeps scenes 3 and 4 by name, i.e. frames 40..79.
 VALID = range(40, 80)

@@ -337,3 +337,53 @@ def test_chunking_does_not_change_tags():
     small = replace(CFG, emit=replace(CFG.emit, chunk_frames=37))
     a, b = tag_drive(rec, INDEX, CFG), tag_drive(rec, INDEX, small)
     assert a.type == b.type and np.array_equal(a.frame, b.frame) and np.array_equal(a.agent, b.agent)
+
+
+def test_town_drive_tags_match_the_map():
+    """On a built town: starting_* tags sit on a connector of that turn; on_intersection boxes meet one."""
+    from cafe_ad.synth.town import build_town
+
+    net = build_town("us-nv-las-vegas-strip", 1)
+    rng = np.random.default_rng(1)
+    lid = min(i for i, ln in net.lanes.items() if not ln.is_connector)
+    pts, ids = [], []
+    for _ in range(40):  # a chain of successor lanes
+        ln = net.lanes[lid]
+        pts.append(ln.centerline[:-1])
+        ids.append(np.full(len(ln.centerline) - 1, lid))
+        if not ln.successors:
+            break
+        lid = int(rng.choice(ln.successors))
+    poly, lane_of = np.concatenate(pts), np.concatenate(ids)
+    arc = np.concatenate([[0], np.cumsum(np.hypot(*np.diff(poly, axis=0).T))])
+    T = 90 * FRAME_RATE_HZ
+    s = np.minimum(8.0 * DT_S * np.arange(T), arc[-1] - 1)
+    k = np.clip(np.searchsorted(arc, s, side="right") - 1, 0, len(poly) - 2)
+    d = poly[k + 1] - poly[k]
+    ego = ego_track(np.interp(s, arc, poly[:, 0]), y=np.interp(s, arc, poly[:, 1]),
+                    heading=np.arctan2(d[:, 1], d[:, 0]), v=8.0, ax=0.0, lane=lane_of[k])
+    tags = tag_drive(recording(ego, agents(T, [])), net, CFG)
+    turns = {"starting_left_turn": Turn.LEFT, "starting_right_turn": Turn.RIGHT}
+    assert any(t.startswith("starting_") for t in tags.type)
+    from cafe_ad.synth.taggers.geometry import ego_footprints
+
+    boxes = ego_footprints(ego.x, ego.y, ego.heading)
+    for f, name in zip(tags.frame, tags.type):
+        lane = net.lanes.get(int(ego.lane_id[f]))
+        if name.startswith("starting_"):
+            assert lane is not None and lane.is_connector
+            if name in turns:
+                assert lane.turn == turns[name]
+        if name == "on_intersection":
+            assert any(boxes[f].intersects(i.polygon) for i in net.intersections.values())
+
+
+def test_summary_of_a_histogram():
+    from cafe_ad.synth.taggers.report import CHALLENGE_TYPES, DOMINANT_TYPES, STATIC_TYPES, summarize
+
+    assert set(CHALLENGE_TYPES + DOMINANT_TYPES + STATIC_TYPES) <= set(ALL_TYPES)
+    s = summarize({"stationary": 6, "high_magnitude_speed": 3, "changing_lane": 1}, top_k=2)
+    assert s.total == 10 and s.static_share == pytest.approx(0.6)
+    assert s.top == (("stationary", 6), ("high_magnitude_speed", 3))
+    assert s.challenge_counts["changing_lane"] == 1 and s.challenge_counts["stopping_with_lead"] == 0
+    assert s.dominant_above_mean == ("stationary",)  # mean 10/3: high_magnitude_speed (3) is below

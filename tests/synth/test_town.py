@@ -139,8 +139,8 @@ def test_signal_plans_give_each_group_its_own_green(net):
 
 @pytest.mark.parametrize("location", sorted(SITES))
 def test_traffic_side(location):
-    """On an east-west road, the eastbound lane lies north of the westbound one on the right-hand
-    side of the road (US) and south of it... reversed in Singapore (left-hand traffic)."""
+    """On an east-west road the eastbound lane lies south of the westbound one where traffic keeps
+    right (US) and north of it where it keeps left (Singapore)."""
     net = build_town(location, seed=5, config=SMALL)
     lanes = [l for l in net.lanes.values() if not l.is_connector and l.length > 50]
     mid = np.array([l.pose_at(0.5 * l.length) for l in lanes])
@@ -188,7 +188,8 @@ def test_same_seed_same_town_other_seed_other_town():
         assert np.array_equal(la.left_boundary, lb.left_boundary)
         assert (la.successors, la.signal_group, la.speed_limit_mps) == (lb.successors, lb.signal_group,
                                                                          lb.speed_limit_mps)
-    assert [x.polygon.wkb for x in a.area_list("crosswalk")] == [x.polygon.wkb for x in b.area_list("crosswalk")]
+    walks = [[x.polygon.wkb for x in n.area_list("crosswalk")] for n in (a, b)]
+    assert walks[0] == walks[1]
     first = next(iter(a.lanes))
     assert not np.array_equal(a.lanes[first].centerline, c.lanes[first].centerline)
 
@@ -197,13 +198,14 @@ def test_areas(net):
     for kind in ("crosswalk", "walkway", "carpark", "pudo", "road_segment", "generic_drivable", "stop_line"):
         assert net.area_list(kind), kind
     lanes = [l for l in net.lanes.values() if not l.is_connector]
-    lane_polys = {l.id: shapely.Polygon(np.concatenate([l.left_boundary, l.right_boundary[::-1]])) for l in lanes}
+    lane_polys = {l.id: shapely.Polygon(np.concatenate([l.left_boundary, l.right_boundary[::-1]]))
+                  for l in lanes}
     for pudo in net.area_list("pudo"):  # covers (most of) a curb lane
         best = max(lane_polys.values(), key=lambda p: p.intersection(pudo.polygon).area)
         assert best.intersection(pudo.polygon).area > 0.95 * pudo.polygon.area
     for cp in net.area_list("carpark"):  # reached by a driveway with a turnaround inside
-        assert any(l.is_connector and l.intersection_id is None and cp.polygon.contains(shapely.Point(l.centerline[-1]))
-                   for l in net.lanes.values())
+        turnarounds = [l for l in net.lanes.values() if l.is_connector and l.intersection_id is None]
+        assert any(cp.polygon.contains(shapely.Point(l.centerline[-1])) for l in turnarounds)
     road = shapely.union_all([a.polygon for a in net.area_list("road_segment")])
     for w in net.area_list("walkway"):
         assert w.polygon.intersection(road).area < 1e-6
@@ -271,7 +273,8 @@ def test_traffic_lights_only_on_signalised_connectors(town):
     net, data = town
     api = MapAPI(data)
     for c in (l for l in net.lanes.values() if l.is_connector):
-        lit = c.intersection_id is not None and net.intersections[c.intersection_id].control == Control.TRAFFIC_LIGHT
+        inter = net.intersections.get(c.intersection_id)
+        lit = inter is not None and inter.control == Control.TRAFFIC_LIGHT
         assert api.has_traffic_lights(str(c.id)) == lit
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 import shapely
 
-from cafe_ad.synth.recording import DT_S, NO_AGENT, NO_LANE, Category, Pacifica, Recording
+from cafe_ad.synth.recording import DT_S, NO_LANE, Category, Pacifica, Recording
 from cafe_ad.synth.roadnet import Control, Turn
 from cafe_ad.synth.taggers import geometry as geo
 from cafe_ad.synth.taggers.config import TaggerConfig
@@ -44,7 +44,8 @@ class EgoContext:
     entering the current lane/connector); lane_width (m); stop_control (int8 Control of the stop
     line ending the current lane) and stop_dist (m, front bumper to that lane end, inf if none);
     on_intersection / on_tl_intersection / on_stop_intersection, on_crosswalk, on_pudo,
-    on_carpark, on_stopline_ped / _stop_sign / _light: the ego box overlaps that map element;
+    on_stopline_ped / _stop_sign / _light: the ego box overlaps that map element; on_carpark: its
+    centre lies in a car park;
     crosswalk_ahead: a crosswalk lies within the probe ahead of the bumper; lane_change (int8
     LaneChange, constant over each change), lane_change_target (lane id or NO_LANE).
     """
@@ -165,7 +166,8 @@ def build_ego_context(rec: Recording, idx: MapIndex, cfg: TaggerConfig) -> EgoCo
         on_stop_intersection=isect_ctrl == Control.STOP_SIGN,
         on_crosswalk=geo.hits(boxes, idx.areas["crosswalk"]),
         on_pudo=geo.hits(boxes, idx.areas["pudo"]),
-        on_carpark=geo.hits(boxes, idx.areas["carpark"]),
+        # Box centre, not box: town car parks reach into the road at their entrances.
+        on_carpark=geo.hits(shapely.points(ego.center_xy()), idx.areas["carpark"]),
         on_stopline_ped=stop_hit[StopType.PED_CROSSING],
         on_stopline_stop_sign=stop_hit[StopType.STOP_SIGN],
         on_stopline_light=stop_hit[StopType.TRAFFIC_LIGHT],

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from cafe_ad.synth.roadnet import Control, RoadNetwork, Turn
+from cafe_ad.synth.roadnet import Control, RoadNetwork
 
 NO_TURN = -1  # ``turn`` of a lane that is not a connector
 
@@ -165,4 +165,4 @@ def build_map_index(net: RoadNetwork, lane_path_depth: int) -> MapIndex:
     )
 
 
-__all__ = ["MapIndex", "StopType", "NO_TURN", "build_map_index", "Turn", "Control"]
+__all__ = ["MapIndex", "StopType", "NO_TURN", "build_map_index"]

@@ -6,8 +6,6 @@ Same contract as ``predicates``: pure vectorized families ``(ego, agents, cfg, i
 
 from __future__ import annotations
 
-import numpy as np
-
 from cafe_ad.synth.roadnet import Control, Turn
 from cafe_ad.synth.taggers.config import TaggerConfig
 from cafe_ad.synth.taggers.context import AgentContext, EgoContext

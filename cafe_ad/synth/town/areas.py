@@ -18,7 +18,7 @@ WALKWAY = "walkway"
 CROSSWALK = "crosswalk"
 PUDO = "pudo"
 CARPARK = "carpark"
-STOP_LINE = "stop_line"
+STOP_LINE = "stop_line"  # also written by intersections.py (STOP_LINE_KIND)
 
 
 def build_areas(draft: TownDraft, layout: Layout, cfg: TownConfig, rng: np.random.Generator) -> None:
@@ -35,8 +35,8 @@ def build_areas(draft: TownDraft, layout: Layout, cfg: TownConfig, rng: np.rando
             continue
         for a in draft.approaches[node]:
             if rng.uniform() < cfg.crosswalk_share:
-                _crosswalk(draft, cfg, a.mouth - (cfg.crosswalk_gap_m + 0.5 * cfg.crosswalk_width_m) * a.direction,
-                           a.direction, a.half_width)
+                back = cfg.crosswalk_gap_m + 0.5 * cfg.crosswalk_width_m  # inside the mouth
+                _crosswalk(draft, cfg, a.mouth - back * a.direction, a.direction, a.half_width)
     for edge, dead in layout.carparks:
         a = next(x for x in draft.approaches[int(dead)] if x.edge == edge)
         # a.direction points from the dead end back to the road: the car park extends away from it
@@ -50,7 +50,10 @@ def _crosswalk(draft: TownDraft, cfg: TownConfig, center, direction, half_width:
     return draft.add_area(CROSSWALK, oriented_rect(center, direction, cfg.crosswalk_width_m, span))
 
 
-def _edge_areas(draft: TownDraft, layout: Layout, cfg: TownConfig, rng, e: int, ends: list[Approach]) -> None:
+def _edge_areas(draft: TownDraft, layout: Layout, cfg: TownConfig, rng, e: int,
+                ends: list[Approach]) -> None:
+    """Surface and sidewalks of one road edge; on plain grid sections a mid-block crosswalk or,
+    on arterials, pickup/drop-off zones over the curb lane."""
     a, b = ends
     u = (b.mouth - a.mouth) / np.linalg.norm(b.mouth - a.mouth)
     length = float(np.linalg.norm(b.mouth - a.mouth))

@@ -95,7 +95,8 @@ def build_layout(cfg: TownConfig, origin_xy: tuple[float, float], rng: np.random
     control, protected = _draw_control(edge_nodes, edge_class, len(node_xy), cfg, rng)
     grid = Layout(
         node_xy, np.full(len(node_xy), NodeKind.JUNCTION, np.int64), control, protected,
-        edge_nodes, edge_class, np.where(edge_class == RoadClass.ARTERIAL, cfg.arterial_lanes, cfg.local_lanes),
+        edge_nodes, edge_class,
+        np.where(edge_class == RoadClass.ARTERIAL, cfg.arterial_lanes, cfg.local_lanes),
         edge_speed, np.ones(len(edges), bool), np.zeros((0, 2), np.int64), rot,
     )
     return _add_carparks(grid, nx, ny, cfg, rng)

@@ -10,7 +10,7 @@ from cafe_ad.synth.town.geometry import straight
 from cafe_ad.synth.town.grid import Layout, NodeKind
 
 # Legs whose directions' |cross product| is below this are collinear (the same road through a node).
-_PARALLEL_SIN = 0.5
+PARALLEL_SIN = 0.5
 
 
 def lane_offsets(n_lanes: int, lane_width_m: float, left_hand: bool) -> np.ndarray:
@@ -42,7 +42,7 @@ def node_setbacks(layout: Layout, cfg: TownConfig) -> np.ndarray:
             others = np.flatnonzero((layout.edge_nodes == node).any(axis=1))
             others = others[others != e]
             cross = np.abs(u[others, 0] * u[e, 1] - u[others, 1] * u[e, 0])
-            crossing = others[cross > _PARALLEL_SIN]
+            crossing = others[cross > PARALLEL_SIN]
             margin = cfg.corner_setback_m if kind == NodeKind.JUNCTION else cfg.driveway_setback_m
             out[e, side] = (hw[crossing].max() if len(crossing) else 0.0) + margin
     return out
@@ -79,6 +79,7 @@ def build_road_lanes(draft: TownDraft, layout: Layout, cfg: TownConfig) -> np.nd
             dir_lanes.append((rb, ids))
         (rb_ab, ab), (rb_ba, ba) = dir_lanes
         hw = n_lanes * w
-        draft.approaches[int(a)].append(Approach(int(a), e, u, pa + setback[e, 0] * u, hw, ba, ab, rb_ba, rb_ab))
-        draft.approaches[int(b)].append(Approach(int(b), e, -u, pb - setback[e, 1] * u, hw, ab, ba, rb_ab, rb_ba))
+        mouth_a, mouth_b = pa + setback[e, 0] * u, pb - setback[e, 1] * u
+        draft.approaches[int(a)].append(Approach(int(a), e, u, mouth_a, hw, ba, ab, rb_ba, rb_ab))
+        draft.approaches[int(b)].append(Approach(int(b), e, -u, mouth_b, hw, ab, ba, rb_ab, rb_ba))
     return edge_rb

@@ -72,7 +72,8 @@ def network_to_map(net: RoadNetwork, version: str) -> MapData:
     stops = {a.id for a in net.area_list(STOP_LINE)}
 
     def tl_stop(c: Lane) -> str | None:
-        lit = c.intersection_id is not None and net.intersections[c.intersection_id].control == Control.TRAFFIC_LIGHT
+        inter = net.intersections.get(c.intersection_id)
+        lit = inter is not None and inter.control == Control.TRAFFIC_LIGHT
         return str(c.stop_line_id) if lit and c.stop_line_id in stops else None
 
     layers = [
@@ -97,7 +98,8 @@ def network_to_map(net: RoadNetwork, version: str) -> MapData:
             left_boundary_fid=[bnd[c.id][0] for c in conns], right_boundary_fid=[bnd[c.id][1] for c in conns],
         ),
         MapLayer.build(
-            Layer.BASELINE_PATHS, list(net.lanes), [shapely.LineString(l.centerline) for l in net.lanes.values()],
+            Layer.BASELINE_PATHS, list(net.lanes),
+            [shapely.LineString(l.centerline) for l in net.lanes.values()],
             lane_fid=[None if l.is_connector else l.id for l in net.lanes.values()],
             lane_connector_fid=[l.id if l.is_connector else None for l in net.lanes.values()],
         ),

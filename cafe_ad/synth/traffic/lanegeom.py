@@ -151,7 +151,7 @@ class LaneTable:
         pass closer than ``conflict_distance_m`` (crossing, merging or diverging), never self."""
         conn = np.flatnonzero(self.is_connector)
         out = np.zeros((self.num_lanes, self.num_lanes), bool)
-        lines = shapely.linestrings([self.centerline(int(c)) for c in conn]) if len(conn) else []
+        lines = np.array([shapely.LineString(self.centerline(int(c))) for c in conn], dtype=object)
         if not len(conn):
             return out
         tree = shapely.STRtree(lines)

@@ -43,7 +43,7 @@ class Crosswalks:
     def from_network(cls, net: RoadNetwork, table: LaneTable) -> "Crosswalks":
         polys = [a.polygon for a in net.areas.get("crosswalk", [])]
         a_pts, b_pts, pc, pl, ps = [], [], [], [], []
-        lines = shapely.linestrings([table.centerline(i) for i in range(table.num_lanes)])
+        lines = np.array([shapely.LineString(table.centerline(i)) for i in range(table.num_lanes)], dtype=object)
         tree = shapely.STRtree(lines)
         for w, poly in enumerate(polys):
             ring = np.asarray(shapely.minimum_rotated_rectangle(poly).exterior.coords)[:4]
@@ -118,20 +118,23 @@ def crosswalk_obstacles(peds: Pedestrians, cws: Crosswalks) -> tuple[np.ndarray,
 
 
 def crosswalk_clear(fleet: Fleet, table: LaneTable, cws: Crosswalks, cfg: PedestrianConfig,
-                    comfort_decel: float) -> np.ndarray:
-    """(W,) bool: no vehicle arrives at the crosswalk within the gap time, or is on it."""
+                    comfort_decel: float, waiting: np.ndarray) -> np.ndarray:
+    """(W,) bool: no vehicle arrives at the crosswalk within the gap time, or is on it.
+    Only crosswalks in ``waiting`` (indices where someone waits) are evaluated; others are clear."""
     clear = np.ones(len(cws.a), bool)
     act = np.flatnonzero(fleet.active)
-    if not len(act) or not len(cws.pair_cw):
+    pairs = np.flatnonzero(np.isin(cws.pair_cw, waiting))
+    if not len(act) or not len(pairs):
         return clear
     off = path_offsets(table, fleet.path[act])
-    hit = fleet.path[act][:, :, None] == cws.pair_lane[None, None, :]
-    front = off[:, :, None] + cws.pair_s0[None, None, :] - fleet.s[act][:, None, None] - 0.5 * fleet.length[act][:, None, None]
+    pair_lane, pair_s0, pair_cw = cws.pair_lane[pairs], cws.pair_s0[pairs], cws.pair_cw[pairs]
+    hit = fleet.path[act][:, :, None] == pair_lane[None, None, :]
+    front = off[:, :, None] + pair_s0[None, None, :] - fleet.s[act][:, None, None] - 0.5 * fleet.length[act][:, None, None]
     v = fleet.v[act][:, None, None]
     on_it = hit & (front < 0) & (front > -fleet.length[act][:, None, None] - 6.0)
     arriving = hit & (front >= 0) & ((front < v * cfg.crossing_gap_s) | (front < v * v / (2 * comfort_decel) + 2.0))
     bad = (on_it | arriving).any(axis=(0, 1))
-    clear[np.unique(cws.pair_cw[bad])] = False
+    clear[np.unique(pair_cw[bad])] = False
     return clear
 
 

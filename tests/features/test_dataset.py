@@ -1,0 +1,78 @@
+"""Collate padding, deterministic shuffling, DDP sharding, DataLoader workers."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader
+
+from cafe_ad.features.dataset import ShardedFeatureDataset, collate_samples, epoch_order
+from cafe_ad.features.store import FeatureStore, write_shard
+
+
+def _store(tmp_path, make_sample, n=23, rg=4):
+    store = FeatureStore(tmp_path)
+    samples = [make_sample(i, i % 5, (3 * i) % 7, i % 3, i % 2, i % 4, seed=i) for i in range(n)]
+    write_shard(store.shards_dir / "a-0000.parquet", samples[:10], [], rg)
+    write_shard(store.shards_dir / "b-0000.parquet", samples[10:], [], rg)
+    return store, samples
+
+
+def test_collate_pads_to_batch_max_with_masks(make_sample):
+    samples = [make_sample(0, 1, 4, 0, 2, 3, seed=0), make_sample(1, 3, 2, 2, 0, 0, seed=1)]
+    b = collate_samples(samples)
+    assert b.agents.position.shape == (2, 4, 101, 2)
+    assert b.map.point_position.shape == (2, 4, 3, 20, 2)
+    assert b.static_objects.position.shape == (2, 2, 2)
+    assert b.reference_lines.position.shape == (2, 2, 120, 2)
+    assert b.causal.free_path_points.shape == (2, 3, 3)
+    assert b.agents.present.tolist() == [[True, True, False, False], [True] * 4]
+    assert b.map.present.tolist() == [[True] * 4, [True, True, False, False]]
+    assert not b.agents.valid_mask[0, 2:].any() and not b.map.valid_mask[1, 2:].any()
+    assert torch.all(b.agents.position[0, 2:] == 0)
+    np.testing.assert_array_equal(b.agents.position[1].numpy(), samples[1].agents.position)
+    assert b.agents.category.dtype == torch.int64 and b.agents.valid_mask.dtype == torch.bool
+    assert b.meta.type_id.tolist() == [4, 4] and b.cost_map is None
+    assert b.to("cpu").agents.position.shape == b.agents.position.shape
+
+
+def test_epoch_order_deterministic_and_a_permutation():
+    sizes = [4, 4, 2, 4, 1]
+    a, b = epoch_order(sizes, 7, 3, True), epoch_order(sizes, 7, 3, True)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, epoch_order(sizes, 7, 4, True))
+    pairs = {tuple(x) for x in a.tolist()}
+    assert pairs == {(g, r) for g, n in enumerate(sizes) for r in range(n)}
+
+
+def test_ddp_ranks_disjoint_and_covering(tmp_path, make_sample):
+    store, samples = _store(tmp_path, make_sample)
+    for world in (1, 2, 3, 5):
+        seen = []
+        for rank in range(world):
+            ds = ShardedFeatureDataset(store, seed=1, shuffle=True, rank=rank, world_size=world)
+            ds.set_epoch(2)
+            toks = [s.meta.token for s in ds]
+            assert len(toks) == len(ds)
+            seen += toks
+        assert sorted(seen) == sorted(s.meta.token for s in samples) and len(seen) == len(set(seen))
+
+
+def test_shuffle_is_deterministic_for_seed_and_epoch(tmp_path, make_sample):
+    store, _ = _store(tmp_path, make_sample)
+    def order(seed, epoch):
+        ds = ShardedFeatureDataset(store, seed=seed, shuffle=True)
+        ds.set_epoch(epoch)
+        return [s.meta.token for s in ds]
+    assert order(0, 0) == order(0, 0)
+    assert order(0, 0) != order(0, 1)
+    plain = ShardedFeatureDataset(store, seed=0, shuffle=False)
+    assert [s.meta.token for s in plain] == sorted(order(0, 0))
+
+
+def test_dataloader_workers_cover_each_sample_once(tmp_path, make_sample):
+    store, samples = _store(tmp_path, make_sample)
+    ds = ShardedFeatureDataset(store, seed=0, shuffle=True)
+    dl = DataLoader(ds, batch_size=4, num_workers=2, collate_fn=collate_samples)
+    toks = [t for batch in dl for t in batch.meta.token]
+    assert sorted(toks) == sorted(s.meta.token for s in samples)
