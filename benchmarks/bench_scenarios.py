@@ -44,7 +44,7 @@ def _extract(root: Path, out: Path, workers: int) -> tuple[float, int]:
 
     from cafe_ad.cli import main
 
-    glob = "nuplan-v1.1/splits/mini/*.db" if (root / "nuplan-v1.1").exists() else "**/*.db"
+    glob = "nuplan-v1.1/splits/*/*.db" if (root / "nuplan-v1.1").exists() else "**/*.db"
     p = write_params(out / "params.yaml", root, extract={"workers": workers})
     import yaml
     doc = yaml.safe_load(p.read_text())
@@ -122,7 +122,7 @@ def main() -> None:
         out.mkdir()
         dt, n = _extract(root, out, workers=1)
         print(f"extract, 1 worker: {n} scenario rows in {dt:.2f} s = {n / dt:.0f} scenarios/s per core "
-              "(includes pool start, Parquet, stats, plot)")
+              "(includes reading, maps, Parquet, stats, plot)")
         for k in args.logs:
             rss = subprocess.run([sys.executable, __file__, "--root", str(root), "--rss-child", str(k)],
                                  capture_output=True, text=True, check=True).stdout.split()[-1]

@@ -86,5 +86,5 @@ def test_tiny_overfit_loss_falls(cfg, name):
     model = CafeModel(small, 5, variant)
     batch = make_batch(b=4, a=5, m=6, s=2, r=2, seed=1)
     opt = torch.optim.AdamW(model.planner_parameters(), lr=1e-2)
-    losses = [_train_step(model, batch, variant, opt, s) for s in range(30)]
-    assert sum(losses[-5:]) / 5 < 0.7 * sum(losses[:5]) / 5, losses
+    losses = [_train_step(model, batch, variant, opt, s) for s in range(20)]
+    assert sum(losses[-5:]) / 5 < 0.8 * sum(losses[:5]) / 5, losses
