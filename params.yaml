@@ -67,6 +67,10 @@ synth:
       request_distance_m: 5.0      # extra reach of a connector request beyond the IDM gap
       stop_margin_m: 0.5           # stop this far before lines / crosswalks
       conflict_distance_m: 2.5     # connectors closer than this conflict (one vehicle at a time)
+      yield_timeout_s: 6.0         # a turn waiting this long at the line reserves its connector: the
+                                   # conflicting stream stops being granted (no endless permissive wait)
+      box_exit_speed_mps: 2.0      # don't block the box: enter only with room (own length + gap) behind
+                                   # every vehicle slower than this on the exit lane; only a queue's head asks
     pedestrians:
       size_m: [0.6, 0.6, 1.75]     # width, length, height
       speed_mps: [1.0, 1.6]
@@ -114,6 +118,10 @@ synth:
     max_jerk: 3.0                  # m/s^3 on the acceleration command
     lane_change_duration_s: 4.0
     pudo_dwell_s: [15.0, 40.0]     # time standing at a pick-up / drop-off stop
+    pudo_search_m: 800.0           # pickup_dropoff: drive to the nearest PUDO zone within this route length
+    pudo_min_ahead_m: 25.0         # ... and stop in it no closer than this (room to brake)
+    waiting_dwell_s: [30.0, 60.0]  # waiting: deliberate long stand at the curb (stationary)
+    cruise_arterial_bonus: 8.0     # cruise: arterial lanes are this much more likely at each junction
     pudo_offset_m: 0.6             # shift towards the curb when pulling over
     route_horizon_m: 250.0
   episodes:                        # the mix; weight = relative frequency, duration_s = (lo, hi)
@@ -398,3 +406,245 @@ model:
     warmup_epochs: 3            # linear warm-up; also the CSFI-free warm-up phase
     epochs: 25                  # total epochs
   csfi_seed: 0                  # seed of the CSFI partner and lambda draws
+
+# --- metrics: nuPlan closed-loop metrics and the CLS-NR / CLS-R score (cafe_ad/sim/metrics) ---
+# Values from nuplan-devkit configs (script/config/common/simulation_metric/**, cited per key)
+# and metric_aggregator/closed_loop_*_agents_weighted_average.yaml; see shared/reference/nuplan-closed-loop.md.
+metrics:
+  collisions:
+    stopped_speed_mps: 0.05       # ego_at_fault_collisions: STOPPED_EGO / STOPPED_TRACK at <= 5e-2 m/s
+    ahead_angle_deg: 30.0         # idm/utils.is_agent_ahead angle tolerance (TTC candidates)
+    behind_angle_deg: 150.0       # idm/utils.is_agent_behind (ACTIVE_REAR, TTC exclusion)
+    max_violations_vru: 0         # no_ego_at_fault_collisions.yaml max_violation_threshold_vru
+    max_violations_vehicle: 0     # ... max_violation_threshold_vehicle
+    max_violations_object: 1      # ... max_violation_threshold_object (1 object -> 0.5)
+  ttc:
+    time_step_s: 0.1              # time_to_collision_within_bound.yaml time_step_size
+    time_horizon_s: 3.0           # ... time_horizon (steps np.arange(0.1, 3.0, 0.1))
+    least_min_ttc_s: 0.95         # ... least_min_ttc
+    stopped_speed_mps: 0.005      # compute_time_to_collision stopped_speed_threshold default 5e-3
+  drivable_max_violation_m: 0.3   # drivable_area_compliance.yaml max_violation_threshold
+  direction:
+    compliance_threshold_m: 2.0   # driving_direction_compliance.yaml driving_direction_compliance_threshold
+    violation_threshold_m: 6.0    # ... driving_direction_violation_threshold
+    time_horizon_s: 1.0           # ... time_horizon
+  score_progress_threshold_m: 2.0 # ego_progress_along_expert_route.yaml (the docs say 0.1; the config wins)
+  min_progress_ratio: 0.2         # ego_is_making_progress.yaml min_progress_threshold
+  max_overspeed_mps: 2.23         # speed_limit_compliance.yaml max_overspeed_value_threshold
+  comfort:                        # ego_is_comfortable + ego_*_acceleration/jerk/yaw yaml bounds
+    min_lon_accel: -4.05          # ego_lon_acceleration min_bound
+    max_lon_accel: 2.40           # ego_lon_acceleration max_bound
+    max_abs_lat_accel: 4.89       # ego_lat_acceleration max_bound
+    max_abs_jerk: 8.37            # ego_jerk max_abs_bound
+    max_abs_lon_jerk: 4.13        # ego_lon_jerk max_abs_bound
+    max_abs_yaw_rate: 0.95        # ego_yaw_rate max_abs_bound
+    max_abs_yaw_accel: 1.93       # ego_yaw_acceleration max_abs_bound
+    accel_window: 8               # state_extractors.extract_ego_acceleration window_length
+    accel_poly: 2                 # ... poly_order
+    jerk_window: 15               # extract_ego_jerk window_length
+    jerk_poly: 2                  # ... poly_order
+    yaw_window: 5                 # approximate_derivatives default (extract_ego_yaw_rate never passes its 15)
+    yaw_rate_poly: 2              # extract_ego_yaw_rate poly_order
+    yaw_accel_poly: 3             # ego_yaw_acceleration: 2nd derivative, poly_order 3
+    decimals: 8                   # state_extractors round to 8 decimals
+  route_proximal_connector_m: 5.0 # route_extractor.get_route: keep the previous connector within 5 m
+  multipliers:                    # closed_loop_*_weighted_average.yaml multiple_metrics
+    - no_ego_at_fault_collisions
+    - drivable_area_compliance
+    - driving_direction_compliance
+    - ego_is_making_progress
+  weights:                        # ... metric_weights (denominator 16)
+    ego_progress_along_expert_route: 5.0
+    time_to_collision_within_bound: 5.0
+    speed_limit_compliance: 4.0
+    ego_is_comfortable: 2.0
+
+planners:                       # closed-loop planners (cafe_ad/sim/planners)
+  idm:                          # devkit IdmPlanner, idm_planner.yaml
+    target_velocity_mps: 10.0   # v0 without a lane speed limit (devkit 10)
+    idm:
+      min_gap_m: 1.0            # s0 (devkit 1.0)
+      headway_s: 1.5            # T (devkit 1.5)
+      accel_max_mps2: 1.0       # a (devkit 1.0)
+      decel_max_mps2: 3.0       # b (devkit idm_planner.yaml 3.0)
+      exponent: 4.0             # delta (devkit 4)
+      clip_negative_speed: true # devkit keeps v >= 0
+    num_samples: 16             # 16 poses after the current one (devkit)
+    sample_interval_s: 0.5      # x 0.5 s = 8 s horizon (devkit)
+    occupancy_radius_m: 40.0    # objects considered around the ego centre (devkit 40)
+  pdm:                          # tuplan_garage PDM-Closed, pdm_closed_planner.yaml
+    lookahead_roadblocks: 30    # Dijkstra goal: route roadblock 30 ahead, or the last (tuplan)
+    lateral_offsets_m: [-1.0, 0.0, 1.0]  # centreline and +-1 m (tuplan)
+    speed_fractions: [0.2, 0.4, 0.6, 0.8, 1.0]  # IDM targets x lane speed limit (tuplan) -> 15 proposals
+    fallback_speed_limit_mps: 15.0  # lane without a limit (tuplan)
+    idm:
+      min_gap_m: 1.0            # s0 (tuplan 1.0)
+      headway_s: 1.5            # T (tuplan 1.5)
+      accel_max_mps2: 1.5       # a (tuplan 1.5)
+      decel_max_mps2: 3.0       # b (tuplan 3.0)
+      exponent: 10.0            # delta (tuplan 10)
+      clip_negative_speed: false  # tuplan's batch IDM does not clip v
+    dt_s: 0.1                   # proposal and simulation step (tuplan)
+    proposal_horizon_s: 4.0     # 40 scored steps (tuplan)
+    output_horizon_s: 8.0       # returned trajectory, re-unrolled IDM (tuplan)
+    lead_refresh_steps: 2       # lead recomputed every 2nd step (tuplan)
+    first_step_lead_at_origin: true  # tuplan's released quirk: step 1 sees a lead at gap s0 (closed-loop §8.7)
+    forecast:                   # tuplan PDMObservation
+      radius_m: 50.0            # objects within 50 m (tuplan)
+      max_vehicles: 50          # nearest-first caps (tuplan 50 / 25 / 10 / 50)
+      max_pedestrians: 25
+      max_bicycles: 10
+      max_static: 50
+      map_interval_s: 0.2       # occupancy maps every 0.2 s (tuplan)
+      horizon_s: 8.0            # 41 maps, 0..8 s (tuplan)
+    scorer:                     # tuplan PDMScorer
+      weight_progress: 5.0      # (tuplan 5)
+      weight_ttc: 5.0           # (tuplan 5)
+      weight_speed_limit: 0.0   # not used by PDM (tuplan)
+      weight_comfort: 2.0       # (tuplan 2) -> weights sum 12
+      static_collision_score: 0.5  # at-fault hit on a static object (tuplan 0.5)
+      red_light_collision: false   # tuplan ignores red lights in collision / TTC
+      stopped_speed_mps: 0.05   # devkit collision classification threshold
+      ttc_stopped_speed_mps: 0.005  # tuplan STOPPED_SPEED_THRESHOLD 5e-3
+      ttc_future_steps: [0, 3, 6, 9]  # +0, 0.3, 0.6, 0.9 s (tuplan)
+      ahead_angle_rad: 0.5235987755982988   # 30 deg (devkit _is_agent_ahead)
+      behind_angle_rad: 2.6179938779914944  # 150 deg (devkit _is_agent_behind)
+      direction_compliance_m: 2.0   # (tuplan 2 m)
+      direction_violation_m: 6.0    # (tuplan 6 m)
+      direction_per_segment: true   # oncoming distance per contiguous segment (closed-loop §5)
+      reverse_max_frames: -1        # PDM has no reverse rule
+      progress_min_m: 0.1           # (tuplan 0.1 m)
+      max_overspeed_mps: 2.23       # (nuPlan; unused with weight 0)
+      uncomfortable_multiplier: 1.0     # PDM: none
+      low_speed_score_multiplier: 1.0   # PDM: none
+      low_speed_score_threshold: 0.0    # PDM: none
+      comfort: &comfort_bounds      # nuPlan ego_is_comfortable, savgol window = full 41-sample horizon (tuplan)
+        min_lon_accel_mps2: -4.05
+        max_lon_accel_mps2: 2.40
+        max_abs_lat_accel_mps2: 4.89
+        max_abs_jerk_mps3: 8.37
+        max_abs_lon_jerk_mps3: 4.13
+        max_abs_yaw_rate_radps: 0.95
+        max_abs_yaw_accel_radps2: 1.93
+        accel_window: 41          # tuplan: the whole horizon (devkit 8)
+        accel_poly_order: 2
+        jerk_window: 41           # tuplan: the whole horizon (devkit 15)
+        jerk_poly_order: 2
+        yaw_rate_window: 41       # tuplan: the whole horizon (devkit 5)
+        yaw_rate_poly_order: 2
+        yaw_accel_window: 41      # tuplan: the whole horizon (devkit 5)
+        yaw_accel_poly_order: 3
+    emergency:                  # tuplan PDMEmergencyBrake
+      time_to_collision_s: 2.0  # at-fault collision within 2 s (tuplan)
+      max_ego_speed_mps: 5.0    # and ego speed <= 5 m/s (tuplan)
+      min_accel_mps2: -4.05     # P-controller clip (tuplan)
+      max_accel_mps2: 2.40
+      gain_moving: 10.0         # k_p while v > 0.2 (tuplan)
+      gain_stopped: 4.0         # k_p below (tuplan)
+      gain_d: 1.0               # k_d below (tuplan)
+      stop_speed_mps: 0.2       # (tuplan)
+      velocity_lead: 1.1        # pose speed 11/10 (v + a) (tuplan)
+  learned:
+    checkpoint: null            # trained checkpoint (the evaluate stage sets it)
+    device: cpu
+    output_dt_s: 0.1            # the model's 80 steps are 0.1 s apart (PLUTO)
+  hybrid:                       # PLUTO post-processing (CAFE-AD method §5)
+    top_k: 20                   # learned candidates rescored (PLUTO 20)
+    ref_free_score: 0.25        # learning score of the ref-free trajectory (PLUTO)
+    learning_weight: 0.3        # final = rule + 0.3 x learning (PLUTO)
+    horizon_s: 4.0              # 40 steps at 0.1 s (PLUTO TrajectoryEvaluator)
+    scorer:                     # PLUTO TrajectoryEvaluator
+      weight_progress: 5.0
+      weight_ttc: 5.0
+      weight_speed_limit: 2.0   # (PLUTO 2)
+      weight_comfort: 2.0
+      static_collision_score: 0.5
+      red_light_collision: true # PLUTO: an overlap with a red light scores 0
+      stopped_speed_mps: 0.05
+      ttc_stopped_speed_mps: 0.005
+      ttc_future_steps: [2, 4, 6, 8]  # PLUTO at dt 0.1
+      ahead_angle_rad: 0.5235987755982988
+      behind_angle_rad: 2.6179938779914944
+      direction_compliance_m: 4.0   # (PLUTO 4 m)
+      direction_violation_m: 12.0   # (PLUTO 12 m)
+      direction_per_segment: false  # PLUTO sums the whole horizon
+      reverse_max_frames: 5         # PLUTO: > 5 frames with v_x < 0 -> 0
+      progress_min_m: 0.1
+      max_overspeed_mps: 2.23
+      uncomfortable_multiplier: 0.5   # PLUTO x0.5 if uncomfortable
+      low_speed_score_multiplier: 0.5 # PLUTO x0.5 if the speed score < 0.5
+      low_speed_score_threshold: 0.5
+      comfort: *comfort_bounds
+    emergency:                  # PLUTO EmergencyBrake
+      max_ego_speed_mps: 8.0    # (PLUTO 8)
+      min_accel_mps2: -2.40     # trigger time max(v / 2.4 + 0.5, 3) (PLUTO)
+      margin_s: 0.5
+      min_time_s: 3.0
+      emergency_decel_mps2: -4.05  # soft brake possible if ttc > v / 4.05 + 0.5 (PLUTO)
+      soft_min_accel_mps2: -4.0    # soft profile a >= -4 (PLUTO)
+      hard_accel_mps2: -4.5        # hard profile (PLUTO)
+      speed_gain: 0.9090909090909091  # zero-speed reference through the LQR: a = -(10/11) v (devkit)
+
+# --- sim: the closed-loop simulator core (cafe_ad/sim; devkit nuplan/planning/simulation) ---
+sim:
+  history_buffer_duration_s: 2.0  # simulation_history_buffer_duration; the devkit adds one 0.1 s step -> 22 frames
+  lqr:                            # two-stage controller, tracker (config/simulation/ego_controller/tracker/lqr_tracker.yaml)
+    q_longitudinal: [10.0]        # velocity error weight
+    r_longitudinal: [1.0]         # acceleration weight
+    q_lateral: [1.0, 10.0, 0.0]   # lateral error, heading error, steering angle
+    r_lateral: [1.0]              # steering-rate weight
+    discretization_time_s: 0.1    # reference resampling / LQR step
+    tracking_horizon: 10          # steps: v_ref is read 1.0 s ahead
+    jerk_penalty: 1.0e-4          # velocity fit regulariser
+    curvature_rate_penalty: 1.0e-2  # curvature fit regulariser
+    initial_curvature_penalty: 1.0e-10  # tracker_utils.INITIAL_CURVATURE_PENALTY
+    stopping_proportional_gain: 0.5  # a = -0.5 (v - v_ref) near standstill
+    stopping_velocity_mps: 0.2    # P controller when v_ref and v are both <= this
+  bicycle:                        # motion model (controller/motion_model/kinematic_bicycle.py defaults)
+    max_steering_angle_rad: 1.0471975511965976  # pi / 3
+    accel_time_constant_s: 0.2    # first-order lag on the acceleration command
+    steering_angle_time_constant_s: 0.05  # first-order lag on the steering angle
+  idm_agents:                     # CLS-R (config/simulation/observation/idm_agents_observation.yaml)
+    target_velocity_mps: 10.0     # v0 when the lane has no speed limit
+    min_gap_m: 1.0                # s0
+    headway_time_s: 1.5           # T
+    accel_max_mps2: 1.0           # a
+    decel_max_mps2: 2.0           # b
+    acceleration_exponent: 4.0    # delta (idm_policy.py)
+    minimum_path_length_m: 20.0   # extend the route while path-to-go < 20 m + v0 T
+    max_route_len: 5              # IDMAgent route deque length
+    radius_m: 100.0               # agents beyond this from the ego centre are removed
+    open_loop_types: [pedestrian, barrier, czone_sign, traffic_cone, generic_object]  # bicycles are in neither list: dropped
+  log_replay:                     # expert planner (config/planner/log_future_planner.yaml)
+    horizon_s: 8.0                # future_trajectory_sampling.time_horizon
+    num_poses: 16                 # 0.5 s spacing
+
+# --- mine: Test14-hard / Test14-random on any data (cafe_ad/sim/mining.py) ---
+mine:
+  pool_split: test            # mine the test split (PlanTF builds Test14 from nuplan-v1.1/test)
+  types:                      # the 14 challenge types (nuplan_challenge_scenarios.yaml)
+    - starting_left_turn
+    - starting_right_turn
+    - starting_straight_traffic_light_intersection_traversal
+    - stopping_with_lead
+    - high_lateral_acceleration
+    - high_magnitude_speed
+    - low_magnitude_speed
+    - traversing_pickup_dropoff
+    - waiting_for_pedestrian_to_cross
+    - behind_long_vehicle
+    - stationary_in_traffic
+    - near_multiple_vehicles
+    - changing_lane
+    - following_lane_with_lead
+  pool_per_type: 100          # PlanTF: 100 scenarios per type run with PDM-Closed ...
+  keep_per_type: 20           # ... the 20 worst kept (Test14-hard); Test14-random: 20 random per type
+  planner: pdm_closed         # the mining planner
+  observation: nonreactive    # CLS-NR scores rank the pool
+  seed: 0                     # pool and random-split draws
+  workers: 2                  # simulation processes (--workers overrides)
+
+# --- evaluate: closed-loop evaluation per planner x observation x split (cafe_ad/stages/evaluate.py) ---
+evaluate:
+  failed_as_zero: true        # a failed simulation scores 0 in CLS (true) or is left out (false; the devkit writes no metrics for it)
+  workers: 2                  # simulation processes (--workers overrides)

@@ -19,6 +19,11 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "split": ("cafe_ad.stages.split", "train/val/test split, type ids and dominant-type mask"),
     "sql": ("cafe_ad.stages.sql", "query every stage output with DuckDB"),
     "cache": ("cafe_ad.stages.cache", "build the feature cache (Parquet shards)"),
+    "mine": ("cafe_ad.stages.mine", "Test14-hard / Test14-random splits (PDM-Closed mining)"),
+    "evaluate": ("cafe_ad.stages.evaluate", "closed-loop simulation with nuPlan's scoring"),
+    "train": ("cafe_ad.stages.train", "train one planner variant (pluto, apt, csfi, cafe)"),
+    "analyze": ("cafe_ad.stages.analyze", "relevance, pruning, stationary-progress and long-tail analyses"),
+    "report": ("cafe_ad.stages.report", "write reports/README.md: the paper-style tables and figures"),
 }
 
 

@@ -40,6 +40,8 @@ VIEWS: tuple[View, ...] = (
     View("types", str(paths.SCENARIO_TYPES), reader="types_json"),
     View("dominant", str(paths.DOMINANT_TYPES), reader="dominant_json"),
     View("features", "data/cache/*.parquet", scalar_only=True),
+    View("test14", "data/mine/test14_*.parquet"),
+    View("eval", "data/eval/*.parquet"),
 )
 
 _NON_SCALAR = ("[]", "STRUCT", "MAP", "BLOB", "UNION", "[")

@@ -81,3 +81,46 @@ def write_parquet(path: Path, table: "Any", **kwargs: Any) -> None:
         table = pa.Table.from_pandas(table, preserve_index=False)
     with atomic_path(path) as tmp:
         pq.write_table(table, tmp, **kwargs)
+
+
+FINGERPRINT_NAME = ".fingerprint.json"
+
+
+def prepare_resumable_dir(out_dir: Path, fingerprint: Any) -> bool:
+    """Make ``out_dir`` ready for a resumable stage; return True when earlier work is reusable.
+
+    A resumable stage (declared ``persist: true`` in dvc.yaml, so DVC keeps its output between
+    runs) skips the pieces it already finished. That is only right when they were made with the
+    same inputs, so the folder carries a fingerprint (the params and inputs that change its
+    contents). A different fingerprint wipes the folder; the same one keeps it.
+    """
+    out_dir = Path(out_dir)
+    want = json.dumps(fingerprint, sort_keys=True, default=_json_default)
+    marker = out_dir / FINGERPRINT_NAME
+    if out_dir.exists():
+        if marker.exists() and marker.read_text() == want:
+            return True
+        _remove(out_dir)
+    out_dir.mkdir(parents=True)
+    with atomic_path(marker) as tmp:
+        tmp.write_text(want)
+    return False
+
+
+def source_digest(*packages: str) -> str:
+    """md5 over the Python sources of ``packages`` (e.g. 'cafe_ad.synth'), for fingerprints.
+
+    A resumable stage's finished pieces depend on the code that made them as much as on its
+    params: DVC reruns the stage when the code changes, and the digest makes it redo the pieces.
+    """
+    import hashlib
+    import importlib
+
+    h = hashlib.md5()
+    for name in sorted(packages):
+        pkg = importlib.import_module(name)
+        base = Path(pkg.__file__).parent
+        for f in sorted(base.rglob("*.py")):
+            h.update(str(f.relative_to(base)).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()

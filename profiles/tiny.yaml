@@ -1,1 +1,12 @@
-# tiny: the end-to-end test profile (every stage in a few minutes).
+# tiny: the end-to-end test profile. Every stage runs on a handful of short logs, in minutes.
+# Apply with `cafe-ad params --profile tiny` (rewrites params.yaml; `git checkout params.yaml`
+# returns to the default).
+synth:
+  logs: 3
+  log_duration_s: 120.0   # 6 scenes of 20 s; the devkit's scene rule keeps the middle 2
+extract:
+  workers: 2
+split:
+  train_size: 2000
+cache:
+  workers: 2

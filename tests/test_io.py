@@ -28,3 +28,15 @@ def test_atomic_directory_replaces_whole(tmp_path):
         tmp.mkdir()
         (tmp / "new").write_text("2")
     assert sorted(p.name for p in target.iterdir()) == ["new"]
+
+
+def test_resumable_dir_keeps_work_only_for_the_same_fingerprint(tmp_path):
+    from cafe_ad.io import prepare_resumable_dir
+
+    out = tmp_path / "shards"
+    assert prepare_resumable_dir(out, {"a": 1}) is False
+    (out / "piece").write_text("done")
+    assert prepare_resumable_dir(out, {"a": 1}) is True
+    assert (out / "piece").exists()
+    assert prepare_resumable_dir(out, {"a": 2}) is False
+    assert not (out / "piece").exists()

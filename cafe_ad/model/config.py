@@ -176,8 +176,6 @@ class ModelConfig:
     def validate(self) -> None:
         if self.dim % self.num_heads:
             raise ValueError("dim must be divisible by num_heads")
-        if self.agent_encoder.level_dims[-1] > self.dim:
-            raise ValueError("agent_encoder.level_dims may not exceed dim")
         bad = [i for i in self.apt.prune_after_blocks if not 0 <= i < self.encoder_depth]
         if bad:
             raise ValueError(f"apt.prune_after_blocks {bad} outside 0..encoder_depth-1")

@@ -11,6 +11,8 @@ metrics: counts, failures by reason, bytes per sample) are rewritten from the sh
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import hashlib
 import logging
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -28,7 +30,7 @@ from cafe_ad.features.builder import MapContext, build_log_samples, requests_by_
 from cafe_ad.features.config import FeatureConfig
 from cafe_ad.features.map_features import MapPolylines
 from cafe_ad.features.store import FeatureStore, SampleFailure, write_shard
-from cafe_ad.io import atomic_path, write_json
+from cafe_ad.io import atomic_path, prepare_resumable_dir, source_digest, write_json
 from cafe_ad.nuplan.map_io import load_map
 from cafe_ad.nuplan.roots import DataConfig, resolve_roots
 
@@ -135,7 +137,12 @@ def build_cache(cfg: FeatureConfig, data: DataConfig, workers: int) -> dict:
     """The whole stage: plan, build the missing shards in parallel, summarise."""
     roots = resolve_roots(data)
     store = FeatureStore(Path(cfg.out_dir))
-    store.shards_dir.mkdir(parents=True, exist_ok=True)
+    # Shards are reused on a rerun only if they were built from the same config and split.
+    fingerprint = {"cache": {k: v for k, v in dataclasses.asdict(cfg).items() if k != "workers"},
+                   "split_md5": hashlib.md5(Path(cfg.split_path).read_bytes()).hexdigest(),
+                   "logs": sorted(p.name for p in roots.db_files),
+                   "code": source_digest("cafe_ad.features", "cafe_ad.nuplan")}
+    prepare_resumable_dir(store.shards_dir, fingerprint)
     table = pd.read_parquet(cfg.split_path)
     table = table[table["split"].isin(cfg.splits)]
     db_files = {p.name.removesuffix(".db"): p for p in roots.db_files}

@@ -13,7 +13,7 @@ import json
 from pathlib import Path
 
 from cafe_ad.config import DEFAULT_PARAMS, from_mapping, read_yaml
-from cafe_ad.io import write_json
+from cafe_ad.io import prepare_resumable_dir, source_digest, write_json
 from cafe_ad.nuplan.roots import DataConfig, real_root
 from cafe_ad.synth.config import synth_config_from_mapping
 
@@ -38,6 +38,11 @@ def run(args: argparse.Namespace) -> int:
     cfg.validate()
     out = Path(args.out) if args.out is not None else Path(data.synthetic_root)
     real = real_root(data)
+    # Finished logs are reused on a rerun only if the same params and code made them.
+    fingerprint = ({"real": str(real)} if real is not None else
+                   {"synth": dataclasses.asdict(dataclasses.replace(cfg, workers=0)),
+                    "code": source_digest("cafe_ad.synth", "cafe_ad.nuplan")})
+    prepare_resumable_dir(out, fingerprint)
     if real is not None:
         write_json(out / "SOURCE.json", {"source": "real", "nuplan_root": str(real)})
         print(f"synth: real nuPlan root configured ({real}); wrote only {out / 'SOURCE.json'}")

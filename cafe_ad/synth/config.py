@@ -56,6 +56,8 @@ class IntersectionConfig:
     request_distance_m: float  # a vehicle asks for its connector within this distance of the entry
     stop_margin_m: float  # vehicles stop this far before the stop line / crosswalk / obstacle
     conflict_distance_m: float  # connectors passing closer than this conflict (one at a time)
+    yield_timeout_s: float  # a request waiting this long at the line reserves its connector (no starvation)
+    box_exit_speed_mps: float  # don't block the box: a vehicle slower than this on the exit lane needs room behind it
 
 
 @dataclass(frozen=True)
@@ -129,6 +131,10 @@ class ExpertConfig:
     max_jerk: float  # m/s³, limit on the commanded acceleration's rate
     lane_change_duration_s: float
     pudo_dwell_s: tuple[float, float]
+    pudo_search_m: float  # pickup_dropoff: the ego drives to the nearest PUDO zone within this route length
+    pudo_min_ahead_m: float  # ... a stop at least this far ahead (room to brake)
+    waiting_dwell_s: tuple[float, float]  # waiting: time standing at the curb (deliberate long wait)
+    cruise_arterial_bonus: float  # cruise: route-choice weight multiplier of arterial lanes
     pudo_offset_m: float  # lateral shift towards the curb when pulling over
     route_horizon_m: float  # the route is extended to keep this much ahead
 

@@ -102,6 +102,7 @@ class Expert:
                  turn_weights: np.ndarray):
         self.table, self.cfg, self.rng = table, cfg, rng
         self.turn_weights = turn_weights
+        self.lane_bonus: np.ndarray | None = None  # (L,) route-choice multiplier per lane, or None
         self.route = Route()
         self.route.append(table, start_lane)
         self.extend()
@@ -113,13 +114,38 @@ class Expert:
 
     # -- route -------------------------------------------------------------------------------
     def extend(self) -> None:
-        """Append random successor lanes until the route reaches route_horizon_m ahead."""
+        """Append random successor lanes until the route reaches route_horizon_m ahead; a lane
+        whose ``lane_bonus`` is > 1 (arterials while cruising) is that much more likely."""
         while self.route.length - self.state_s() < self.cfg.route_horizon_m:
             last = self.route.lanes[-1]
-            nxt = turn_choice(self.table, self.table.succ[last][None, :], self.turn_weights, self.rng.random(1))[0]
+            succ = self.table.succ[last]
+            w = self.turn_weights
+            if self.lane_bonus is not None and (succ != NONE).sum() > 1:
+                ok = succ != NONE
+                p = np.where(ok, w[self.table.turn[np.maximum(succ, 0)]] * self.lane_bonus[np.maximum(succ, 0)], 0.0)
+                nxt = int(succ[self.rng.choice(len(succ), p=p / p.sum())]) if p.sum() > 0 else NONE
+            else:
+                nxt = turn_choice(self.table, succ[None, :], w, self.rng.random(1))[0]
             if nxt == NONE:
                 break
             self.route.append(self.table, int(nxt))
+
+    def replan_position(self) -> int:
+        """The first route position after the ego's current lane and its next connector: the
+        route may be changed from there on without touching a connector the ego may hold."""
+        q = self.lane_pos + 1
+        while q < len(self.route.lanes) - 1 and self.table.is_connector[self.route.lanes[q]]:
+            q += 1
+        return min(q, len(self.route.lanes) - 1)
+
+    def reroute(self, q: int, lanes: list[int] | None = None) -> None:
+        """Keep the route up to position ``q`` (included), then drive ``lanes`` (a successor path
+        starting at route lane ``q``, which it repeats) or random successors (``extend``)."""
+        keep = self.route.lanes[: q + 1]
+        self.route = Route()
+        for lane in keep + list(lanes[1:] if lanes else []):
+            self.route.append(self.table, lane)
+        self.extend()
 
     def state_s(self) -> float:
         return self.state.s if hasattr(self, "state") else 0.0

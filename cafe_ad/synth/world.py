@@ -18,7 +18,7 @@ from cafe_ad.synth.recording import DT_S, NO_LANE, AgentTracks, Category, EgoTra
     Scenes, TrafficLights
 from cafe_ad.synth.roadnet import RoadNetwork
 from cafe_ad.synth.traffic.idm import idm_accel
-from cafe_ad.synth.traffic.lanegeom import NONE, LaneTable
+from cafe_ad.synth.traffic.lanegeom import NONE, LaneTable, arterial_lanes, nearest_lane_path
 from cafe_ad.synth.traffic.pedestrians import Crosswalks, Pedestrians, PedState, crosswalk_clear, \
     crosswalk_obstacles, step_pedestrians
 from cafe_ad.synth.traffic.statics import StaticStore, construction_zone, curb_objects
@@ -43,6 +43,28 @@ class TownContext:
         self.right_of_way = RightOfWay(self.table, ic, ic.conflict_distance_m)
         pudo = net.areas.get("pudo", [])
         self.pudo = [a.polygon for a in pudo]
+        self.pudo_lane, self.pudo_range = pudo_lane_ranges(self.table, self.pudo)
+        self.arterial = arterial_lanes(self.table)
+
+
+def pudo_lane_ranges(table: LaneTable, polygons: list) -> tuple[np.ndarray, np.ndarray]:
+    """(L,) bool lanes (not connectors) whose centerline runs through a PUDO polygon, and (L, 2)
+    the arclength range (m) of the centerline inside it (NaN elsewhere)."""
+    import shapely
+
+    mask, rng = np.zeros(table.num_lanes, bool), np.full((table.num_lanes, 2), np.nan)
+    if not polygons:
+        return mask, rng
+    inside = np.zeros(len(table.pts), bool)
+    for poly in polygons:
+        inside |= shapely.contains_xy(poly, table.pts[:, 0], table.pts[:, 1])
+    for lane in np.flatnonzero(~table.is_connector):
+        sl = slice(table.first[lane], table.last[lane] + 1)
+        hit = np.flatnonzero(inside[sl])
+        if len(hit) > 1:
+            s = table.key[sl] - table.base[lane]
+            mask[lane], rng[lane] = True, (s[hit[0]], s[hit[-1]])
+    return mask, rng
 
 
 class World:
@@ -72,6 +94,10 @@ class World:
         self.ep_index = -1
         self.pudo_stop: tuple[int, float] | None = None  # (route lane position, lane s)
         self.pudo_wait = 0.0
+        self.stop_events: list[tuple[int, int, float, float]] = []  # (frame, kind, x, y): dwell starts
+        self.frame = 0
+        self.dwelling = False
+        self.stop_kind = EpisodeKind.WAITING
         self.n_tracks = 0
         self.meta_rows: list[tuple] = []  # (category, w, l, h, parked, long, static) per track
         self.frames: list[tuple] = []
@@ -230,14 +256,54 @@ class World:
                 return pos, s - start
         return None
 
+    def _set_stop(self, kind: EpisodeKind, stop: tuple[int, float] | None, dwell_s: tuple[float, float]) -> None:
+        if stop is None and self.pudo_stop is not None:
+            return  # an earlier stop not reached yet stays
+        self.pudo_stop, self.stop_kind, self.dwelling = stop, kind, False
+        self.pudo_wait = float(self.rng.uniform(*dwell_s))
+
+    def _pudo_stop_ahead(self) -> tuple[int, float] | None:
+        """(route position, lane s) of a stop inside the nearest PUDO zone ahead; the route is
+        changed to reach it (None when no zone lies within the search distance)."""
+        ex, t, ctx, cfg = self.expert, self.table, self.ctx, self.cfg.expert
+        half = 0.5 * Pacifica.LENGTH
+        q = ex.replan_position()
+        found = None
+        for pos in range(ex.lane_pos, q + 1):  # a zone on the lanes already committed to
+            lane = ex.route.lanes[pos]
+            if ctx.pudo_lane[lane] and ex.route.lane_start[pos] + ctx.pudo_range[lane, 1] > ex.state.s + cfg.pudo_min_ahead_m:
+                found = pos
+                break
+        if found is None:
+            path = nearest_lane_path(t, ex.route.lanes[q], ctx.pudo_lane, cfg.pudo_search_m)
+            if path is None:
+                return None
+            ex.reroute(q, path)
+            found = q + len(path) - 1
+        lane = ex.route.lanes[found]
+        s0, s1 = ctx.pudo_range[lane]
+        gap = self.cfg.expert.idm.min_gap_m  # the IDM stops its bumper this far before the stop point
+        lo = max(s0 + half + gap + 1.0, ex.state.s + cfg.pudo_min_ahead_m - ex.route.lane_start[found])
+        hi = s1 + gap - half - 1.0
+        if hi <= lo:
+            return None
+        # the stop point is where the box front would touch; the centre comes to rest ``gap`` before it
+        return found, float(self.rng.uniform(lo, hi)) - half
+
     def start_episode(self, ep: Episode) -> None:
         self.episode = ep
         k, ex, t, rng = ep.kind, self.expert, self.table, self.rng
         lo, hi = self.cfg.expert.speed_factor
         self.fleet.v_factor[EGO] = rng.uniform(lo, hi)
-        if k in (EpisodeKind.PICKUP_DROPOFF, EpisodeKind.WAITING):
-            self.pudo_stop = self._route_point_ahead(need_outer=True)
-            self.pudo_wait = float(rng.uniform(*self.cfg.expert.pudo_dwell_s)) * (1.0 if k == EpisodeKind.PICKUP_DROPOFF else 2.0)
+        ex.lane_bonus = None
+        if k == EpisodeKind.CRUISE:  # seek the arterials: long, fast, straight runs
+            ex.lane_bonus = np.where(self.ctx.arterial, self.cfg.expert.cruise_arterial_bonus, 1.0)
+            if self.pudo_stop is None:  # a pending stop keeps its route
+                ex.reroute(ex.replan_position())
+        if k == EpisodeKind.PICKUP_DROPOFF:
+            self._set_stop(k, self._pudo_stop_ahead(), self.cfg.expert.pudo_dwell_s)
+        elif k == EpisodeKind.WAITING:
+            self._set_stop(k, self._route_point_ahead(need_outer=True), self.cfg.expert.waiting_dwell_s)
         elif k == EpisodeKind.LONG_VEHICLE:
             pt = self._route_point_ahead(need_outer=False)
             if pt:
@@ -260,7 +326,8 @@ class World:
         elif k == EpisodeKind.LANE_CHANGE:
             lane = ex.lane()
             target = t.left[lane] if t.left[lane] != NONE else t.right[lane]
-            if target != NONE and not t.is_connector[lane] and ex.distance_to_lane_end() > 4 * ex.state.v + 30:
+            if target != NONE and not t.is_connector[lane] and ex.distance_to_lane_end() > 4 * ex.state.v + 30 \
+                    and self.pudo_stop is None:
                 ex.change_lane(int(target))
 
     # -- stepping ----------------------------------------------------------------------------
@@ -270,7 +337,7 @@ class World:
         if self.pudo_stop is None:
             return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
         pos, s = self.pudo_stop
-        if pos < ex.lane_pos:
+        if pos < ex.lane_pos or pos >= len(ex.route.lanes):
             self.pudo_stop = None
             return self._ego_stop()
         remaining = ex.route.lane_start[pos] + s - ex.state.s
@@ -278,6 +345,11 @@ class World:
         if remaining < 40.0 and ex.state.offset_to == 0.0 and ex.state.v > 0.5:
             ex.set_offset(self.table.curb_sign * cfg.pudo_offset_m, 4.0)
         if ex.state.v < 0.05 and remaining < 8.0:
+            if not self.dwelling:
+                self.dwelling = True
+                c = Pacifica.REAR_AXLE_TO_CENTER
+                self.stop_events.append((self.frame, int(self.stop_kind), ex.state.x + c * np.cos(ex.state.heading),
+                                         ex.state.y + c * np.sin(ex.state.heading)))
             self.pudo_wait -= DT_S
             if self.pudo_wait <= 0:
                 self.pudo_stop = None
@@ -285,14 +357,29 @@ class World:
                 return self._ego_stop()
         return np.array([EGO]), np.array([ex.route.lanes[pos]]), np.array([s + 0.5 * Pacifica.LENGTH])
 
+    def _ego_reservations(self, prev_lane: int) -> None:
+        """Keep the ego's connector bookkeeping as ``vehicles.advance`` does for the fleet: a grant
+        ends once the connector is left behind, the connector just left is held until the ego's
+        box has cleared it (a stale grant would block the traffic around it forever)."""
+        f, t = self.fleet, self.table
+        if f.grant[EGO] != NONE and f.grant[EGO] not in f.path[EGO]:
+            f.grant[EGO] = NONE
+        if prev_lane != NONE and prev_lane != f.path[EGO, 0] and t.is_connector[prev_lane]:
+            f.prev_conn[EGO] = prev_lane
+        if f.prev_conn[EGO] != NONE and f.s[EGO] > 0.5 * f.length[EGO] + 1.0 and not t.is_connector[f.path[EGO, 0]]:
+            f.prev_conn[EGO] = NONE
+
     def step(self, i: int) -> None:
         tc, f, t, ex = self.cfg.traffic, self.fleet, self.table, self.expert
         time_s = i * DT_S
+        self.frame = i
         while self.ep_index + 1 < len(self.episodes) and self.episodes[self.ep_index + 1].start_s <= time_s:
             self.ep_index += 1
             self.start_episode(self.episodes[self.ep_index])
         # ego row from the expert
+        prev_lane = f.path[EGO, 0]
         f.path[EGO], f.s[EGO], f.v[EGO] = ex.path(), ex.center_s_on_lane(), ex.state.v
+        self._ego_reservations(prev_lane)
         if i % max(int(round(tc.spawn_interval_s / DT_S)), 1) == 0:
             self.populate(first=i == 0)
         status = self.ctx.signals.status(self.light_t0 + time_s)
@@ -387,6 +474,20 @@ class World:
         scenes = make_scenes(T, self.cfg.scene_duration_s, ego_track, self.table)
         return Recording(log_name, self.ctx.net.location, vehicle, self.ctx.net.epsg, ego_track, agents, lights,
                          scenes, ego[:, 8].astype(np.int16), EPISODE_NAMES)
+
+
+def pudo_stops_inside(world: "World") -> tuple[int, int]:
+    """(stops of pickup_dropoff episodes whose ego box centre lies in a PUDO polygon, all such stops)."""
+    import shapely
+
+    stops = [(x, y) for _, k, x, y in world.stop_events if k == EpisodeKind.PICKUP_DROPOFF]
+    if not stops or not world.ctx.pudo:
+        return 0, len(stops)
+    xy = np.array(stops)
+    inside = np.zeros(len(xy), bool)
+    for poly in world.ctx.pudo:
+        inside |= shapely.contains_xy(poly, xy[:, 0], xy[:, 1])
+    return int(inside.sum()), len(stops)
 
 
 def make_scenes(n_frames: int, scene_duration_s: float, ego: EgoTrack, table: LaneTable) -> Scenes:

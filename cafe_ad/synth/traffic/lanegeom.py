@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import heapq
+
 import numpy as np
 import shapely
 
@@ -173,3 +175,33 @@ def turn_choice(table: LaneTable, succ: np.ndarray, weights: np.ndarray, u: np.n
     pick = np.minimum((cdf < u[:, None]).sum(1), succ.shape[1] - 1)
     out = succ[np.arange(len(succ)), pick]
     return np.where(tot[:, 0] > 0, out, NONE)
+
+
+def nearest_lane_path(table: LaneTable, start: int, targets: np.ndarray, max_length_m: float) -> list[int] | None:
+    """Shortest lane path (by centerline length, over successors) from lane index ``start`` to the
+    nearest lane of the bool mask ``targets`` (L,), ``start`` excluded as a target; None when no
+    target lies within ``max_length_m``. Returns the indices from ``start`` to the target."""
+    dist, prev = {start: 0.0}, {}
+    heap = [(0.0, start)]
+    while heap:
+        d, lane = heapq.heappop(heap)
+        if d > dist[lane] or d > max_length_m:
+            continue
+        if lane != start and targets[lane]:
+            path = [lane]
+            while path[-1] != start:
+                path.append(prev[path[-1]])
+            return path[::-1]
+        for nxt in table.succ[lane][table.succ[lane] != NONE]:
+            nd = d + float(table.length[lane])
+            if nd < dist.get(int(nxt), np.inf):
+                dist[int(nxt)], prev[int(nxt)] = nd, lane
+                heapq.heappush(heap, (nd, int(nxt)))
+    return None
+
+
+def arterial_lanes(table: LaneTable) -> np.ndarray:
+    """(L,) bool: lanes of multi-lane roadblocks (the town's arterials), and the connectors into them."""
+    multi = ~table.is_connector & ((table.left != NONE) | (table.right != NONE))
+    into = (table.succ != NONE) & multi[np.maximum(table.succ, 0)]
+    return multi | (table.is_connector & into.any(axis=1))

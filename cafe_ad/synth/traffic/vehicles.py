@@ -201,10 +201,17 @@ class RightOfWay:
         k = np.argmax(is_conn, axis=1)
         rows, conn = act[has], fleet.path[act[has], k[has]]
         entry_gap = off[has, k[has]] - fleet.s[rows] - 0.5 * fleet.length[rows] - cfg.stop_margin_m
+        # a grant is revoked while someone stands between its holder and the entry (a vehicle
+        # that changed lanes in front of it): the holder would block its own leader otherwise
+        holds = (fleet.grant[rows] == conn) & (entry_gap > 0)
+        if holds.any():
+            first, _ = self._queue_head(fleet, rows[holds], k[has][holds], off[has][holds])
+            fleet.grant[rows[holds][~first]] = NONE
         need = fleet.grant[rows] != conn
         # stop-sign clock: stopped close to the line
         ctrl = t.control[conn]
-        at_line = (ctrl == Control.STOP_SIGN) & (entry_gap < cfg.stop_window_m) & (fleet.v[rows] < cfg.stop_speed_mps)
+        # waiting clock of every control (stop signs need a full stop; the rest use it for priority)
+        at_line = (entry_gap < cfg.stop_window_m) & (fleet.v[rows] < cfg.stop_speed_mps)
         fleet.stop_clock[rows] = np.where(at_line & need, fleet.stop_clock[rows] + dt, np.where(need, fleet.stop_clock[rows], 0.0))
         v = fleet.v[rows]
         s_star = fleet.min_gap[rows] + v * fleet.headway[rows] + v * v / (2.0 * np.sqrt(fleet.max_accel[rows] * fleet.comfort_decel[rows]))
@@ -215,11 +222,18 @@ class RightOfWay:
         stop_ok = (ctrl != Control.STOP_SIGN) | (fleet.stop_clock[rows] >= cfg.stop_wait_s)
         req = need & near & light_ok & stop_ok
         if req.any():
+            first, room = self._queue_head(fleet, rows[req], k[has][req], off[has][req])
+            req[req] = first & room
             held = self._held(fleet)
-            # stop-sign arrivals first by waiting time, everyone else by distance to the line
+            # longest waiting first, then by distance to the line; a request waiting longer than
+            # the yield timeout reserves its connector, so a permissive turn is not starved by a
+            # stream of conflicting grants
             order = np.lexsort((entry_gap[req], -fleet.stop_clock[rows[req]]))
-            for r, c in zip(rows[req][order], conn[req][order]):
-                others = held[held[:, 0] != r, 1]
+            r_req, c_req = rows[req][order], conn[req][order]
+            starving = fleet.stop_clock[r_req] >= cfg.yield_timeout_s
+            for j, (r, c) in enumerate(zip(r_req, c_req)):
+                # only the starving requests of longer waiters (earlier in the order) reserve
+                others = np.concatenate([held[held[:, 0] != r, 1], c_req[:j][starving[:j]]])
                 if not self.conflicts[c, others].any():
                     fleet.grant[r] = c
                     held = np.vstack([held, [r, c]])
@@ -227,6 +241,28 @@ class RightOfWay:
         blocked &= near | (status == LightStatus.RED) | (status == LightStatus.YELLOW)
         stop_s = np.maximum(t.length[fleet.path[rows, k[has] - 1]] - cfg.stop_margin_m, 0.0)
         return rows[blocked], fleet.path[rows, k[has] - 1][blocked], stop_s[blocked]
+
+    def _queue_head(self, fleet: Fleet, rows: np.ndarray, k: np.ndarray, off: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """(first, room), (R,) bool each: ``rows`` may ask for their connector path[:, k]: no road user stands between
+        them and the connector's entry (only the head of a queue asks, so a follower's grant can
+        never block its own leader), and the lane after the connector has room for them beyond
+        any slow vehicle ("don't block the box"). ``off`` (R, K) are their path offsets."""
+        t, cfg = self.table, self.cfg
+        r_lane, r_s, r_half, r_v, r_owner = occupancy(fleet, t)
+        paths = fleet.path[rows]
+        # distance of every occupant along each row's path; only the lanes before the connector
+        dist = off[:, :, None] + r_s[None, None, :] - fleet.s[rows][:, None, None]
+        before = np.arange(paths.shape[1])[None, :] < k[:, None]
+        on_path = (paths[:, :, None] == r_lane[None, None, :]) & before[:, :, None]
+        ahead = on_path & (dist > 0) & (r_owner[None, None, :] != rows[:, None, None])
+        first = ~ahead.any(axis=(1, 2))
+        exit_lane = paths[np.arange(len(rows)), np.minimum(k + 1, paths.shape[1] - 1)]
+        exit_lane = np.where(k + 1 < paths.shape[1], exit_lane, NONE)
+        slow = (r_lane[None, :] == exit_lane[:, None]) & (r_v[None, :] < cfg.box_exit_speed_mps)
+        tail = np.where(slow, r_s[None, :] - r_half[None, :], np.inf).min(axis=1)
+        room = (exit_lane == NONE) | (tail > fleet.length[rows] + fleet.min_gap[rows])
+        return first, room
 
     def _held(self, fleet: Fleet) -> np.ndarray:
         """(H, 2) (row, connector) pairs currently held: occupied, granted or just left."""

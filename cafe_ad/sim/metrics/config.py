@@ -1,0 +1,99 @@
+"""``metrics`` section of params.yaml: nuPlan's closed-loop metric thresholds and CLS weights.
+
+Values live in params.yaml with a comment citing the devkit config each one comes from
+(``nuplan/planning/script/config/common/simulation_metric/**`` and the
+``closed_loop_*_weighted_average`` metric aggregators).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class CollisionConfig:
+    """no_ego_at_fault_collisions. Speeds m/s; max_violations_* are allowed counts per group."""
+
+    stopped_speed_mps: float
+    ahead_angle_deg: float
+    behind_angle_deg: float
+    max_violations_vru: int
+    max_violations_vehicle: int
+    max_violations_object: int
+
+
+@dataclass(frozen=True)
+class TTCConfig:
+    """time_to_collision_within_bound: projection step/horizon (s), threshold (s), stopped speed."""
+
+    time_step_s: float
+    time_horizon_s: float
+    least_min_ttc_s: float
+    stopped_speed_mps: float
+
+    def validate(self) -> None:
+        if not 0 < self.time_step_s < self.time_horizon_s:
+            raise ValueError("need 0 < time_step_s < time_horizon_s")
+
+
+@dataclass(frozen=True)
+class DirectionConfig:
+    """driving_direction_compliance: m of backward progress over time_horizon_s."""
+
+    compliance_threshold_m: float
+    violation_threshold_m: float
+    time_horizon_s: float
+
+
+@dataclass(frozen=True)
+class ComfortConfig:
+    """ego_is_comfortable: bounds (m/s², m/s³, rad/s, rad/s²) and Savitzky-Golay settings."""
+
+    min_lon_accel: float
+    max_lon_accel: float
+    max_abs_lat_accel: float
+    max_abs_jerk: float
+    max_abs_lon_jerk: float
+    max_abs_yaw_rate: float
+    max_abs_yaw_accel: float
+    accel_window: int
+    accel_poly: int
+    jerk_window: int
+    jerk_poly: int
+    yaw_window: int
+    yaw_rate_poly: int
+    yaw_accel_poly: int
+    decimals: int
+
+
+@dataclass(frozen=True)
+class MetricsConfig:
+    """Every metric knob plus the CLS aggregation (multipliers and weights)."""
+
+    collisions: CollisionConfig
+    ttc: TTCConfig
+    drivable_max_violation_m: float
+    direction: DirectionConfig
+    score_progress_threshold_m: float
+    min_progress_ratio: float
+    max_overspeed_mps: float
+    comfort: ComfortConfig
+    route_proximal_connector_m: float
+    multipliers: tuple[str, ...]
+    weights: dict[str, float]
+
+    def validate(self) -> None:
+        both = set(self.multipliers) & set(self.weights)
+        if both:
+            raise ValueError(f"metrics both multiplier and weighted: {sorted(both)}")
+        if not self.weights or sum(self.weights.values()) <= 0:
+            raise ValueError("weights must be non-empty with a positive sum")
+
+
+@dataclass(frozen=True)
+class EvaluateConfig:
+    """``evaluate`` section: failed_as_zero (CLS counts a failed simulation as 0, else leaves it
+    out), workers (simulation processes)."""
+
+    failed_as_zero: bool
+    workers: int

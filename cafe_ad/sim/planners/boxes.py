@@ -1,0 +1,48 @@
+"""Vectorized oriented-box geometry for the scorers: overlap tests without shapely.
+
+Boxes are (..., 4, 2) corner arrays in ``cafe_ad.sim.state.Corner`` order (FL, FR, RL, RR). A
+front edge is the degenerate box (FL, FR, FR, FL). Overlap uses the separating-axis theorem on
+the two boxes' edge directions; touching counts as overlapping (shapely ``intersects``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cafe_ad.sim.state import Corner
+
+
+def _axes(corners: np.ndarray) -> np.ndarray:
+    """(..., 2, 2) unit axes of each box: along FL->FR (lateral) and its perpendicular."""
+    d = corners[..., Corner.FRONT_RIGHT, :] - corners[..., Corner.FRONT_LEFT, :]
+    n = np.linalg.norm(d, axis=-1, keepdims=True)
+    u = d / np.where(n > 0, n, 1.0)
+    v = np.stack([-u[..., 1], u[..., 0]], axis=-1)
+    return np.stack([u, v], axis=-2)
+
+
+def boxes_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(...) bool: do boxes ``a`` (..., 4, 2) and ``b`` (..., 4, 2) (broadcast) overlap or touch."""
+    axes = np.concatenate(np.broadcast_arrays(_axes(a), _axes(b)), axis=-2)  # (..., 4, 2)
+    pa = np.einsum("...kd,...jd->...kj", axes, a)  # (..., 4 axes, 4 corners)
+    pb = np.einsum("...kd,...jd->...kj", axes, b)
+    separated = (pa.max(-1) < pb.min(-1)) | (pb.max(-1) < pa.min(-1))
+    return ~np.any(separated, axis=-1)
+
+
+def front_edges(corners: np.ndarray) -> np.ndarray:
+    """(..., 4, 2) degenerate boxes of the front edges FL-FR (for ACTIVE_FRONT classification)."""
+    fl, fr = corners[..., Corner.FRONT_LEFT, :], corners[..., Corner.FRONT_RIGHT, :]
+    return np.stack([fl, fr, fr, fl], axis=-2)
+
+
+def relative_angle(origin_xy: np.ndarray, heading: np.ndarray, target_xy: np.ndarray) -> np.ndarray:
+    """(...) absolute angle (rad, [0, pi]) between ``heading`` and the vector origin -> target."""
+    d = np.asarray(target_xy) - np.asarray(origin_xy)
+    ang = np.arctan2(d[..., 1], d[..., 0]) - heading
+    return np.abs((ang + np.pi) % (2.0 * np.pi) - np.pi)
+
+
+def translate(corners: np.ndarray, offset_xy: np.ndarray) -> np.ndarray:
+    """(..., 4, 2) corners moved by (..., 2) offsets."""
+    return corners + offset_xy[..., None, :]

@@ -1,0 +1,211 @@
+"""PDM-Closed's proposals: lateral offsets of the centreline x IDM target speeds (tuplan
+``PDMGenerator`` / ``BatchIDMPolicy``).
+
+Proposal p follows path ``path_index[p]`` (centreline shifted by ``lateral_offsets_m``) with the
+rear axle on it and targets ``speed_fractions x speed limit``. Leads: forecast objects and red
+lights inside the path's corridor (built once per path: the path from ego's progress to + max
+target x output horizon, buffered by half the ego width) whose projected centroid progress is
+ahead of the proposal; gap = polygon distance from the ego box; lead speed = the object's velocity
+along the ego heading (0 for lights). The lead is refreshed every ``lead_refresh_steps``; with
+``first_step_lead_at_origin`` the first step sees tuplan's zero-initialised lead (gap s0, speed 0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from cafe_ad.nuplan.vehicle import PACIFICA
+from cafe_ad.sim.planners.config import PdmConfig
+from cafe_ad.sim.planners.idm_law import idm_step
+from cafe_ad.sim.planners.path import PathArray
+from cafe_ad.sim.planners.pdm.forecast import Forecast
+from cafe_ad.sim.state import box_corners, corner_polygons
+
+
+@dataclass(frozen=True)
+class LeadIndex:
+    """Corridor hits per path: object k (flat index into ``polygons``) at map m with progress s.
+
+    Attributes:
+        polygons: (K*N + R,) shapely: forecast boxes (map-major) then the red lights.
+        speed_xy: (K*N + R, 2) float64 global velocity (0 for lights).
+        hits: per path, (map (H,), flat object (H,), centroid progress (H,)) arrays; a red light
+            is listed at every map.
+    """
+
+    polygons: np.ndarray
+    speed_xy: np.ndarray
+    hits: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]
+
+
+@dataclass(frozen=True)
+class ProposalSet:
+    """P proposals unrolled over T + 1 states at ``dt``.
+
+    Attributes:
+        paths: the L proposal paths. path_index: (P,) int64. target_speed: (P,) m/s.
+        progress, velocity, accel: (P, T + 1) float64 along the proposal's path.
+        x, y, heading: (P, T + 1) rear-axle poses. time_s: (T + 1,).
+        free_gap: (P,) m of path left ahead of the start (no-lead gap at progress = start).
+        start_progress: (P,) the ego's progress on each path at t = 0.
+    """
+
+    paths: tuple[PathArray, ...]
+    path_index: np.ndarray
+    target_speed: np.ndarray
+    progress: np.ndarray
+    velocity: np.ndarray
+    accel: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    heading: np.ndarray
+    time_s: np.ndarray
+    free_gap: np.ndarray
+    start_progress: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.path_index.shape[0])
+
+
+def proposal_paths(centerline: PathArray, rear_xy: np.ndarray, max_speed: float, cfg: PdmConfig
+                   ) -> tuple[tuple[PathArray, ...], float]:
+    """The offset paths over the part of the centreline the proposals can reach, and the
+    centreline length left ahead of ego."""
+    p0 = float(centerline.project(rear_xy[None])[0])
+    reach = max_speed * cfg.output_horizon_s + PACIFICA.length
+    window = centerline.window(max(p0 - PACIFICA.length, 0.0), min(p0 + reach, centerline.length))
+    return tuple(window.offset(o) for o in cfg.lateral_offsets_m), centerline.length - p0
+
+
+def build_lead_index(paths: tuple[PathArray, ...], start: np.ndarray, forecast: Forecast, look_m: float
+                     ) -> LeadIndex:
+    """Objects touching each path's corridor [start, start + look_m], with their progress."""
+    k, n = len(forecast.time_s), forecast.num_objects
+    boxes = forecast.polygons().reshape(-1) if n else np.zeros(0, dtype=object)
+    lights = forecast.red_light_polygons
+    polygons = np.concatenate([boxes, lights]).astype(object)
+    speed = np.concatenate([np.stack([forecast.vx.reshape(-1), forecast.vy.reshape(-1)], axis=1),
+                            np.zeros((len(lights), 2))])
+    hits = []
+    tree = shapely.STRtree(polygons)
+    for path, s0 in zip(paths, start):
+        corridor = path.corridor(float(s0), float(s0) + look_m, PACIFICA.half_width)
+        obj = np.sort(tree.query(corridor, predicate="intersects"))
+        prog = path.project(shapely.get_coordinates(shapely.centroid(polygons[obj]))) if len(obj) else np.zeros(0)
+        is_box = obj < k * n
+        m = np.where(is_box, obj // max(n, 1), -1)
+        # red lights hold at every map: repeat them once per map
+        lm = np.repeat(np.arange(k), int((~is_box).sum()))
+        lo = np.tile(obj[~is_box], k)
+        lp = np.tile(prog[~is_box], k)
+        hits.append((np.concatenate([m[is_box], lm]), np.concatenate([obj[is_box], lo]),
+                     np.concatenate([prog[is_box], lp])))
+    return LeadIndex(polygons, speed, tuple(hits))
+
+
+def ego_boxes(x: np.ndarray, y: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """(...) shapely ego footprints at rear-axle poses."""
+    return corner_polygons(box_corners(x, y, heading, PACIFICA.front_length, PACIFICA.rear_length,
+                                       PACIFICA.half_width))
+
+
+def find_leads(index: LeadIndex, path_index: np.ndarray, progress: np.ndarray, x: np.ndarray, y: np.ndarray,
+               heading: np.ndarray, map_idx: int, free_gap: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(gap, lead speed) per proposal at map ``map_idx``; no lead -> (free_gap, 0)."""
+    gap, lead_v = free_gap.copy(), np.zeros_like(progress)
+    rows, objs = [], []
+    for p in range(len(progress)):  # P = 15 proposals: build the pair list, then one vectorized distance
+        m, o, s = index.hits[path_index[p]]
+        ahead = (m == map_idx) & (s > progress[p])
+        rows.append(np.full(int(ahead.sum()), p))
+        objs.append(o[ahead])
+    rows, objs = np.concatenate(rows).astype(np.int64), np.concatenate(objs).astype(np.int64)
+    if len(rows) == 0:
+        return gap, lead_v
+    dist = shapely.distance(ego_boxes(x[rows], y[rows], heading[rows]), index.polygons[objs])
+    order = np.lexsort((dist, rows))
+    first = order[np.r_[True, rows[order][1:] != rows[order][:-1]]]
+    r, j = rows[first], objs[first]
+    gap[r] = dist[first]
+    h = heading[r]
+    lead_v[r] = index.speed_xy[j, 0] * np.cos(h) + index.speed_xy[j, 1] * np.sin(h)
+    return gap, lead_v
+
+
+def unroll(props_paths: tuple[PathArray, ...], path_index: np.ndarray, target: np.ndarray, progress0: np.ndarray,
+           v0: np.ndarray, index: LeadIndex, forecast: Forecast, free_gap0: np.ndarray, start_step: int,
+           n_steps: int, cfg: PdmConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """IDM over ``n_steps`` from absolute step ``start_step``; returns progress, v, accel (P, n+1)."""
+    P = len(path_index)
+    prog = np.empty((P, n_steps + 1))
+    vel = np.empty((P, n_steps + 1))
+    acc = np.zeros((P, n_steps + 1))
+    prog[:, 0], vel[:, 0] = progress0, v0
+    gap, lead_v = free_gap0.copy(), np.zeros(P)
+    quirk = cfg.first_step_lead_at_origin
+    for i in range(n_steps):
+        step = start_step + i
+        refresh = (step - 1) % cfg.lead_refresh_steps == 0 if quirk else step % cfg.lead_refresh_steps == 0
+        if quirk and step == 0:
+            gap, lead_v = np.full(P, cfg.idm.min_gap_m), np.zeros(P)
+        elif refresh or i == 0:
+            x, y, h = _poses(props_paths, path_index, prog[:, i])
+            free = free_gap0 - (prog[:, i] - progress0)
+            gap, lead_v = find_leads(index, path_index, prog[:, i], x, y, h,
+                                     int(forecast.map_index(step, cfg.dt_s)), free)
+        prog[:, i + 1], vel[:, i + 1], acc[:, i] = idm_step(prog[:, i], vel[:, i], target, gap, lead_v,
+                                                            cfg.dt_s, cfg.idm)
+    acc[:, -1] = acc[:, -2] if n_steps else 0.0
+    return prog, vel, acc
+
+
+def _poses(paths: tuple[PathArray, ...], path_index: np.ndarray, progress: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rear-axle poses (same shape as ``progress``, rows = proposals) on each proposal's path."""
+    x, y, h = (np.empty_like(progress) for _ in range(3))
+    for k, path in enumerate(paths):  # L = 3 paths
+        rows = path_index == k
+        x[rows], y[rows], h[rows] = path.interpolate(progress[rows])
+    return x, y, h
+
+
+def generate_proposals(centerline: PathArray, rear_xy: np.ndarray, speed: float, speed_limit: float,
+                       forecast: Forecast, cfg: PdmConfig) -> tuple[ProposalSet, LeadIndex]:
+    """The 3 x 5 proposals unrolled over ``proposal_horizon_s`` (and their lead index, for
+    ``extend_proposal``)."""
+    targets = np.asarray(cfg.speed_fractions) * speed_limit
+    max_speed = max(float(targets.max()), speed)
+    paths, remaining = proposal_paths(centerline, rear_xy, max_speed, cfg)
+    starts = np.array([float(p.project(rear_xy[None])[0]) for p in paths])
+    index = build_lead_index(paths, starts, forecast, float(targets.max()) * cfg.output_horizon_s)
+    L, S = len(paths), len(targets)
+    path_index = np.repeat(np.arange(L), S)
+    target = np.tile(targets, L)
+    start = starts[path_index]
+    free = np.full(L * S, remaining)
+    prog, vel, acc = unroll(paths, path_index, target, start, np.full(L * S, speed), index, forecast, free, 0,
+                            cfg.proposal_steps, cfg)
+    x, y, h = _poses(paths, path_index, prog)
+    t = np.arange(cfg.proposal_steps + 1) * cfg.dt_s
+    return ProposalSet(paths, path_index, target, prog, vel, acc, x, y, h, t, free, start), index
+
+
+def extend_proposal(props: ProposalSet, p: int, index: LeadIndex, forecast: Forecast, cfg: PdmConfig
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Proposal ``p`` re-unrolled from the end of the scored horizon to ``output_horizon_s``.
+
+    Returns time_s, x, y, heading, velocity over the full output horizon (output_steps + 1,).
+    """
+    sel = np.array([p])
+    s0 = cfg.proposal_steps
+    extra = cfg.output_steps - s0
+    free = props.free_gap[sel] - (props.progress[sel, -1] - props.start_progress[sel])
+    prog, vel, _ = unroll(props.paths, props.path_index[sel], props.target_speed[sel], props.progress[sel, -1],
+                          props.velocity[sel, -1], index, forecast, free, s0, extra, cfg)
+    progress = np.concatenate([props.progress[p], prog[0, 1:]])
+    velocity = np.concatenate([props.velocity[p], vel[0, 1:]])
+    x, y, h = props.paths[props.path_index[p]].interpolate(progress)
+    return np.arange(cfg.output_steps + 1) * cfg.dt_s, x, y, h, velocity
