@@ -118,7 +118,8 @@ synth:
     max_jerk: 3.0                  # m/s^3 on the acceleration command
     lane_change_duration_s: 4.0
     pudo_dwell_s: [15.0, 40.0]     # time standing at a pick-up / drop-off stop
-    pudo_search_m: 800.0           # pickup_dropoff: drive to the nearest PUDO zone within this route length
+    pudo_search_m: 400.0           # pickup_dropoff: drive to the nearest PUDO zone within this route length
+    pudo_retry_s: 2.0              # ... searching again this often (route prefers arterials) while none is in reach
     pudo_min_ahead_m: 25.0         # ... and stop in it no closer than this (room to brake)
     waiting_dwell_s: [30.0, 60.0]  # waiting: deliberate long stand at the curb (stationary)
     cruise_arterial_bonus: 8.0     # cruise: arterial lanes are this much more likely at each junction
@@ -204,19 +205,32 @@ synth:
       corridor_half_width: 1.5  # INF: half-width of the ego's path the pedestrian is about to enter
     emit:
       default_interval_s: 1.0   # INF: one tag per type per 1 s of continuous condition (nuPlan labels sparsely)
-      interval_s:               # INF per-type overrides (long-lasting states are tagged less often)
-        stationary: 2.0
-        stationary_in_traffic: 2.0
-        stationary_at_traffic_light_with_lead: 2.0
-        stationary_at_traffic_light_without_lead: 2.0
-        stationary_at_crosswalk: 2.0
-        near_long_vehicle: 2.0
-        following_lane_with_slow_lead: 2.0
-        high_magnitude_speed: 2.0
+      interval_s:               # INF per-type labelling frequency (nuPlan imposes one per type, issue #163):
+        # CAFE-AD's dominant types are labelled densely, long-lasting or incidental states sparsely,
+        # so the histogram has nuPlan's head (stationary / speed / intersection / PUDO) and long tail
+        stationary: 1.0
+        stationary_in_traffic: 0.25
+        stationary_at_traffic_light_without_lead: 1.0
+        stationary_at_traffic_light_with_lead: 6.0
+        stationary_at_crosswalk: 6.0
+        high_magnitude_speed: 1.0
         medium_magnitude_speed: 2.0
-        following_lane_without_lead: 4.0
-        on_intersection: 2.0
-        on_traffic_light_intersection: 2.0
+        low_magnitude_speed: 15.0
+        traversing_intersection: 1.0
+        traversing_traffic_light_intersection: 0.5
+        traversing_pickup_dropoff: 0.25
+        on_pickup_dropoff: 2.0
+        near_long_vehicle: 4.0
+        behind_long_vehicle: 4.0
+        following_lane_with_slow_lead: 15.0
+        following_lane_without_lead: 20.0
+        on_intersection: 8.0
+        on_traffic_light_intersection: 4.0
+        traversing_crosswalk: 3.0
+        near_multiple_pedestrians: 3.0
+        near_pedestrian_on_crosswalk: 3.0
+        accelerating_at_traffic_light: 3.0
+        accelerating_at_crosswalk: 3.0
       rising_edge_types:        # tagged once per run, at its first frame ("at the start of ..." [C])
         - starting_left_turn
         - starting_right_turn
@@ -277,7 +291,7 @@ synth:
     midblock_crosswalk_share: 0.1    # road sections with a mid-block crosswalk
     walkway_width_m: 2.5             # sidewalks along both road edges
     curb_gap_m: 0.5                  # road edge -> sidewalk
-    pudo_share: 0.35                 # arterial sections (per direction) with a pickup/drop-off zone
+    pudo_share: 0.8                  # arterial sections (per direction) with a pickup/drop-off zone
     pudo_length_m: 40.0              # along the curb lane
     carpark_share: 0.3               # blocks with a car park reached by a driveway
     carpark_size_m: [50.0, 35.0]     # (along the road, depth)
@@ -399,12 +413,6 @@ model:
     contrast_temperature: 0.1   # InfoNCE temperature (PLUTO 0.1)
     collision_circle_margin_m: 0.2  # subtracted from each ego-circle radius (PLUTO 0.2 m)
     weights: {reg: 1.0, cls: 1.0, pred: 1.0, contrast: 1.0, collision: 1.0, ref_free: 1.0}  # all 1 in PLUTO
-  optim:                        # AdamW + WarmupCos, per epoch (PLUTO / CAFE-AD trainer)
-    lr: 0.001                   # peak learning rate
-    min_lr: 1.0e-06             # cosine floor (a literal in PLUTO's code)
-    weight_decay: 0.0001        # on Linear/Conv/attention weights only
-    warmup_epochs: 3            # linear warm-up; also the CSFI-free warm-up phase
-    epochs: 25                  # total epochs
   csfi_seed: 0                  # seed of the CSFI partner and lambda draws
 
 # --- metrics: nuPlan closed-loop metrics and the CLS-NR / CLS-R score (cafe_ad/sim/metrics) ---
@@ -648,3 +656,39 @@ mine:
 evaluate:
   failed_as_zero: true        # a failed simulation scores 0 in CLS (true) or is left out (false; the devkit writes no metrics for it)
   workers: 2                  # simulation processes (--workers overrides)
+
+# --- train: one planner variant per run (cafe_ad/training; `cafe-ad train --variant V`) ---
+# `small` default: the synthetic default trains each of the 4 variants in about a minute on 2
+# CPU cores (few batches per epoch). Paper values: profiles/paper.yaml. Try a change with e.g.
+# `dvc exp run -S train.optim.epochs=6`.
+train:
+  optim:                        # AdamW + WarmupCos, per epoch (PLUTO / CAFE-AD trainer)
+    lr: 0.001                   # peak learning rate, planner and classifier (release 1e-3)
+    min_lr: 1.0e-06             # cosine floor (a literal in PLUTO's code)
+    weight_decay: 0.0001        # on Linear/Conv/attention weights only (release 1e-4)
+    warmup_epochs: 1            # linear LR warm-up; also the CSFI-free phase (paper 3)
+    epochs: 3                   # total epochs (paper 25)
+  batch_size: 4                 # anchors per device and step; x3 with the contrastive triplet (paper 32)
+  seed: 0                       # global RNGs, epoch shuffle, augmentation draws
+  num_workers: 2                # DataLoader workers per device (augmentation runs in them)
+  accelerator: auto             # Lightning: CPU here, GPU where there is one
+  devices: auto                 # Lightning: several GPUs -> DDP (find_unused_parameters, as released)
+  precision: 32-true            # fp32, as released
+  train_splits: [train]         # feature-store split values trained on
+  val_splits: [val]             # ... and validated on (open-loop metrics)
+  limit_train_batches: 4        # batches per epoch; null = the whole split (paper: null)
+  limit_val_batches: 4          # validation batches per epoch; null = all
+  contrastive: true             # PLUTO's [anchor; positive; negative] batches + contrastive loss
+  augmentation:                 # PLUTO's contrastive scenario generator
+    state_noise: [1.0, 0.75, 0.35, 1.0, 0.5, 0.2, 0.1]  # +- bounds on x, y, yaw, v, a, steer, yaw rate (PLUTO)
+    max_halvings: 5             # halve the noise up to 5 times until the ego collides with nobody (PLUTO)
+    collision_agents: 10        # ... checked against the 10 nearest agents (PLUTO)
+    drop_probability: 0.5       # positives drop agents with p = 0.5 (PLUTO)
+    drop_fraction: [0.1, 1.0]   # ... a U(0.1, 1) share of the non-interacting, non-leading ones (PLUTO)
+    interaction_max_steps: 40   # negative (a) removes agents with 0 < interaction label < 40 (PLUTO)
+    insert_speed_scale: [0.0, 0.8]  # negative (c): inserted agent's speed x U(0, 0.8) (PLUTO)
+    insert_shape_scale: [0.9, 1.1]  # ... and its (width, length) x U(0.9, 1.1) (PLUTO)
+  metric_horizons_s: [1.0, 3.0, 5.0, 8.0]  # open-loop ADE / FDE horizons
+  out_dir: data/train           # <out_dir>/<variant>/: last.ckpt, one checkpoint per epoch, model.pt
+  reports_dir: reports/train    # <reports_dir>/<variant>.json (DVC metrics), <reports_dir>/<variant>/ (dvclive)
+  log_every_n_steps: 1          # training-curve logging interval (steps)

@@ -15,3 +15,14 @@ model:
     level_dims: [32, 64, 128]
     level_depths: [2, 2, 2]
     level_heads: [2, 4, 8]
+
+# Training as released (CAFE-AD trainer; 4x A30 with 32 anchors each = 128 per step).
+train:
+  optim:
+    warmup_epochs: 3
+    epochs: 25
+  batch_size: 32
+  devices: 4
+  num_workers: 8
+  limit_train_batches: null
+  limit_val_batches: null

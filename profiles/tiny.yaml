@@ -10,3 +10,11 @@ split:
   train_size: 2000
 cache:
   workers: 2
+train:                    # every variant trains 2 epochs of 2 batches: warm-up, then CSFI
+  optim:
+    warmup_epochs: 1
+    epochs: 2
+  batch_size: 2
+  num_workers: 0
+  limit_train_batches: 2
+  limit_val_batches: 1

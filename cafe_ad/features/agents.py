@@ -16,11 +16,13 @@ from cafe_ad.features.transforms import global_to_local, rotate, wrap_angle
 from cafe_ad.nuplan.containers import EgoStates, TrackedObjects
 from cafe_ad.nuplan.schema import TrackedObjectType
 
-# Chrysler Pacifica, devkit get_pacifica_parameters() (metres).
-EGO_WIDTH_M = 2.297
-EGO_LENGTH_M = 5.176
-EGO_WHEELBASE_M = 3.089
-EGO_REAR_AXLE_TO_CENTER_M = 1.461  # (front length 4.049 - rear length 1.127) / 2
+from cafe_ad.nuplan.vehicle import PACIFICA
+
+# Chrysler Pacifica (metres), from the one shared home.
+EGO_WIDTH_M = PACIFICA.width
+EGO_LENGTH_M = PACIFICA.length
+EGO_WHEELBASE_M = PACIFICA.wheel_base
+EGO_REAR_AXLE_TO_CENTER_M = PACIFICA.rear_axle_to_center
 
 # TrackedObjectType -> AgentCategory for the moving agents (others map to -1).
 _AGENT_CATEGORY = np.full(len(TrackedObjectType), -1, dtype=np.int8)

@@ -11,11 +11,12 @@ import math
 import torch
 import torch.nn.functional as F
 
-# nuPlan's ego vehicle (devkit ``get_pacifica_parameters``): width, rear axle to front bumper,
-# rear axle to rear bumper, in metres.
-EGO_WIDTH_M = 2.297
-EGO_FRONT_M = 4.049
-EGO_REAR_M = 1.127
+from cafe_ad.nuplan.vehicle import PACIFICA
+
+# nuPlan's ego vehicle: width, rear axle to front bumper, rear axle to rear bumper (m).
+EGO_WIDTH_M = PACIFICA.width
+EGO_FRONT_M = PACIFICA.front_length
+EGO_REAR_M = PACIFICA.rear_length
 N_CIRCLES = 3  # PLUTO covers the ego box with three circles spaced L/3 apart
 
 

@@ -143,7 +143,8 @@ class ModelConfig:
         decoder_dropout: dropout in the planning decoder (0.1).
         state_dropout: p of key-masking each of v, a, steer in the ego encoder in training (0.75).
         points_hidden: PointsEncoder's first MLP widths (PLUTO 128, 256).
-        agent_encoder, apt, relevance_schedule, loss, optim: see their classes.
+        agent_encoder, apt, relevance_schedule, loss: see their classes. The optimiser and LR
+            schedule (``OptimConfig``) live in ``train.optim`` (``cafe_ad.training.config``).
         csfi_seed: seed of the CSFI partner / lambda draws.
     """
 
@@ -165,7 +166,6 @@ class ModelConfig:
     apt: AptConfig
     relevance_schedule: RelevanceScheduleConfig
     loss: LossConfig
-    optim: OptimConfig
     csfi_seed: int
 
     @property

@@ -18,11 +18,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from cafe_ad.nuplan.schema import TrackedObjectType
+from cafe_ad.nuplan.vehicle import PACIFICA
 from cafe_ad.scenarios.config import DescriptorConfig
 
-# Ego geometry, devkit get_pacifica_parameters() (nuplan/common/actor_state/vehicle_parameters.py).
-EGO_LENGTH_M = 5.176
-EGO_REAR_AXLE_TO_CENTER_M = 1.461
+EGO_LENGTH_M = PACIFICA.length
+EGO_REAR_AXLE_TO_CENTER_M = PACIFICA.rear_axle_to_center
 
 STATIC_CATEGORIES = (
     TrackedObjectType.TRAFFIC_CONE, TrackedObjectType.BARRIER,

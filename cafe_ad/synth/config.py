@@ -132,6 +132,7 @@ class ExpertConfig:
     lane_change_duration_s: float
     pudo_dwell_s: tuple[float, float]
     pudo_search_m: float  # pickup_dropoff: the ego drives to the nearest PUDO zone within this route length
+    pudo_retry_s: float  # ... searching again this often while none is in reach
     pudo_min_ahead_m: float  # ... a stop at least this far ahead (room to brake)
     waiting_dwell_s: tuple[float, float]  # waiting: time standing at the curb (deliberate long wait)
     cruise_arterial_bonus: float  # cruise: route-choice weight multiplier of arterial lanes

@@ -19,6 +19,8 @@ from typing import Optional
 
 import numpy as np
 
+from cafe_ad.nuplan.vehicle import PACIFICA
+
 # nuPlan's lidar_pc rate (devkit: _database_row_interval = 0.05 s).
 FRAME_RATE_HZ = 20
 DT_S = 1.0 / FRAME_RATE_HZ
@@ -29,13 +31,13 @@ NO_AGENT = -1
 class Pacifica:
     """Ego vehicle geometry, devkit ``get_pacifica_parameters()`` (metres)."""
 
-    WIDTH = 2.297
-    LENGTH = 5.176
-    FRONT_LENGTH = 4.049  # rear axle to front bumper
-    REAR_LENGTH = 1.127  # rear axle to rear bumper
-    WHEEL_BASE = 3.089
-    HEIGHT = 1.777
-    REAR_AXLE_TO_CENTER = 1.461  # (FRONT_LENGTH - REAR_LENGTH) / 2
+    WIDTH = PACIFICA.width
+    LENGTH = PACIFICA.length
+    FRONT_LENGTH = PACIFICA.front_length  # rear axle to front bumper
+    REAR_LENGTH = PACIFICA.rear_length  # rear axle to rear bumper
+    WHEEL_BASE = PACIFICA.wheel_base
+    HEIGHT = PACIFICA.height
+    REAR_AXLE_TO_CENTER = PACIFICA.rear_axle_to_center
 
 
 class Category(enum.IntEnum):

@@ -257,8 +257,8 @@ class World:
         return None
 
     def _set_stop(self, kind: EpisodeKind, stop: tuple[int, float] | None, dwell_s: tuple[float, float]) -> None:
-        if stop is None and self.pudo_stop is not None:
-            return  # an earlier stop not reached yet stays
+        if stop is None:
+            return  # none in reach (an earlier stop not reached yet stays)
         self.pudo_stop, self.stop_kind, self.dwelling = stop, kind, False
         self.pudo_wait = float(self.rng.uniform(*dwell_s))
 
@@ -296,7 +296,7 @@ class World:
         lo, hi = self.cfg.expert.speed_factor
         self.fleet.v_factor[EGO] = rng.uniform(lo, hi)
         ex.lane_bonus = None
-        if k == EpisodeKind.CRUISE:  # seek the arterials: long, fast, straight runs
+        if k in (EpisodeKind.CRUISE, EpisodeKind.PICKUP_DROPOFF):  # seek the arterials (fast; PUDO zones)
             ex.lane_bonus = np.where(self.ctx.arterial, self.cfg.expert.cruise_arterial_bonus, 1.0)
             if self.pudo_stop is None:  # a pending stop keeps its route
                 ex.reroute(ex.replan_position())
@@ -387,6 +387,9 @@ class World:
         lane_status[self.ctx.signal_lane] = status
         rows, lanes, ss = self.ctx.right_of_way.stop_lines(f, lane_status, DT_S)
         cl, cs = crosswalk_obstacles(self.peds, self.ctx.crosswalks)
+        if (self.episode.kind == EpisodeKind.PICKUP_DROPOFF and self.pudo_stop is None and not self.dwelling
+                and i % max(int(round(self.cfg.expert.pudo_retry_s / DT_S)), 1) == 0):
+            self._set_stop(EpisodeKind.PICKUP_DROPOFF, self._pudo_stop_ahead(), self.cfg.expert.pudo_dwell_s)
         er, el, es = self._ego_stop()
         obs = find_obstacles(f, t, np.concatenate([rows, np.full(len(cl), NONE), er]),
                              np.concatenate([lanes, cl, el]), np.concatenate([ss, cs, es]))

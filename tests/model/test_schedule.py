@@ -8,6 +8,9 @@ import pytest
 import torch
 
 from cafe_ad.model.schedule import lr_scheduler, parameter_groups, relevance_quantile, warmup_cos_lr
+from cafe_ad.training.config import load_train_config
+
+from tests.model.conftest import PARAMS
 
 
 def test_relevance_quantile_cycle_over_2000_steps(cfg):
@@ -16,8 +19,8 @@ def test_relevance_quantile_cycle_over_2000_steps(cfg):
     assert got == one_cycle * 4
 
 
-def test_warmup_cos(cfg):
-    o = cfg.optim
+def test_warmup_cos():
+    o = load_train_config(PARAMS).optim
     lrs = [warmup_cos_lr(e, o) for e in range(o.epochs)]
     assert lrs[: o.warmup_epochs] == pytest.approx([o.lr * (e + 1) / o.warmup_epochs for e in range(o.warmup_epochs)])
     assert lrs[o.warmup_epochs] == pytest.approx(o.lr)

@@ -59,6 +59,7 @@ def lights(red: bool, time_us: int = 0) -> TrafficLightFrame:
 def closed_loop(planner: Planner, api: MapAPI, ego: EgoStateArray, obs_at, red: bool, steps: int) -> EgoStateArray:
     """Run ``steps`` iterations: planner -> controller; ``obs_at(time_us)`` gives the objects."""
     planner.initialize(PlannerInitialization(api, ROUTE, None))
+    ctl = controller()
     hist_ego = ego
     hist_obs = tuple(obs_at(int(t)) for t in np.atleast_1d(ego.time_us))
     out = [hist_ego[-1]]
@@ -66,7 +67,7 @@ def closed_loop(planner: Planner, api: MapAPI, ego: EgoStateArray, obs_at, red: 
         now = int(hist_ego.time_us[-1])
         inp = PlannerInput(SimulationIteration(i, now), hist_ego, hist_obs, lights(red, now))
         traj = planner.compute_trajectory(inp)
-        nxt = step_ego(controller(), hist_ego[-1], traj, now, now + STEP_US)
+        nxt = step_ego(ctl, hist_ego[-1], traj, now, now + STEP_US)
         hist_ego = EgoStateArray.concat([hist_ego, nxt])[-22:]
         hist_obs = (hist_obs + (obs_at(now + STEP_US),))[-22:]
         out.append(nxt)

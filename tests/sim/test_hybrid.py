@@ -109,5 +109,5 @@ def test_hybrid_runs_on_route_and_is_deterministic(api, model):
 def test_learned_planner_output_is_global(api, model):
     cfg = planner_cfg()
     planner = planner_factory("learned", cfg, load_sim_config(PARAMS), model)(None)
-    states = closed_loop(planner, api, ego_at(20.0, 5.0, n=21, time_us=2_000_000), lambda t: objects([]), False, 2)
+    states = closed_loop(planner, api, ego_at(20.0, 5.0, n=21, time_us=2_000_000), lambda t: objects([80.0]), False, 2)
     assert np.all(np.isfinite(states.x)) and abs(states.x[0] - (OX + 20.0)) < 1e-6

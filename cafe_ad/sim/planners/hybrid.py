@@ -25,7 +25,7 @@ from cafe_ad.sim.controller import TwoStageController
 from cafe_ad.sim.planner import Planner, PlannerInitialization, PlannerInput
 from cafe_ad.sim.planners.config import HybridConfig, PlannerConfig
 from cafe_ad.sim.planners.idm import red_route_polygons
-from cafe_ad.sim.planners.learned import SimFeatureBuilder, to_global_trajectory
+from cafe_ad.sim.planners.learned import SimFeatureBuilder, straight_trajectory, to_global_trajectory
 from cafe_ad.sim.planners.path import PathArray
 from cafe_ad.sim.planners.pdm.centerline import pdm_centerline
 from cafe_ad.sim.planners.pdm.emergency import hybrid_brake_mode, hybrid_brake_trajectory
@@ -126,14 +126,6 @@ def prediction_forecast(sample: FeatureSample, out: Any, obs: Observation, red: 
         token=np.concatenate([np.array([f"agent{r}" for r in rows], dtype=object), static.track_token]),
         red_light_polygons=np.array(red, dtype=object).reshape(-1),
     )
-
-
-def straight_trajectory(ego: EgoStateArray, n_steps: int, dt_s: float) -> Trajectory:
-    """Constant speed along the current heading (rear axle), n_steps + 1 poses."""
-    t = np.arange(n_steps + 1) * dt_s
-    v, h = max(float(ego.vx), 0.0), float(ego.heading)
-    return Trajectory.from_arrays(t, float(ego.x) + v * t * np.cos(h), float(ego.y) + v * t * np.sin(h),
-                                  np.full_like(t, h), np.full_like(t, v))
 
 
 class HybridEvaluator:

@@ -114,6 +114,15 @@ def to_global_trajectory(local_xyh: np.ndarray, origin: np.ndarray, yaw: float, 
     return Trajectory.from_arrays(t, xy[:, 0], xy[:, 1], heading)
 
 
+def straight_trajectory(ego, n_steps: int, dt_s: float) -> Trajectory:
+    """Constant speed along the current heading (rear axle), n_steps + 1 poses: the output when
+    the model cannot run (no reference line: its decoder needs at least one)."""
+    t = np.arange(n_steps + 1) * dt_s
+    v, h = max(float(ego.vx), 0.0), float(ego.heading)
+    return Trajectory.from_arrays(t, float(ego.x) + v * t * np.cos(h), float(ego.y) + v * t * np.sin(h),
+                                  np.full_like(t, h), np.full_like(t, v))
+
+
 def resolve_model(model: Any, cfg: LearnedConfig) -> Any:
     """The given model, or the one saved at ``cfg.checkpoint`` (a pickled ``CafeModel`` via
     ``torch.save(model)``, or a dict with a 'model' entry holding one)."""
@@ -127,7 +136,8 @@ def resolve_model(model: Any, cfg: LearnedConfig) -> Any:
 
 
 class LearnedPlanner(Planner):
-    """Runs ``model.plan`` on features built from the simulation; outputs the argmax candidate."""
+    """Runs ``model.plan`` on features built from the simulation; outputs the argmax candidate.
+    ``no_reference_line_calls`` counts calls without a reference line (straight constant speed)."""
 
     name = "learned"
 
@@ -137,12 +147,16 @@ class LearnedPlanner(Planner):
         self.model, self.cfg = model, cfg
         self.feature_cfg = feature_cfg if feature_cfg is not None else load_section(FeatureConfig, "cache")
         self._builder: SimFeatureBuilder | None = None
+        self.no_reference_line_calls = 0
 
     def initialize(self, init: PlannerInitialization) -> None:
         self._builder = SimFeatureBuilder(init.map_api, tuple(init.route_roadblock_ids), self.feature_cfg)
 
     def compute_trajectory(self, inp: PlannerInput) -> Trajectory:
         sample, _ = self._builder.build(inp)
+        if sample.reference_lines.position.shape[0] == 0:
+            self.no_reference_line_calls += 1
+            return straight_trajectory(inp.ego_state, self.model.cfg.future_steps, self.cfg.output_dt_s)
         batch = collate_samples([sample]).to(self.cfg.device)
         traj, _ = self.model.plan(batch)
         m = sample.meta

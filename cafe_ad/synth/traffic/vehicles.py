@@ -339,7 +339,10 @@ def start_lane_changes(fleet: Fleet, table: LaneTable, cfg: VehicleConfig, obsta
     same = (r_lane[None, :] == target[:, None]) & (r_owner[None, :] != cand[:, None])
     need = 0.5 * fleet.length[cand][:, None] + r_half[None, :] + cfg.lane_change_gap_m
     front_ok = (d <= 0) | (d > need + fleet.v[cand][:, None])
-    back_ok = (d > 0) | (-d > need + 1.5 * r_v[None, :])
+    # the follower in the target lane must be able to brake comfortably for the slower lane changer
+    closing = np.maximum(r_v[None, :] - fleet.v[cand][:, None], 0.0)
+    brake = closing**2 / (2.0 * fleet.comfort_decel[r_owner][None, :])
+    back_ok = (d > 0) | (-d > need + 1.5 * r_v[None, :] + brake)
     go = ~(same & ~(front_ok & back_ok)).any(axis=1)
     cand, target, pick_left, s_t = cand[go], target[go], pick_left[go], s_t[go]
     fleet.aux_lane[cand] = fleet.path[cand, 0]

@@ -1,0 +1,134 @@
+"""Open-loop validation metrics: displacement errors of the plan and the classifier's accuracy.
+
+- ADE@h / FDE@h of the *selected* candidate (argmax of the R x M logits, as ``plan()``): mean
+  ego displacement over the valid future steps up to horizon h, and the displacement at the
+  step of h (only samples whose step h is valid count).
+- minADE: over every candidate of a present reference line, the smallest 8 s ADE.
+- classifier accuracy overall and per scenario type (CSFI variants).
+
+Metric sums and counts accumulate in ``OpenLoopAccumulator`` (tensors, so a DDP all-reduce of
+the sums is exact) and turn into a flat ``{name: float}`` with ``compute()``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+
+from cafe_ad.model.planner_model import PlannerOutput, TrajectoryChannel
+
+XY = slice(TrajectoryChannel.X, TrajectoryChannel.Y + 1)
+
+
+def horizon_steps(horizons_s: tuple[float, ...], dt_s: float, future_steps: int) -> list[int]:
+    """Number of future steps within each horizon (1 s at 10 Hz -> 10), capped at the future."""
+    return [min(future_steps, int(round(h / dt_s))) for h in horizons_s]
+
+
+def displacement(pred_xy: torch.Tensor, target_xy: torch.Tensor) -> torch.Tensor:
+    """(..., T) Euclidean distance of (..., T, 2) predictions to (..., T, 2) targets."""
+    return torch.linalg.vector_norm(pred_xy - target_xy, dim=-1)
+
+
+def ade_fde(err: torch.Tensor, valid: torch.Tensor, steps: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Per-sample sums for ADE / FDE over the first ``steps`` steps of (B, T) errors.
+
+    Returns (ade_sum (B,), ade_count (B,), fde (B,), fde_valid (B,)): ADE = sum / count over the
+    valid steps; FDE is the error at step ``steps`` (index steps - 1) where that step is valid.
+    """
+    v = valid[:, :steps].to(err.dtype)
+    last = steps - 1
+    return (err[:, :steps] * v).sum(1), v.sum(1), err[:, last] * valid[:, last], valid[:, last]
+
+
+def selected_trajectory(out: PlannerOutput) -> torch.Tensor:
+    """(B, T, 6) the argmax candidate over R x M."""
+    b, r, m = out.logits.shape
+    best = out.logits.reshape(b, -1).argmax(dim=1)
+    return out.trajectory.reshape(b, r * m, *out.trajectory.shape[3:])[torch.arange(b), best]
+
+
+def min_ade(trajectory: torch.Tensor, line_present: torch.Tensor, target_xy: torch.Tensor,
+            valid: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(B,) smallest ADE over the candidates of present lines, and (B,) "has one".
+
+    Args: trajectory (B, R, M, T, >=2); line_present (B, R) bool; target_xy (B, T, 2); valid (B, T).
+    """
+    err = displacement(trajectory[..., XY], target_xy[:, None, None])  # (B, R, M, T)
+    v = valid[:, None, None].to(err.dtype)
+    ade = (err * v).sum(-1) / v.sum(-1).clamp(min=1)
+    ade = ade.masked_fill(~line_present[:, :, None], float("inf"))
+    best = ade.flatten(1).min(dim=1).values
+    ok = line_present.any(dim=1) & valid.any(dim=1)
+    return torch.where(ok, best, torch.zeros_like(best)), ok
+
+
+@dataclass
+class OpenLoopAccumulator:
+    """Running sums of the open-loop metrics.
+
+    Attributes:
+        horizons_s: the ADE / FDE horizons; steps: their step counts.
+        n_types: classifier classes (0 = no classifier).
+        sums: name -> 0-dim tensor sum; counts: name -> 0-dim tensor count.
+        type_correct / type_total: (n_types,) per-type classifier counts.
+    """
+
+    horizons_s: tuple[float, ...]
+    steps: list[int]
+    n_types: int
+    sums: dict[str, torch.Tensor] = field(default_factory=dict)
+    counts: dict[str, torch.Tensor] = field(default_factory=dict)
+    type_correct: torch.Tensor | None = None
+    type_total: torch.Tensor | None = None
+
+    def _add(self, name: str, total: torch.Tensor, count: torch.Tensor) -> None:
+        total, count = total.detach().double().sum(), count.detach().double().sum()
+        self.sums[name] = self.sums.get(name, 0.0) + total
+        self.counts[name] = self.counts.get(name, 0.0) + count
+
+    def update(self, out: PlannerOutput, target_xy: torch.Tensor, valid: torch.Tensor, line_present: torch.Tensor,
+               labels: torch.Tensor | None) -> None:
+        """Add one batch: ``target_xy`` (B, T, 2) and ``valid`` (B, T) of the ego's future."""
+        err = displacement(selected_trajectory(out)[..., XY], target_xy)
+        for h, s in zip(self.horizons_s, self.steps):
+            a_sum, a_cnt, fde, f_ok = ade_fde(err, valid, s)
+            self._add(f"ade_{h:g}s", a_sum, a_cnt)
+            self._add(f"fde_{h:g}s", fde, f_ok)
+        best, ok = min_ade(out.trajectory, line_present, target_xy, valid)
+        self._add("min_ade", best, ok)
+        if out.scenario_logits is not None and labels is not None and self.n_types:
+            correct = out.scenario_logits.argmax(dim=1) == labels
+            self._add("classifier_accuracy", correct, torch.ones_like(correct))
+            dev = labels.device
+            if self.type_correct is None:
+                self.type_correct = torch.zeros(self.n_types, dtype=torch.float64, device=dev)
+                self.type_total = torch.zeros(self.n_types, dtype=torch.float64, device=dev)
+            self.type_correct.index_add_(0, labels, correct.double())
+            self.type_total.index_add_(0, labels, torch.ones_like(labels, dtype=torch.float64))
+
+    def state(self) -> dict[str, torch.Tensor]:
+        """Every sum and count as one flat dict of tensors (for an all-reduce)."""
+        out = {f"sum/{k}": torch.as_tensor(v) for k, v in self.sums.items()}
+        out.update({f"count/{k}": torch.as_tensor(v) for k, v in self.counts.items()})
+        if self.type_correct is not None:
+            out["type_correct"], out["type_total"] = self.type_correct, self.type_total
+        return out
+
+    @staticmethod
+    def compute_from(state: dict[str, torch.Tensor], type_names: list[str] | None = None) -> dict[str, float]:
+        """``{metric: value}``; per-type accuracy as ``classifier_accuracy/<type>`` (seen types)."""
+        out = {}
+        for key, total in state.items():
+            if key.startswith("sum/"):
+                name = key[4:]
+                count = float(state[f"count/{name}"])
+                if count > 0:
+                    out[name] = float(total) / count
+        if "type_total" in state:
+            names = type_names or [str(i) for i in range(len(state["type_total"]))]
+            for i, (c, n) in enumerate(zip(state["type_correct"].tolist(), state["type_total"].tolist())):
+                if n > 0:
+                    out[f"classifier_accuracy/{names[i]}"] = c / n
+        return out

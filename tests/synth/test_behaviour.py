@@ -1,0 +1,97 @@
+"""Scripted episodes behave like a human driver: PUDO stops inside PUDO zones, cruising reaches
+arterial speeds, and the ego never overlaps another road user's box."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cafe_ad.synth.config import load_synth_config
+from cafe_ad.synth.episodes import Episode, EpisodeKind, kind_configs
+from cafe_ad.synth.recording import DT_S
+
+ROOT = Path(__file__).resolve().parents[2]
+PARAMS = ROOT / "params.yaml"
+HIGH_SPEED_MPS = 9.0  # nuPlan's high_magnitude_speed bound [C]
+DURATION_S = 80.0
+
+
+def _bench():
+    spec = importlib.util.spec_from_file_location("bench_dist", ROOT / "benchmarks" / "bench_synth_distribution.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def town():
+    from cafe_ad.synth.town import build_town
+    from cafe_ad.synth.world import TownContext
+
+    cfg = load_synth_config(PARAMS)
+    return TownContext(build_town("us-nv-las-vegas-strip", cfg.seed, cfg.town), cfg.sim()), cfg
+
+
+def _lane_before_pudo(ctx) -> int:
+    """A lane two hops (lane -> connector -> PUDO lane) before a PUDO zone."""
+    t = ctx.table
+    for lane in np.flatnonzero(~t.is_connector):
+        for conn in t.succ[lane][t.succ[lane] >= 0]:
+            nxt = t.succ[conn][t.succ[conn] >= 0]
+            if ctx.pudo_lane[nxt].any():
+                return int(lane)
+    raise AssertionError("the town has no PUDO zone")
+
+
+def _drive(town, kind: EpisodeKind, seed: int, start_lane: int | None = None):
+    from cafe_ad.synth.expert import Expert
+    from cafe_ad.synth.world import World
+
+    ctx, cfg = town
+    world = World(ctx, cfg.sim(), np.random.default_rng(seed), DURATION_S, "t", "veh-01", 0)
+    if start_lane is not None:
+        world.expert = Expert(ctx.table, cfg.expert, world.rng, start_lane, world.turn_w)
+    world.episodes = [Episode(kind, 0.0, DURATION_S, kind_configs(cfg.episodes)[kind])]
+    return world, world.run()
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_pickup_stop_lies_inside_a_pudo_polygon(town, seed):
+    from cafe_ad.synth.world import pudo_stops_inside
+
+    world, rec = _drive(town, EpisodeKind.PICKUP_DROPOFF, seed, _lane_before_pudo(town[0]))
+    inside, total = pudo_stops_inside(world)
+    assert total >= 1, "the ego never reached its pickup stop"
+    assert inside == total
+    # it stood there: a run of standstill frames at the stop
+    f0 = world.stop_events[0][0]
+    assert (rec.ego.speed[f0: f0 + int(5.0 / DT_S)] < 0.3).all()
+
+
+def test_cruise_exceeds_high_speed_on_an_arterial(town):
+    ctx, _ = town
+    t = ctx.table
+    start = int(np.flatnonzero(ctx.arterial & ~t.is_connector & (t.length > 150.0))[0])
+    _, rec = _drive(town, EpisodeKind.CRUISE, 5, start)
+    lane_idx = t.index_of(rec.ego.lane_id)
+    on_arterial = ctx.arterial[lane_idx] & ~t.is_connector[lane_idx]
+    assert on_arterial.mean() > 0.5  # cruising keeps to the arterials
+    assert rec.ego.speed[on_arterial].max() > HIGH_SPEED_MPS
+
+
+def test_box_overlap_detects_overlap_and_separation():
+    b = _bench()
+    one = np.zeros(1)
+    a = b.box_corners(one, one, one, np.full(1, 4.0), np.full(1, 2.0))
+    near = b.box_corners(one + 3.5, one, one + 0.3, np.full(1, 4.0), np.full(1, 2.0))
+    far = b.box_corners(one + 5.0, one, one, np.full(1, 4.0), np.full(1, 2.0))
+    assert b.boxes_overlap(a, near)[0] and not b.boxes_overlap(a, far)[0]
+
+
+@pytest.mark.parametrize("kind", [EpisodeKind.CONGESTION, EpisodeKind.URBAN])
+def test_ego_never_overlaps_an_agent(town, kind):
+    _, rec = _drive(town, kind, 7)
+    assert sum(_bench().ego_collisions(rec).values()) == 0
