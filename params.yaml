@@ -219,7 +219,7 @@ synth:
         traversing_intersection: 1.0
         traversing_traffic_light_intersection: 0.5
         traversing_pickup_dropoff: 0.25
-        on_pickup_dropoff: 2.0
+        on_pickup_dropoff: 0.25
         near_long_vehicle: 4.0
         behind_long_vehicle: 4.0
         following_lane_with_slow_lead: 15.0
@@ -645,8 +645,10 @@ mine:
     - near_multiple_vehicles
     - changing_lane
     - following_lane_with_lead
-  pool_per_type: 100          # PlanTF: 100 scenarios per type run with PDM-Closed ...
-  keep_per_type: 20           # ... the 20 worst kept (Test14-hard); Test14-random: 20 random per type
+  all_tags: true              # a token counts for every challenge type it is tagged with (nuPlan: one scenario per (token, tag))
+  timestamp_threshold_s: 15.0 # scenarios of one type in one log >= 15 s apart (planTF test14 configs); null = off
+  pool_per_type: 3            # N scenarios per type run with PDM-Closed (paper profile: PlanTF's 100) ...
+  keep_per_type: 2            # ... the K worst kept (Test14-hard); Test14-random: K random per type (paper: 20)
   planner: pdm_closed         # the mining planner
   observation: nonreactive    # CLS-NR scores rank the pool
   seed: 0                     # pool and random-split draws
@@ -692,3 +694,58 @@ train:
   out_dir: data/train           # <out_dir>/<variant>/: last.ckpt, one checkpoint per epoch, model.pt
   reports_dir: reports/train    # <reports_dir>/<variant>.json (DVC metrics), <reports_dir>/<variant>/ (dvclive)
   log_every_n_steps: 1          # training-curve logging interval (steps)
+
+# --- analyze: relevance quantiles, pruning statistics, stationary progress, long tail (cafe_ad/analysis) ---
+# Inputs are read where the other stages write them (train.out_dir, cache.out_dir, data/eval,
+# data/split); a missing one is listed in reports/analysis.json, never filled in.
+analyze:
+  device: cpu                     # torch device of the model forward passes
+  sample:                         # the fixed evaluation sample drawn from the feature cache
+    seed: 0                       # the draw's seed
+    splits: [val, test]           # never the training split
+    per_type: 8                   # at most this many samples per scenario type
+    batch_size: 16                # samples per forward pass (pruning keeps ceil(0.9 n) of the padded batch size)
+  relevance:
+    variants: [csfi, cafe]        # trained variants with a scenario classifier
+    quantiles: [0.5, 0.6, 0.7, 0.8, 0.9]  # pi_o values of CSFI's schedule (CAFE-AD §3b)
+    heatmap_quantile: 0.7         # pi_o of the Jaccard heatmap (one of the quantiles)
+  pruning:
+    variants: [cafe, apt]         # trained variants with an APT-Encoder; the first found is plotted
+    distance_bins_m: [0, 5, 10, 15, 20, 30, 40, 60, 80, 120]  # distance-to-ego histogram edges (cache.radius_m = 120)
+  bootstrap:
+    seed: 0                       # resampling seed
+    resamples: 2000               # bootstrap resamples per interval
+    confidence: 0.95              # two-sided percentile interval
+  stationary:                     # progress on static-type scenarios where the expert moves off
+    observation: nonreactive      # CLS-NR runs
+    split: hard                   # Test14-hard
+    planners: {pluto: pluto, cafe: cafe}  # variant -> evaluate planner name; the first is the paired baseline
+  long_tail:                      # per-type score vs the type's training count
+    observation: nonreactive
+    split: hard
+    planners: {pluto: pluto, apt: apt, csfi: csfi, cafe: cafe}  # variant -> evaluate planner name
+  baseline_variant: pluto         # the long-tail gap of compared_variant is reported relative to this one
+  compared_variant: cafe
+  render:                         # bird's-eye-view pictures (cafe_ad/analysis/render.py)
+    size_px: [800, 800]           # PNG width, height
+    dpi: 100
+    view_m: 50.0                  # half-width of the view around the ego
+
+# --- report: reports/README.md, the paper-style tables (cafe_ad/stages/report.py) ---
+report:
+  table1:                         # Table I rows: [label, evaluate planner name]
+    - [Log replay, log_replay]
+    - [IDM, idm]
+    - [PDM-Closed, pdm_closed]
+    - [PLUTO w/o post., pluto]
+    - [CAFE-AD w/o post., cafe]
+    - [PLUTO (hybrid), pluto_hybrid]
+    - [CAFE-AD (hybrid), cafe_hybrid]
+  table1_splits: [hard, random]   # one Table I per mine-stage split (Test14-hard, Test14-random)
+  table2:                         # Table II: the APT x CSFI ablation, [label, evaluate planner name]
+    - ["PLUTO (no APT, no CSFI)", pluto]
+    - [+ APT, apt]
+    - [+ CSFI, csfi]
+    - [CAFE-AD (APT + CSFI), cafe]
+  table2_split: hard              # the ablation's split
+  metrics_observation: reactive   # the run whose per-metric columns (Collisions ... Speed) the tables show

@@ -42,6 +42,14 @@ VIEWS: tuple[View, ...] = (
     View("features", "data/cache/*.parquet", scalar_only=True),
     View("test14", "data/mine/test14_*.parquet"),
     View("eval", "data/eval/*.parquet"),
+    View("relevance_channels", "data/analysis/relevance_channels.parquet"),
+    View("relevance_jaccard", "data/analysis/relevance_jaccard.parquet"),
+    View("relevance_stability", "data/analysis/relevance_stability.parquet"),
+    View("pruning_groups", "data/analysis/pruning_groups.parquet"),
+    View("pruning_agents", "data/analysis/pruning_agents.parquet"),
+    View("pruning_map", "data/analysis/pruning_map.parquet"),
+    View("stationary_progress", "data/analysis/stationary_progress.parquet"),
+    View("long_tail", "data/analysis/long_tail.parquet"),
 )
 
 _NON_SCALAR = ("[]", "STRUCT", "MAP", "BLOB", "UNION", "[")

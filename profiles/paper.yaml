@@ -26,3 +26,9 @@ train:
   num_workers: 8
   limit_train_batches: null
   limit_val_batches: null
+
+# Test14-hard / Test14-random as PlanTF built them: 100 scenarios per type mined with
+# PDM-Closed, the 20 worst kept; 20 random per type.
+mine:
+  pool_per_type: 100
+  keep_per_type: 20

@@ -18,3 +18,6 @@ train:                    # every variant trains 2 epochs of 2 batches: warm-up,
   num_workers: 0
   limit_train_batches: 2
   limit_val_batches: 1
+mine:                     # 2 scenarios per type mined, the worst 1 kept (and 1 random)
+  pool_per_type: 2
+  keep_per_type: 1

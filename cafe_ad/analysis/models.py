@@ -3,11 +3,11 @@
 Discovery is by file name, so it works with any checkpoint writer: every ``*.pt`` / ``*.ckpt`` /
 ``*.pth`` file below the variant folder is a checkpoint; a name carrying ``epoch=N`` (or
 ``epoch_N``, ``epoch-N``) is the checkpoint of epoch N, the others are candidates for the final
-model (the first by name). Without one, the highest epoch is the final model.
+model (``model.*`` first, then ``final.*``, ``last.*``, then by name). Without one, the highest epoch is the final model.
 
-Loading goes through ``cafe_ad.training.inference.load_planner`` when the training package
-provides it, else ``torch.load`` of a pickled ``CafeModel`` (or a dict with a 'model' entry), the
-format the learned planner reads (``cafe_ad.sim.planners.learned.resolve_model``).
+Loading: a pickled ``CafeModel`` (or a dict with a 'model' entry, the format the learned planner
+reads, ``cafe_ad.sim.planners.learned.resolve_model``) is used as is; any other checkpoint goes
+through ``cafe_ad.training.inference.load_planner``.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, Optional
 
 CHECKPOINT_SUFFIXES = (".pt", ".ckpt", ".pth")
+FINAL_STEMS = ("model", "final", "last")  # preferred names of the final model, in this order
 EPOCH_PATTERN = re.compile(r"epoch[=_-]?(\d+)")
 
 
@@ -45,6 +46,7 @@ def find_checkpoints(train_dir: Path, variant: str) -> CheckpointSet:
         m = EPOCH_PATTERN.search(p.stem)
         (epochs.append((int(m.group(1)), p)) if m else others.append(p))
     epochs.sort(key=lambda e: (e[0], str(e[1])))
+    others.sort(key=lambda p: (FINAL_STEMS.index(p.stem) if p.stem in FINAL_STEMS else len(FINAL_STEMS), str(p)))
     final = others[0] if others else (epochs[-1][1] if epochs else None)
     return CheckpointSet(variant, final, tuple(epochs))
 
@@ -63,15 +65,21 @@ def _as_model(obj: Any) -> Any:
 
 
 def load_model(path: Path, device: str) -> Any:
-    """The ``CafeModel`` of a checkpoint, in eval mode on ``device``."""
+    """The ``CafeModel`` of a checkpoint, in eval mode on ``device``.
+
+    A pickled model (or {'model': model}) is used directly; anything else (e.g. a Lightning
+    checkpoint of weights) goes through the training package's ``load_planner``.
+    """
     import torch
 
+    obj = torch.load(Path(path), map_location=device, weights_only=False)
     try:
-        from cafe_ad.training.inference import load_planner
-    except ImportError:
-        load_planner = None
-    if load_planner is not None:
-        obj = load_planner(Path(path))
-    else:
-        obj = torch.load(Path(path), map_location=device, weights_only=False)
-    return _as_model(obj).to(device).eval()
+        model = _as_model(obj)
+    except ValueError:
+        try:
+            from cafe_ad.training.inference import load_planner
+        except ImportError:
+            raise ValueError(f"{path}: not a pickled CafeModel, and cafe_ad.training.inference is not "
+                             "available to read it") from None
+        model = _as_model(load_planner(Path(path)))
+    return model.to(device).eval()

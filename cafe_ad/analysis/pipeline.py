@@ -195,7 +195,7 @@ class Analyzer:
         if samples is None:
             return
         groups, agents, maps, result = [], [], [], {}
-        example = None
+        example_done = False
         for variant in self.cfg.pruning.variants:
             ck = self.checkpoints("pruning", variant)
             if ck is None:
@@ -216,8 +216,9 @@ class Analyzer:
             overall = fr[fr["scenario_type"] == "all"]
             result[variant] = {"checkpoint": ck.final.name, "kept_fraction_valid": {
                 f"layer{int(r.layer)}_{r.group}": float(r.kept_fraction_valid) for r in overall.itertuples()}}
-            if example is None:
-                example = self._pruning_example(variant, traces, pd.concat(
+            if not example_done:  # one example picture, from the first variant analysed
+                example_done = True
+                self._pruning_example(variant, traces, pd.concat(
                     [a for a in agents if a["variant"].iat[0] == variant], ignore_index=True), samples)
         if not groups:
             self.summary.results["pruning"] = result

@@ -121,10 +121,12 @@ def kept_pruned_distance(agents: pd.DataFrame, bins: Sequence[float], path: Path
         g = alive[alive["layer"] == layer] if len(alive) else alive
         for flag, colour, label in ((True, RARE_COLOUR, "kept"), (False, DOMINANT_COLOUR, "pruned")):
             d = g.loc[g["kept"] == flag, "distance_m"] if len(g) else []
-            ax.hist(d, bins=list(bins), color=colour, alpha=0.6, density=True, label=f"{label} ({len(d)})")
+            if len(d):  # an empty density histogram divides by zero
+                ax.hist(d, bins=list(bins), color=colour, alpha=0.6, density=True, label=f"{label} ({len(d)})")
         ax.set_xlabel("distance to the ego (m)")
         ax.set_title(f"pruning layer {layer}", fontsize=8)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
     fig.suptitle(title, fontsize=9)
     return save(fig, path)
 

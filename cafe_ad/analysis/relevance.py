@@ -187,8 +187,6 @@ def stability_table(tables: Sequence[tuple[int, pd.DataFrame]], quantiles: Itera
         for i, (epoch, cur) in enumerate(sets[:-1]):
             nxt_epoch, nxt = sets[i + 1]
             for ref, ref_epoch, other in (("previous", nxt_epoch, nxt), ("last", last_epoch, last)):
-                if ref == "last" and ref_epoch == nxt_epoch:
-                    continue  # the pair is already listed as 'previous'
                 common = sorted(set(cur) & set(other))
                 if not common:
                     continue

@@ -124,17 +124,18 @@ class AgentEncoder(nn.Module):
     """Tokens of the non-ego agents: history encoder + category embedding.
 
     ``agents`` (B, A, ...) -> (B, A-1, D); rows without data are computed and left to the
-    key-padding mask.
+    key-padding mask. A = 1 (no agent but the ego) gives (B, 0, D).
     """
 
     def __init__(self, cfg: AgentEncoderConfig, dim: int, history_steps: int) -> None:
         super().__init__()
-        self.history_steps = history_steps
+        self.history_steps, self.dim = history_steps, dim
         self.history = AgentHistoryEncoder(cfg, dim)
         self.category = nn.Embedding(len(AgentCategory), dim)
 
     def forward(self, agents: AgentBatch) -> torch.Tensor:
         feats = history_features(agents, self.history_steps)[:, 1:]  # (B, N, H-1, 9)
         b, n, t, c = feats.shape
-        tokens = self.history(feats.reshape(b * n, t, c).transpose(1, 2)).view(b, n, -1)
+        # explicit D: a batch without non-ego agents (n = 0) has no elements to infer it from
+        tokens = self.history(feats.reshape(b * n, t, c).transpose(1, 2)).view(b, n, self.dim)
         return tokens + self.category(agents.category[:, 1:])

@@ -212,15 +212,25 @@ class Block(nn.Module):
         self.mlp = nn.Sequential(nn.Linear(dim, hidden), nn.GELU(), nn.Linear(hidden, dim))
         self.drop_path = DropPath(drop_path)
 
-    def forward(
+    def attend(
+        self, x: torch.Tensor, key_padding: torch.Tensor, attn_mask: torch.Tensor | None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The attention sub-layer: (B, N, D) x + drop_path(attn) and the (B, h, N, N) probabilities.
+
+        Split from ``forward`` so a plain and a pruned pass can share it (``SceneEncoder.prefix``).
+        """
+        h, probs = self.attn(self.norm1(x), key_padding, attn_mask)
+        return x + self.drop_path(h), probs
+
+    def finish(
         self,
         x: torch.Tensor,
+        probs: torch.Tensor,
         key_padding: torch.Tensor,
         attn_mask: torch.Tensor | None,
         prune: PruneRequest | None,
     ) -> BlockOutput:
-        h, probs = self.attn(self.norm1(x), key_padding, attn_mask)
-        x = x + self.drop_path(h)
+        """The rest of the block after ``attend``: optional pruning, then the FFN."""
         local = groups = None
         if prune is not None:
             mean = probs.mean(dim=1)  # (B, N, N) head average
@@ -236,3 +246,13 @@ class Block(nn.Module):
                 attn_mask = attention_keep_mask(kept, prune.groups, groups, prune.attention_keep_ratio)
         x = x + self.drop_path(self.mlp(self.norm2(x)))
         return BlockOutput(x, key_padding, attn_mask, local, groups)
+
+    def forward(
+        self,
+        x: torch.Tensor,
+        key_padding: torch.Tensor,
+        attn_mask: torch.Tensor | None,
+        prune: PruneRequest | None,
+    ) -> BlockOutput:
+        x, probs = self.attend(x, key_padding, attn_mask)
+        return self.finish(x, probs, key_padding, attn_mask, prune)

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
+
 import torch
 from torch import nn
 
@@ -14,6 +17,38 @@ REF_POINT_CHANNELS = 6  # position - first point 2, vector 2, cos/sin orientatio
 POSE_DIM = 3  # first pose (x, y, heading) of each line
 STATE_CHANNELS = 2  # each of the loc / yaw / vel heads emits 2 numbers per step
 PADDED_LINE_LOGIT = -1e6  # PLUTO fills the logits of padded lines with this before the argmax
+LINE_AXIS = 1  # the R axis of every ReferenceLineBatch field
+
+
+def at_least_one_line(lines: ReferenceLineBatch) -> ReferenceLineBatch:
+    """``lines`` with one all-padded row when the batch has none (R = 0), else ``lines`` itself.
+
+    So every sample has R' = max(R, 1) candidate rows: the argmax of ``plan`` and the losses'
+    target gather always find one. A padded row has no valid point, so its logits are
+    ``PADDED_LINE_LOGIT`` and the losses exclude it, exactly like a per-sample padded line.
+    """
+    if lines.valid_mask.shape[LINE_AXIS] > 0:
+        return lines
+    changes = {}
+    for f in dataclasses.fields(lines):
+        value = getattr(lines, f.name)
+        shape = list(value.shape)
+        shape[LINE_AXIS] = 1
+        changes[f.name] = value.new_zeros(shape)  # zeros; the masks False
+    return dataclasses.replace(lines, **changes)
+
+
+@dataclass(frozen=True)
+class LineQueries:
+    """The half of the decoder that does not read the encoder tokens (shareable between passes).
+
+    Attributes:
+        q: (B, R', M, D) initial queries Linear([line embedding; mode embedding]), R' = max(R, 1).
+        line_padding: (B, R') bool, True for lines without a valid point.
+    """
+
+    q: torch.Tensor
+    line_padding: torch.Tensor
 
 
 class DecoderLayer(nn.Module):
@@ -63,7 +98,9 @@ class PlanningDecoder(nn.Module):
     """Reference lines + encoder tokens -> trajectories (B, R, M, T, 6) and logits (B, R, M).
 
     Trajectory channels: x, y, cos(heading), sin(heading), vx, vy in the ego frame. Logits of
-    padded lines are ``PADDED_LINE_LOGIT``.
+    padded lines are ``PADDED_LINE_LOGIT``. A batch without lines gets one padded line
+    (``at_least_one_line``). ``forward`` = ``decode(line_queries(lines), ...)``; two passes over
+    one batch can share ``line_queries``.
     """
 
     def __init__(
@@ -101,12 +138,11 @@ class PlanningDecoder(nn.Module):
         b, r, length, c = feats.shape
         emb = self.line_points(feats.reshape(b * r, length, c), lines.valid_mask.reshape(b * r, length))
         first_pose = torch.cat([pos[:, :, 0], orient[:, :, :1]], dim=-1)
-        return emb.view(b, r, -1) + self.line_pose(first_pose)
+        return emb.view(b, r, self.line_points.dim) + self.line_pose(first_pose)
 
-    def forward(
-        self, lines: ReferenceLineBatch, memory: torch.Tensor, memory_padding: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        line_padding = ~lines.valid_mask.any(dim=-1)  # (B, R)
+    def line_queries(self, lines: ReferenceLineBatch) -> LineQueries:
+        """Initial queries of ``lines`` (padded to at least one line, ``at_least_one_line``)."""
+        lines = at_least_one_line(lines)
         r_emb = self.embed_lines(lines)
         b, r, d = r_emb.shape
         m = self.mode_embedding.num_embeddings
@@ -115,6 +151,14 @@ class PlanningDecoder(nn.Module):
                 [r_emb.unsqueeze(2).expand(b, r, m, d), self.mode_embedding.weight.expand(b, r, m, d)], dim=-1
             )
         )
+        return LineQueries(q, ~lines.valid_mask.any(dim=-1))
+
+    def decode(
+        self, queries: LineQueries, memory: torch.Tensor, memory_padding: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The layers and heads on (B, N, D) encoder tokens with (B, N) key padding."""
+        q, line_padding = queries.q, queries.line_padding
+        b, r, m, d = q.shape
         for layer in self.layers:
             q = layer(q, line_padding, self.m_pos, memory, memory_padding)
         q = self.cat_x(torch.cat([q, memory[:, 0, None, None].expand(b, r, m, d)], dim=-1))
@@ -122,3 +166,9 @@ class PlanningDecoder(nn.Module):
         trajectory = torch.cat([self.loc(q).view(steps), self.yaw(q).view(steps), self.vel(q).view(steps)], dim=-1)
         logits = self.pi(q).squeeze(-1).masked_fill(line_padding.unsqueeze(-1), PADDED_LINE_LOGIT)
         return trajectory, logits
+
+    def forward(
+        self, lines: ReferenceLineBatch, memory: torch.Tensor, memory_padding: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B, R', M, T, 6) trajectories and (B, R', M) logits, R' = max(R, 1)."""
+        return self.decode(self.line_queries(lines), memory, memory_padding)

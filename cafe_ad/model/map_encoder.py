@@ -70,7 +70,9 @@ class MapEncoder(nn.Module):
     def forward(self, map_batch: MapBatch) -> torch.Tensor:
         feats = polygon_point_features(map_batch)
         b, m, p, c = feats.shape
-        tokens = self.points(feats.reshape(b * m, p, c), map_batch.valid_mask.reshape(b * m, p)).view(b, m, -1)
+        # explicit D: a batch without polygons (m = 0) has no elements to infer it from
+        points = self.points(feats.reshape(b * m, p, c), map_batch.valid_mask.reshape(b * m, p))
+        tokens = points.view(b, m, self.points.dim)
         speed = torch.where(
             map_batch.polygon_has_speed_limit.unsqueeze(-1),
             self.speed_limit(map_batch.polygon_speed_limit.unsqueeze(-1)),

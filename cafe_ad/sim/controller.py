@@ -79,39 +79,70 @@ def _profile(initial: np.ndarray, rates: np.ndarray, dt: float) -> np.ndarray:
     return initial[:, None] + np.concatenate([np.zeros((len(initial), 1)), np.cumsum(rates * dt, axis=1)], axis=1)
 
 
+def _integration_weights(m: int, dt: float) -> np.ndarray:
+    """(M,) l with L[k, i] = l_i [k >= i] for the integration matrix L (l_0 = dt, l_i = dt²)."""
+    return np.r_[dt, np.full(m - 1, dt * dt)]
+
+
+def _reverse_cumsum(a: np.ndarray) -> np.ndarray:
+    """(B, M) r with r[:, i] = sum_{k >= i} a[:, k]."""
+    return np.cumsum(a[:, ::-1], axis=1)[:, ::-1]
+
+
 def fit_profiles(poses: np.ndarray, cfg: LQRConfig) -> tuple[np.ndarray, np.ndarray]:
     """Velocity and curvature fits of (B, K, 3) poses sampled every ``cfg.discretization_time_s``.
 
     Returns velocity (B, K-1) and curvature (B, K-1) (devkit
     ``get_velocity_curvature_profiles_with_derivatives_from_poses``).
+
+    Equivalent-but-different computation: the curvature normal matrix (v L)'(v L) + Q and its
+    right-hand side use L's structure (L[k, i] = l_i for k >= i), i.e. (l_i l_j) sum_{k >= max(i, j)}
+    v_k², instead of a dense (M, M, M) product; the same minimiser up to rounding
+    (tests/sim/test_controller_equivalence.py).
     """
     dt = cfg.discretization_time_s
     disp = np.diff(poses, axis=1)  # (B, M, 3), M = K - 1
     m = disp.shape[1]
     heading = poses[:, :-1, 2]
     along = disp[..., 0] * np.cos(heading) + disp[..., 1] * np.sin(heading)  # (B, M)
-    lmat = _integration_matrix(m, dt)
-    sol = (_velocity_solver(m, dt, cfg.jerk_penalty) @ (lmat.T @ along.T)).T  # (B, M)
+    lw = _integration_weights(m, dt)
+    sol = _reverse_cumsum(along) * lw @ _velocity_solver(m, dt, cfg.jerk_penalty).T  # L'along, solved
     velocity = _profile(sol[:, 0], sol[:, 1:], dt)  # (B, M)
 
     dpsi = wrap_angle(disp[..., 2])
-    a = velocity[:, :, None] * lmat[None]  # (B, M, M): row k scaled by v_k
-    q = np.diag(np.r_[cfg.initial_curvature_penalty, np.full(m - 1, cfg.curvature_rate_penalty)])
-    normal = np.einsum("bki,bkj->bij", a, a) + q
-    rhs = np.einsum("bki,bk->bi", a, dpsi)
+    tail = _reverse_cumsum(velocity * velocity)  # (B, M): sum_{k >= i} v_k²
+    idx = np.arange(m)
+    normal = tail[:, np.maximum(idx[:, None], idx[None, :])] * np.outer(lw, lw)
+    normal[:, 0, 0] += cfg.initial_curvature_penalty
+    normal[:, idx[1:], idx[1:]] += cfg.curvature_rate_penalty
+    rhs = _reverse_cumsum(velocity * dpsi) * lw
     sol = np.linalg.solve(normal, rhs[..., None])[..., 0]  # Q > 0: same minimiser as the devkit's pinv
     curvature = _profile(sol[:, 0], sol[:, 1:], dt)
     return velocity, curvature
+
+
+def interp_rows(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """(B, Q): ``np.interp(x, xp, fp[b])`` for every row of ``fp`` (B, K) on the shared grid ``xp``
+    (K,) at the query points ``x`` (Q,). Same arithmetic as numpy's interp (slope form, ends clamped,
+    the last grid point exact), so the values are identical; one vectorized gather for all rows."""
+    x = np.atleast_1d(np.asarray(x, dtype=np.float64))
+    if len(xp) < 2:
+        return np.repeat(fp[:, :1], len(x), axis=1)
+    j = np.clip(np.searchsorted(xp, x, side="right") - 1, 0, len(xp) - 2)
+    slope = (fp[:, j + 1] - fp[:, j]) / (xp[j + 1] - xp[j])
+    out = slope * (x - xp[j]) + fp[:, j]
+    out = np.where(x < xp[0], fp[:, :1], out)
+    return np.where(x >= xp[-1], fp[:, -1:], out)
 
 
 def build_reference(time_s: np.ndarray, x: np.ndarray, y: np.ndarray, heading: np.ndarray,
                     cfg: LQRConfig) -> Reference:
     """Resample B trajectories sharing the time grid ``time_s`` (K0,) with poses (B, K0) and fit them."""
     t = resample_times(float(time_s[0]), float(time_s[-1]), cfg.discretization_time_s)
-    x, y, heading = (np.atleast_2d(a) for a in (x, y, heading))
+    x, y, heading = (np.atleast_2d(np.asarray(a, dtype=np.float64)) for a in (x, y, heading))
     unwrapped = np.unwrap(heading, axis=1)
-    interp = lambda v: np.stack([np.interp(t, time_s, row) for row in v])  # noqa: E731  (B small)
-    poses = np.stack([interp(x), interp(y), interp(unwrapped)], axis=-1)
+    grid = np.asarray(time_s, dtype=np.float64)
+    poses = np.stack([interp_rows(t, grid, x), interp_rows(t, grid, y), interp_rows(t, grid, unwrapped)], axis=-1)
     if len(t) < 3:
         raise ValueError(f"reference trajectory too short to track: {len(t)} samples at "
                          f"{cfg.discretization_time_s} s (needs >= 3)")
@@ -124,57 +155,110 @@ def reference_from_trajectory(traj: Trajectory, cfg: LQRConfig) -> Reference:
     return build_reference(traj.time_s, traj.x, traj.y, traj.heading, cfg)
 
 
-def lqr_commands(state: EgoStateArray, now_s: float, ref: Reference, cfg: LQRConfig,
-                 vehicle: VehicleParameters = PACIFICA) -> tuple[np.ndarray, np.ndarray]:
-    """Acceleration (B,) and steering-rate (B,) commands tracking ``ref`` from ``state`` (B,).
+@dataclass(frozen=True)
+class _Targets:
+    """What the LQR reads from the reference at Q query times ("now"), per trajectory (B rows).
 
-    ``now_s`` is the current time on the reference's clock (0 at the planning iteration).
+    Attributes: x, y, heading: (B, Q) reference pose at now; v_ref: (B, Q) fitted speed at
+    now + horizon dt; kappa: (B, Q, H) fitted curvature at now + k dt, k < H.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    heading: np.ndarray
+    v_ref: np.ndarray
+    kappa: np.ndarray
+
+
+def _targets(ref: Reference, now_s: np.ndarray, cfg: LQRConfig) -> _Targets:
+    """Interpolate the reference at all (Q,) query times at once (trajectory.get_state_at_time)."""
+    dt, horizon = cfg.discretization_time_s, cfg.tracking_horizon
+    now = np.atleast_1d(np.asarray(now_s, dtype=np.float64))
+    t, poses, t_fit = ref.time_s, ref.poses, ref.time_s[:-1]
+    k_times = now[:, None] + dt * np.arange(horizon)[None, :]  # (Q, H)
+    kappa = interp_rows(k_times.reshape(-1), t_fit, ref.curvature).reshape(len(poses), len(now), horizon)
+    return _Targets(interp_rows(now, t, poses[..., 0]), interp_rows(now, t, poses[..., 1]),
+                    interp_rows(now, t, poses[..., 2]), interp_rows(now + horizon * dt, t_fit, ref.velocity), kappa)
+
+
+def _exclusive_cumsum(a: np.ndarray) -> np.ndarray:
+    """(B, H) sums of a[:, :k] for k < H."""
+    return np.cumsum(a, axis=1) - a
+
+
+def _lqr(x: np.ndarray, y: np.ndarray, heading: np.ndarray, v0: np.ndarray, steer: np.ndarray,
+         rx: np.ndarray, ry: np.ndarray, rh: np.ndarray, v_ref: np.ndarray, kappa: np.ndarray, cfg: LQRConfig,
+         wheel_base: float) -> tuple[np.ndarray, np.ndarray]:
+    """(accel, steering rate) (B,) from the state (B,) and the reference targets (B,) / (B, H).
+
+    The lateral model x_{k+1} = S_k x_k + dt·u e_2 - v_k κ_k dt e_1 (x = [lateral, heading,
+    steering] errors, u the steering rate) has S_k = I + v_k dt (E_01 + E_12 / L) unitriangular, so
+    its H-step composition is written with cumulative sums instead of H 3x3 matrix products
+    (equivalent-but-different computation, same values up to rounding:
+    tests/sim/test_controller_equivalence.py).
     """
     dt, horizon = cfg.discretization_time_s, cfg.tracking_horizon
-    t, poses = ref.time_s, ref.poses
-    n = poses.shape[0]
-    # initial pose error at the current time (trajectory.get_state_at_time)
-    rx = np.array([np.interp(now_s, t, poses[b, :, 0]) for b in range(n)])
-    ry = np.array([np.interp(now_s, t, poses[b, :, 1]) for b in range(n)])
-    rh = np.array([np.interp(now_s, t, poses[b, :, 2]) for b in range(n)])
-    ex, ey = state.x - rx, state.y - ry
-    lateral = -ex * np.sin(rh) + ey * np.cos(rh)
-    heading_err = wrap_angle(state.heading - rh)
-    v0 = np.asarray(state.vx, dtype=np.float64)
-
-    t_fit = t[:-1]
-    v_ref = np.array([np.interp(now_s + horizon * dt, t_fit, ref.velocity[b]) for b in range(n)])
-    k_times = now_s + dt * np.arange(horizon)
-    kappa = np.stack([np.interp(k_times, t_fit, ref.curvature[b]) for b in range(n)])  # (B, H)
+    sin_h, cos_h = np.sin(rh), np.cos(rh)
+    lateral = (y - ry) * cos_h - (x - rx) * sin_h
+    heading_err = wrap_angle(heading - rh)
 
     # longitudinal: v_N = v_0 + (N dt) a, one-step LQR
     b_lon, q_lon, r_lon = horizon * dt, cfg.q_longitudinal[0], cfg.r_longitudinal[0]
     accel = b_lon * q_lon * (v_ref - v0) / (b_lon * q_lon * b_lon + r_lon)
 
     # lateral: compose the LTV dynamics over the horizon with the velocity implied by accel
-    v_prof = v0[:, None] + accel[:, None] * dt * np.arange(horizon)[None, :]  # (B, H)
-    a_mat = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
-    b_vec = np.zeros((n, 3))
-    g_vec = np.zeros((n, 3))
-    for k in range(horizon):  # 10 steps, vectorized over the batch
-        step = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
-        step[:, 0, 1] = v_prof[:, k] * dt
-        step[:, 1, 2] = v_prof[:, k] * dt / vehicle.wheel_base
-        a_mat = step @ a_mat
-        b_vec = np.einsum("bij,bj->bi", step, b_vec)
-        b_vec[:, 2] += dt
-        g_vec = np.einsum("bij,bj->bi", step, g_vec)
-        g_vec[:, 1] -= v_prof[:, k] * kappa[:, k] * dt
-    x0 = np.stack([lateral, heading_err, np.asarray(state.steering_angle, dtype=np.float64)], axis=1)
-    err = np.einsum("bij,bj->bi", a_mat, x0) + g_vec
-    err[:, 1:] = wrap_angle(err[:, 1:])  # heading and steering are angle differences
-    q_lat = np.asarray(cfg.q_lateral)
-    steer_rate = -(b_vec * q_lat * err).sum(1) / ((b_vec * q_lat * b_vec).sum(1) + cfg.r_lateral[0])
+    steps = np.arange(horizon)
+    a_k = (v0[:, None] + accel[:, None] * dt * steps) * dt  # (B, H) lateral error <- heading error
+    b_k = a_k / wheel_base  # heading error <- steering angle
+    c_k = a_k * kappa  # heading error <- reference curvature
+    # free response from [lateral, heading_err, steer]: the steering stays, the heading error
+    # integrates steering and curvature, the lateral error integrates the heading error
+    heading_k = heading_err[:, None] + steer[:, None] * _exclusive_cumsum(b_k) - _exclusive_cumsum(c_k)
+    e_lat = lateral + (a_k * heading_k).sum(1)
+    e_head = wrap_angle(heading_err + steer * b_k.sum(1) - c_k.sum(1))  # angle differences
+    e_steer = wrap_angle(steer)
+    # response to a unit steering rate: steering H dt, heading sum_k b_k k dt, lateral sum_k a_k (heading at k)
+    steer_in = dt * steps
+    g_head = (b_k * steer_in).sum(1)
+    g_lat = (a_k * _exclusive_cumsum(b_k * steer_in)).sum(1)
+    g_steer = horizon * dt
+    q0, q1, q2 = cfg.q_lateral
+    num = q0 * g_lat * e_lat + q1 * g_head * e_head + q2 * g_steer * e_steer
+    steer_rate = -num / (q0 * g_lat * g_lat + q1 * g_head * g_head + q2 * g_steer * g_steer + cfg.r_lateral[0])
 
     stop = (v_ref <= cfg.stopping_velocity_mps) & (v0 <= cfg.stopping_velocity_mps)
     accel = np.where(stop, -cfg.stopping_proportional_gain * (v0 - v_ref), accel)
     steer_rate = np.where(stop, 0.0, steer_rate)
     return accel, steer_rate
+
+
+def lqr_commands(state: EgoStateArray, now_s: float, ref: Reference, cfg: LQRConfig,
+                 vehicle: VehicleParameters = PACIFICA) -> tuple[np.ndarray, np.ndarray]:
+    """Acceleration (B,) and steering-rate (B,) commands tracking ``ref`` from ``state`` (B,).
+
+    ``now_s`` is the current time on the reference's clock (0 at the planning iteration).
+    """
+    tg = _targets(ref, np.array([now_s]), cfg)
+    f64 = lambda a: np.asarray(a, dtype=np.float64)  # noqa: E731
+    return _lqr(f64(state.x), f64(state.y), f64(state.heading), f64(state.vx), f64(state.steering_angle),
+                tg.x[:, 0], tg.y[:, 0], tg.heading[:, 0], tg.v_ref[:, 0], tg.kappa[:, 0], cfg, vehicle.wheel_base)
+
+
+def _bicycle(x, y, heading, v, a0, delta0, yaw_rate0, accel_cmd, steer_rate_cmd, dt_s: float, cfg: BicycleConfig,
+             wheel_base: float) -> tuple[np.ndarray, ...]:
+    """Array form of ``propagate``: (x, y, heading, v, accel, delta, steer_rate, yaw_rate, yaw_accel)."""
+    accel = a0 + dt_s / (dt_s + cfg.accel_time_constant_s) * (accel_cmd - a0)
+    ideal_delta = delta0 + dt_s * steer_rate_cmd
+    delta_lag = delta0 + dt_s / (dt_s + cfg.steering_angle_time_constant_s) * (ideal_delta - delta0)
+    steer_rate = (delta_lag - delta0) / dt_s
+    x_next = x + v * np.cos(heading) * dt_s
+    y_next = y + v * np.sin(heading) * dt_s
+    heading_next = wrap_angle(heading + v * np.tan(delta0) / wheel_base * dt_s)
+    v_next = v + accel * dt_s
+    delta = np.clip(delta0 + steer_rate * dt_s, -cfg.max_steering_angle_rad, cfg.max_steering_angle_rad)
+    yaw_rate = v_next * np.tan(delta) / wheel_base
+    yaw_accel = (yaw_rate - yaw_rate0) / dt_s
+    return x_next, y_next, heading_next, v_next, accel, delta, steer_rate, yaw_rate, yaw_accel
 
 
 def propagate(state: EgoStateArray, accel_cmd: np.ndarray, steer_rate_cmd: np.ndarray, dt_s: float,
@@ -184,23 +268,17 @@ def propagate(state: EgoStateArray, accel_cmd: np.ndarray, steer_rate_cmd: np.nd
     Position and heading integrate the *current* speed and steering; speed integrates the lagged
     acceleration; lateral velocity and acceleration are 0 (rear-axle reference).
     """
-    a0, delta0 = np.asarray(state.ax, dtype=np.float64), np.asarray(state.steering_angle, dtype=np.float64)
-    accel = a0 + dt_s / (dt_s + cfg.accel_time_constant_s) * (accel_cmd - a0)
-    ideal_delta = delta0 + dt_s * steer_rate_cmd
-    delta_lag = delta0 + dt_s / (dt_s + cfg.steering_angle_time_constant_s) * (ideal_delta - delta0)
-    steer_rate = (delta_lag - delta0) / dt_s
-    v = np.asarray(state.vx, dtype=np.float64)
-    x = state.x + v * np.cos(state.heading) * dt_s
-    y = state.y + v * np.sin(state.heading) * dt_s
-    heading = wrap_angle(state.heading + v * np.tan(delta0) / vehicle.wheel_base * dt_s)
-    v_next = v + accel * dt_s
-    delta = np.clip(delta0 + steer_rate * dt_s, -cfg.max_steering_angle_rad, cfg.max_steering_angle_rad)
-    yaw_rate = v_next * np.tan(delta) / vehicle.wheel_base
-    yaw_accel = (yaw_rate - state.yaw_rate) / dt_s
+    f64 = lambda a: np.asarray(a, dtype=np.float64)  # noqa: E731
+    x, y, heading, v, accel, delta, steer_rate, yaw_rate, yaw_accel = _bicycle(
+        state.x, state.y, state.heading, f64(state.vx), f64(state.ax), f64(state.steering_angle), state.yaw_rate,
+        accel_cmd, steer_rate_cmd, dt_s, cfg, vehicle.wheel_base)
     time_us = np.asarray(state.time_us) + int(round(dt_s * _US))
     zero = np.zeros_like(x)
-    return EgoStateArray(time_us, x, y, heading, v_next, zero, accel, zero.copy(), delta, steer_rate,
-                         yaw_rate, yaw_accel)
+    return EgoStateArray(time_us, x, y, heading, v, zero, accel, zero.copy(), delta, steer_rate, yaw_rate, yaw_accel)
+
+
+# EgoStateArray fields the bicycle step updates, in ``_bicycle``'s return order
+_DYNAMIC_FIELDS = ("x", "y", "heading", "vx", "ax", "steering_angle", "steering_rate", "yaw_rate", "yaw_accel")
 
 
 @dataclass(frozen=True)
@@ -224,14 +302,26 @@ class TwoStageController:
         the same initial ``state`` (0-d) for ``n_steps`` steps of ``discretization_time_s``.
 
         Returns (B, n_steps + 1) states, column 0 = the initial state (PDM-Closed's proposal
-        simulation). The fitted profiles are computed once per reference, as PDM's batch tracker.
+        simulation). The fitted profiles are computed once per reference, as PDM's batch tracker;
+        the reference is read at every step's time in one vectorized interpolation up front.
         """
         ref = build_reference(time_s, x, y, heading, self.lqr)
-        n, dt = ref.poses.shape[0], self.lqr.discretization_time_s
-        cur = EgoStateArray(*(np.repeat(np.atleast_1d(getattr(state, f)), n) for f in EgoStateArray.__dataclass_fields__))
+        n, dt, wb = ref.poses.shape[0], self.lqr.discretization_time_s, self.vehicle.wheel_base
+        init = {f: np.repeat(np.atleast_1d(getattr(state, f)), n) for f in EgoStateArray.__dataclass_fields__}
+        tg = _targets(ref, np.arange(n_steps) * dt, self.lqr)
+        cur = tuple(init[f].astype(np.float64) for f in _DYNAMIC_FIELDS)
         out = [cur]
         for k in range(n_steps):
-            accel, rate = lqr_commands(cur, k * dt, ref, self.lqr, self.vehicle)
-            cur = propagate(cur, accel, rate, dt, self.bicycle, self.vehicle)
+            px, py, ph, pv, _, pdelta, _, pyaw, _ = cur
+            accel, rate = _lqr(px, py, ph, pv, pdelta, tg.x[:, k], tg.y[:, k], tg.heading[:, k], tg.v_ref[:, k],
+                               tg.kappa[:, k], self.lqr, wb)
+            cur = _bicycle(px, py, ph, pv, cur[4], pdelta, pyaw, accel, rate, dt, self.bicycle, wb)
             out.append(cur)
-        return EgoStateArray(*(np.stack([getattr(s, f) for s in out], axis=1) for f in EgoStateArray.__dataclass_fields__))
+        cols = {f: np.stack([s[i] for s in out], axis=1) for i, f in enumerate(_DYNAMIC_FIELDS)}
+        step_us = np.arange(n_steps + 1, dtype=np.int64) * int(round(dt * _US))
+        cols["time_us"] = np.asarray(init["time_us"], dtype=np.int64)[:, None] + step_us[None, :]
+        zero = np.zeros((n, n_steps + 1))
+        for f in ("vy", "ay"):  # simulated states have no lateral velocity / acceleration
+            cols[f] = zero.copy()
+            cols[f][:, 0] = init[f]
+        return EgoStateArray(**cols)

@@ -57,7 +57,7 @@ def results_table(results: Sequence, log_names: Sequence[str], planner: str, obs
                "wall_s": float(res.wall_s)}
         row.update(res.output or {})
         rows.append(row)
-    table = pd.DataFrame(rows)
+    table = pd.DataFrame(rows, columns=list(ID_COLUMNS)) if not rows else pd.DataFrame(rows)
     for name in metric_names():  # failed-only tables still carry every metric column
         for col, fill in ((name, np.nan), (f"{name}_valid", False)):
             if col not in table:
@@ -65,12 +65,14 @@ def results_table(results: Sequence, log_names: Sequence[str], planner: str, obs
     if SCORE not in table:
         table[SCORE] = np.nan
     first = [c for c in ID_COLUMNS] + [SCORE]
-    return table[first + sorted(c for c in table.columns if c not in first)].sort_values("token", kind="stable") \
-        .reset_index(drop=True)
+    # a token tagged with several types is one scenario per type (nuPlan's scenario builder)
+    return table[first + sorted(c for c in table.columns if c not in first)] \
+        .sort_values(["scenario_type", "token"], kind="stable").reset_index(drop=True)
 
 
 def metrics_document(table: pd.DataFrame, cfg: MetricsConfig, failed_as_zero: bool) -> dict:
-    """CLS over the table (failed scenarios scored 0 or left out), with counts of failures."""
+    """CLS over the table (failed scenarios scored 0 or left out), with counts of failures
+    (NaN where nothing is averaged; ``json_safe`` before writing)."""
     failed = table["status"] != "ok"
     counted = table.copy()
     names = scored_metric_names()
@@ -81,4 +83,14 @@ def metrics_document(table: pd.DataFrame, cfg: MetricsConfig, failed_as_zero: bo
     doc = summarize(counted, cfg, names)
     doc["num_failed"] = int(failed.sum())
     doc["failed_as_zero"] = bool(failed_as_zero)
+    doc["failed_tokens"] = sorted(table.loc[failed, "token"].astype(str).unique().tolist())
     return doc
+
+
+def json_safe(obj):
+    """NaN (an empty split, a metric no scenario scored) -> None, so the document is valid JSON."""
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, float) and np.isnan(obj):
+        return None
+    return obj

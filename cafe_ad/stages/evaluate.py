@@ -3,86 +3,144 @@
 Writes ``data/eval/<planner>_<observation>_<split>.parquet`` (one row per scenario, see
 ``cafe_ad/sim/results.py``) and ``reports/eval/<planner>_<observation>_<split>.json`` (CLS-NR or
 CLS-R, every metric, every type). The split is a mine-stage output (``hard`` / ``random``).
+
+Planner names (``EVAL_PLANNERS``): the rule-based ``log_replay``, ``idm``, ``pdm_closed``; per
+trained variant V (pluto, apt, csfi, cafe) ``V`` = the learned planner without post-processing
+and ``V_hybrid`` = with PLUTO's post-processing. Both load ``<train.out_dir>/V/model.pt``; a
+missing checkpoint fails the stage before any simulation, naming the file.
+
+A scenario whose simulation or scoring raises is recorded with its traceback (status 'failed')
+and, with ``evaluate.failed_as_zero``, scored 0 as nuPlan does; it never stops the run.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Optional
 
 import pandas as pd
 
-from cafe_ad.config import DEFAULT_PARAMS, load_section
+from cafe_ad.config import DEFAULT_PARAMS, load_section, read_yaml
 from cafe_ad.io import write_json, write_parquet
+from cafe_ad.model.variants import VARIANTS
 from cafe_ad.nuplan.roots import DataConfig, resolve_roots
 from cafe_ad.nuplan.scenario import load_scenario_config
 from cafe_ad.sim.config import load_sim_config
 from cafe_ad.sim.metrics.config import EvaluateConfig, MetricsConfig
-from cafe_ad.sim.results import MetricsEvaluator, metrics_document, results_table
+from cafe_ad.sim.results import MetricsEvaluator, json_safe, metrics_document, results_table
 
 OBSERVATIONS = ("nonreactive", "reactive")
+BENCHMARK = {"nonreactive": "CLS-NR", "reactive": "CLS-R"}
 MINE_DIR = Path("data/mine")
 EVAL_DIR, REPORT_DIR = Path("data/eval"), Path("reports/eval")
-# planner name -> (module, factory builder taking the params path); the planners own the builders
-PLANNERS: dict[str, tuple[str, str]] = {
-    "log_replay": ("cafe_ad.stages.evaluate", "_log_replay"),
-    "idm": ("cafe_ad.sim.planners.idm", "idm_factory"),
-    "pdm_closed": ("cafe_ad.sim.planners.pdm", "pdm_closed_factory"),
-    "learned": ("cafe_ad.sim.planners.learned", "learned_factory"),
-    "hybrid": ("cafe_ad.sim.planners.hybrid", "hybrid_factory"),
-}
+SPLITS = ("hard", "random")  # the mine stage's splits
+SPLIT_COLUMNS = ["token", "log_name", "scenario_type"]  # what a split file must hold
+RULE_BASED = ("log_replay", "idm", "pdm_closed")  # registry names, used as-is
+HYBRID_SUFFIX = "_hybrid"
+CHECKPOINT_FILE = "model.pt"  # the training stage's final model (cafe_ad.training.checkpoint.MODEL_FILE)
 
 
-def _log_replay(params: Path):
-    from cafe_ad.sim.planners.log_replay import log_replay_factory
+@dataclass(frozen=True)
+class EvalPlanner:
+    """One evaluate-stage planner.
 
-    return log_replay_factory(load_sim_config(params).log_replay)
+    Attributes:
+        name: the stage's name (output file stem part). kind: the planner registry name
+            (``cafe_ad.sim.planners.REGISTRY``). variant: the trained model variant whose
+            checkpoint it loads, None for rule-based planners.
+    """
+
+    name: str
+    kind: str
+    variant: Optional[str]
 
 
-def planner_factory(name: str, params: Path):
-    """The runner's planner factory for ``name`` (ValueError naming the known planners)."""
-    if name not in PLANNERS:
-        raise ValueError(f"unknown planner {name!r}; known: {', '.join(PLANNERS)}")
-    module, attr = PLANNERS[name]
-    try:
-        builder = getattr(importlib.import_module(module), attr)
-    except (ImportError, AttributeError) as err:
-        raise ValueError(f"planner {name!r}: {module}.{attr} is not available ({err})") from None
-    return builder(params)
+def _planner_table() -> dict[str, EvalPlanner]:
+    table = {n: EvalPlanner(n, n, None) for n in RULE_BASED}
+    for v in VARIANTS:
+        table[v] = EvalPlanner(v, "learned", v)
+        table[v + HYBRID_SUFFIX] = EvalPlanner(v + HYBRID_SUFFIX, "hybrid", v)
+    return table
+
+
+EVAL_PLANNERS: dict[str, EvalPlanner] = _planner_table()
+
+
+class CheckpointMissing(FileNotFoundError):
+    """A learned planner's checkpoint is not on disk."""
 
 
 def split_path(split: str) -> Path:
     return MINE_DIR / f"test14_{split}.parquet"
 
 
+def run_name(planner: str, observation: str, split: str) -> str:
+    """The output stem of one run (the report's tables read the same names)."""
+    return f"{planner}_{observation}_{split}"
+
+
+def checkpoint_path(variant: str, params: Path, out_root: Path = Path(".")) -> Path:
+    """``<train.out_dir>/<variant>/model.pt`` (a relative out_dir is taken under ``out_root``)."""
+    out_dir = Path(read_yaml(params)["train"]["out_dir"])
+    return (out_dir if out_dir.is_absolute() else out_root / out_dir) / variant / CHECKPOINT_FILE
+
+
+def build_planner_factory(name: str, params: Path, out_root: Path = Path(".")):
+    """The runner's ``SimScenario -> Planner`` factory of evaluate planner ``name``.
+
+    Raises ValueError for an unknown name and CheckpointMissing when a learned planner's
+    checkpoint does not exist.
+    """
+    from cafe_ad.sim.planners import planner_factory
+    from cafe_ad.sim.planners.config import load_planner_config
+
+    if name not in EVAL_PLANNERS:
+        raise ValueError(f"unknown planner {name!r}; known: {', '.join(EVAL_PLANNERS)}")
+    spec = EVAL_PLANNERS[name]
+    pcfg = load_planner_config(params)
+    if spec.variant is not None:
+        ckpt = checkpoint_path(spec.variant, params, out_root)
+        if not ckpt.is_file():
+            raise CheckpointMissing(f"planner {name!r}: checkpoint {ckpt} not found "
+                                    f"(run `cafe-ad train --variant {spec.variant}` first)")
+        pcfg = replace(pcfg, learned=replace(pcfg.learned, checkpoint=str(ckpt)))
+    return planner_factory(spec.kind, pcfg, load_sim_config(params))
+
+
 def simulate_table(table: pd.DataFrame, planner: str, observation: str, split: str, workers: int,
-                   params: Path, progress: bool = True) -> pd.DataFrame:
-    """Simulate and score every (token, log_name, scenario_type) row; the results table."""
+                   params: Path, progress: bool = True, out_root: Path = Path(".")) -> pd.DataFrame:
+    """Simulate and score every (token, log_name, scenario_type) row; the results table
+    (``cafe_ad.sim.results.results_table``, one row per input row, failures included)."""
     from cafe_ad.sim.runner import ScenarioRef, run_scenarios
 
-    data = resolve_roots(load_section(DataConfig, "data", params))
+    factory = build_planner_factory(planner, params, out_root)
+    data_cfg = load_section(DataConfig, "data", params)
+    data = resolve_roots(data_cfg)
     dbs = {p.stem: p for p in data.db_files}
     missing = sorted(set(table["log_name"]) - set(dbs))
     if missing:
-        raise FileNotFoundError(f"{len(missing)} logs of the split are not under {data.data_root}: {missing[:5]}")
-    refs = [ScenarioRef(dbs[l], t, s) for t, l, s in zip(table["token"], table["log_name"], table["scenario_type"])]
-    cfg = load_section(MetricsConfig, "metrics", params)
-    results = run_scenarios(refs, planner_factory(planner, params), observation, workers, progress,
+        raise FileNotFoundError(f"{len(missing)} log(s) of the split are not under {data.data_root}: {missing[:5]}")
+    refs = [ScenarioRef(dbs[log], tok, typ)
+            for tok, log, typ in zip(table["token"], table["log_name"], table["scenario_type"])]
+    results = run_scenarios(refs, factory, observation, workers, progress,
                             config=load_sim_config(params), scenario_cfg=load_scenario_config(params),
-                            maps_root=data.maps_root, maps_version=load_section(DataConfig, "data", params).maps_version,
-                            on_history=MetricsEvaluator(cfg), keep_history=False)
+                            maps_root=data.maps_root, maps_version=data_cfg.maps_version,
+                            on_history=MetricsEvaluator(load_section(MetricsConfig, "metrics", params)),
+                            keep_history=False)
     return results_table(results, list(table["log_name"]), planner, observation, split)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--planner", required=True, choices=sorted(PLANNERS))
+    p.add_argument("--planner", required=True, choices=list(EVAL_PLANNERS))
     p.add_argument("--observation", required=True, choices=OBSERVATIONS)
-    p.add_argument("--split", required=True, help="a mine-stage split: hard or random")
+    p.add_argument("--split", required=True, choices=SPLITS, help="a mine-stage split")
     p.add_argument("--workers", type=int, default=None, help="simulation processes (default: evaluate.workers)")
     p.add_argument("--params", type=Path, default=DEFAULT_PARAMS)
-    p.add_argument("--out-root", type=Path, default=Path("."))
+    p.add_argument("--out-root", type=Path, default=Path("."), help="folder the inputs/outputs live under")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -91,17 +149,28 @@ def run(args: argparse.Namespace) -> int:
     if not src.exists():
         print(f"cafe-ad evaluate: {src}: not found (run the mine stage)", file=sys.stderr)
         return 1
-    table = pd.read_parquet(src, columns=["token", "log_name", "scenario_type"])
+    table = pd.read_parquet(src)
+    absent = [c for c in SPLIT_COLUMNS if c not in table.columns]
+    if absent:
+        print(f"cafe-ad evaluate: {src}: missing column(s) {absent}", file=sys.stderr)
+        return 1
     workers = ecfg.workers if args.workers is None else args.workers
-    out = simulate_table(table, args.planner, args.observation, args.split, workers, args.params)
-    name = f"{args.planner}_{args.observation}_{args.split}"
+    try:
+        out = simulate_table(table[SPLIT_COLUMNS], args.planner, args.observation, args.split, workers,
+                             args.params, not args.no_progress, args.out_root)
+    except (CheckpointMissing, FileNotFoundError) as err:
+        print(f"cafe-ad evaluate: {err}", file=sys.stderr)
+        return 1
+    name = run_name(args.planner, args.observation, args.split)
     write_parquet(args.out_root / EVAL_DIR / f"{name}.parquet", out)
-    doc = metrics_document(out, load_section(MetricsConfig, "metrics", args.params), ecfg.failed_as_zero)
+    doc = json_safe(metrics_document(out, load_section(MetricsConfig, "metrics", args.params), ecfg.failed_as_zero))
     doc.update(planner=args.planner, observation=args.observation, split=args.split,
-               benchmark="CLS-NR" if args.observation == "nonreactive" else "CLS-R")
+               benchmark=BENCHMARK[args.observation])
     write_json(args.out_root / REPORT_DIR / f"{name}.json", doc)
-    for tb in out.loc[out["status"] != "ok", ["token", "traceback"]].itertuples():
-        print(f"evaluate: {tb.token} failed:\n{tb.traceback}", file=sys.stderr)
-    print(f"evaluate: {name}: {doc['benchmark']} {100 * doc['score']:.2f} over {doc['num_scenarios']} scenarios "
+    for row in out.loc[out["status"] != "ok", ["token", "scenario_type", "traceback"]].itertuples():
+        print(f"evaluate: {row.token} ({row.scenario_type}) failed, scored "
+              f"{'0' if ecfg.failed_as_zero else 'not counted'}:\n{row.traceback}", file=sys.stderr)
+    score = "n/a" if doc["score"] is None else f"{100 * doc['score']:.2f}"
+    print(f"evaluate: {name}: {doc['benchmark']} {score} over {doc['num_scenarios']} scenarios "
           f"({doc['num_failed']} failed)")
     return 0

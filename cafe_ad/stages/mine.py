@@ -1,8 +1,10 @@
 """``cafe-ad mine``: Test14-hard and Test14-random splits on the project's data (cafe_ad/sim/mining.py).
 
-Reads the split stage's table, simulates the pool with the mining planner, and writes
+Reads the split stage's table (which tokens are in the pool split) and the extract stage's tags
+(every type of a token), simulates the pool with the mining planner, and writes
 ``data/mine/test14_hard.parquet`` (with the mining planner's score), ``data/mine/test14_random.parquet``,
-the pool's results ``data/mine/pool_results.parquet`` and ``reports/mine.json`` (sizes, short types).
+the pool's results ``data/mine/pool_results.parquet`` and ``reports/mine.json``: the sizes, the
+candidates per type, and the types short of N (pool) or K (splits), absent types included.
 """
 
 from __future__ import annotations
@@ -16,46 +18,77 @@ import pandas as pd
 from cafe_ad.config import DEFAULT_PARAMS, load_section
 from cafe_ad.io import write_json, write_parquet
 from cafe_ad.scenarios import paths
-from cafe_ad.sim.mining import MineConfig, hardest, random_split, sample_pool, short_types
-from cafe_ad.stages.evaluate import MINE_DIR, simulate_table, split_path
+from cafe_ad.sim.mining import KEY, MineConfig, candidates, hardest, random_split, sample_pool, short_types, type_counts
+from cafe_ad.sim.results import json_safe
+from cafe_ad.stages.evaluate import MINE_DIR, SPLIT_COLUMNS, simulate_table, split_path
 
 POOL_RESULTS = MINE_DIR / "pool_results.parquet"
 REPORT = Path("reports/mine.json")
-SPLIT_COLUMNS = ["token", "log_name", "scenario_type"]
+MINED_COLUMNS = [*SPLIT_COLUMNS, "timestamp_us"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=None, help="simulation processes (default: mine.workers)")
     p.add_argument("--params", type=Path, default=DEFAULT_PARAMS)
-    p.add_argument("--out-root", type=Path, default=Path("."))
+    p.add_argument("--out-root", type=Path, default=Path("."), help="folder the inputs/outputs live under")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
-def run(args: argparse.Namespace) -> int:
-    cfg = load_section(MineConfig, "mine", args.params)
-    src = args.out_root / paths.SPLIT
-    if not src.exists():
-        print(f"cafe-ad mine: {src}: not found (run the split stage)", file=sys.stderr)
-        return 1
-    table = pd.read_parquet(src, columns=[*SPLIT_COLUMNS, "split"])
-    pool = sample_pool(table, cfg)
-    workers = cfg.workers if args.workers is None else args.workers
-    scored = simulate_table(pool, cfg.planner, cfg.observation, "pool", workers, args.params)
-    hard = hardest(pool.merge(scored[["token", "score", "status"]], on="token", how="left"), cfg.keep_per_type)
-    rnd = random_split(table, cfg)
-    write_parquet(args.out_root / POOL_RESULTS, scored)
-    write_parquet(args.out_root / split_path("hard"), hard[[*SPLIT_COLUMNS, "score", "status"]])
-    write_parquet(args.out_root / split_path("random"), rnd[SPLIT_COLUMNS])
+def _read_inputs(root: Path, cfg: MineConfig) -> tuple[pd.DataFrame, pd.DataFrame | None]:
+    split_file, tags_file = root / paths.SPLIT, root / paths.SCENARIOS
+    for f, stage in ((split_file, "split"), *(((tags_file, "extract"),) if cfg.all_tags else ())):
+        if not f.exists():
+            raise FileNotFoundError(f"{f}: not found (run the {stage} stage)")
+    split = pd.read_parquet(split_file, columns=[*MINED_COLUMNS, "split"])
+    tags = pd.read_parquet(tags_file, columns=["token", "scenario_type"]) if cfg.all_tags else None
+    return split, tags
+
+
+def mine(root: Path, params: Path, workers: int | None = None, progress: bool = True) -> dict:
+    """Run the stage under ``root``; returns the report (also written to reports/mine.json)."""
+    cfg = load_section(MineConfig, "mine", params)
+    split, tags = _read_inputs(root, cfg)
+    cands = candidates(split, tags, cfg)
+    pool = sample_pool(cands, cfg)
+    scored = simulate_table(pool[SPLIT_COLUMNS], cfg.planner, cfg.observation, "pool",
+                            cfg.workers if workers is None else workers, params, progress, root)
+    merged = pool.merge(scored[[*KEY, "score", "status"]], on=KEY, how="left")
+    hard = hardest(merged, cfg.keep_per_type)
+    rnd = random_split(cands, cfg)
+    write_parquet(root / POOL_RESULTS, scored)
+    write_parquet(root / split_path("hard"), hard[[*MINED_COLUMNS, "score", "status"]])
+    write_parquet(root / split_path("random"), rnd[MINED_COLUMNS])
     report = {
-        "planner": cfg.planner, "observation": cfg.observation, "pool_per_type": cfg.pool_per_type,
-        "keep_per_type": cfg.keep_per_type, "num_pool": int(len(pool)), "num_hard": int(len(hard)),
+        "planner": cfg.planner, "observation": cfg.observation, "pool_split": cfg.pool_split,
+        "pool_per_type": cfg.pool_per_type, "keep_per_type": cfg.keep_per_type,
+        "num_candidates": int(len(cands)), "num_pool": int(len(pool)), "num_hard": int(len(hard)),
         "num_random": int(len(rnd)), "pool_failed": int((scored["status"] != "ok").sum()),
+        "candidates_per_type": type_counts(cands, cfg.types),
+        "absent_types": sorted(t for t, n in type_counts(cands, cfg.types).items() if n == 0),
         "short_types_pool": short_types(pool, cfg.types, cfg.pool_per_type),
         "short_types_hard": short_types(hard, cfg.types, cfg.keep_per_type),
         "short_types_random": short_types(rnd, cfg.types, cfg.keep_per_type),
+        "pool_mean_score": float(scored["score"].fillna(0.0).mean()) if len(scored) else float("nan"),
         "hard_mean_score": float(hard["score"].fillna(0.0).mean()) if len(hard) else float("nan"),
     }
-    write_json(args.out_root / REPORT, report)
-    if report["short_types_hard"]:
-        print(f"mine: types with fewer than {cfg.keep_per_type} scenarios: {report['short_types_hard']}", file=sys.stderr)
-    print(f"mine: pool {len(pool)}, hard {len(hard)}, random {len(rnd)}")
+    report = json_safe(report)
+    write_json(root / REPORT, report)
+    return report
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        report = mine(args.out_root, args.params, args.workers, not args.no_progress)
+    except FileNotFoundError as err:
+        print(f"cafe-ad mine: {err}", file=sys.stderr)
+        return 1
+    if report["absent_types"]:
+        print(f"mine: {len(report['absent_types'])} challenge type(s) absent from the "
+              f"{report['pool_split']} split: {', '.join(report['absent_types'])}", file=sys.stderr)
+    short = {t: n for t, n in report["short_types_hard"].items() if n > 0}
+    if short:
+        print(f"mine: types with fewer than {report['keep_per_type']} scenarios (not padded): {short}",
+              file=sys.stderr)
+    print(f"mine: {report['num_candidates']} candidates, pool {report['num_pool']} "
+          f"({report['pool_failed']} failed), hard {report['num_hard']}, random {report['num_random']}")
     return 0

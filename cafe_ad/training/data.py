@@ -116,6 +116,3 @@ class FeatureDataModule(L.LightningDataModule):
         rank, world = self._rank()
         base = ShardedFeatureDataset(self.store, self.seed, False, rank, world, self.val_splits)
         return self._loader(base, collate_plain)
-
-    def transfer_batch_to_device(self, batch: TrainBatch, device: torch.device, dataloader_idx: int) -> TrainBatch:
-        return batch.to(device, non_blocking=True)

@@ -142,7 +142,7 @@ def test_round_trip(g: dict) -> None:
                 assert (db.mission_goal(tok) is None) == (goal is None)
 
             tags = db.all_tags()
-            want_tags = sorted((g["frames"][f], t, g["tracks"][0] if a else None) for f, t, a in g["tags"])
+            want_tags = [(g["frames"][f], t, g["tracks"][0] if a else None) for f, t, a in g["tags"]]
             got_tags = sorted(zip(tags.lidar_pc_token, tags.type, tags.agent_track_token), key=str)
             assert got_tags == sorted(want_tags, key=str)
 

@@ -9,6 +9,7 @@ pickup/drop-off zone along lane 2 and a traffic-light stop line at the end of la
 from __future__ import annotations
 
 from dataclasses import replace
+import re
 from pathlib import Path
 
 import numpy as np
@@ -262,7 +263,9 @@ def test_emission_interval_and_rising_edge():
 
 
 def test_unknown_type_in_params_is_rejected(tmp_path):
-    text = PARAMS.read_text().replace("        stationary: 2.0\n", "        stationery: 2.0\n", 1)
+    # rename the first per-type interval key 'stationary:' whatever its value
+    text, n = re.subn(r"(?m)^(\s+)stationary:(\s)", r"\1stationery:\2", PARAMS.read_text(), count=1)
+    assert n == 1
     bad = tmp_path / "params.yaml"
     bad.write_text(text)
     with pytest.raises(ParamsError, match="stationery"):

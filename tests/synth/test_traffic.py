@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 from cafe_ad.synth.config import load_synth_config
 from cafe_ad.synth.lights import SignalTable, plan_status
@@ -40,6 +40,9 @@ def _idm(cfg, v, v_des, gap, v_lead):
 @given(v0=st.floats(0.0, 16.0), gap0=st.floats(20.0, 120.0))
 def test_idm_stops_behind_stopped_lead(v0, gap0):
     cfg = load_synth_config(PARAMS)
+    idm = cfg.traffic.idm
+    # Only starts from which a stop is physically possible at the emergency bound count.
+    assume(gap0 > v0**2 / (2.0 * idm.max_decel) + idm.min_gap_m)
     v, gap = np.array([v0]), np.array([gap0])
     for _ in range(int(60 / DT_S)):
         a = _idm(cfg, v, 13.0, gap, 0.0)

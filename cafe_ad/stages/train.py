@@ -1,0 +1,140 @@
+"""``cafe-ad train --variant {pluto,apt,csfi,cafe}``: train one planner variant.
+
+Reads the feature store (``cache.out_dir``), ``data/split/scenario_types.json`` and
+``dominant_types.json``; writes ``<train.out_dir>/<variant>/`` (``epoch-NNN.ckpt`` per epoch,
+``last.ckpt``, ``model.pt``), the training curves with dvclive to ``<train.reports_dir>/<variant>/``
+and the final open-loop validation metrics (DVC metrics) to ``<train.reports_dir>/<variant>.json``.
+
+Resume: the run folder carries a fingerprint of the params that shape it; with the same
+params a rerun continues from ``last.ckpt`` (``--resume auto``, the default), otherwise the
+folder is wiped and training starts over.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import logging
+import time
+from pathlib import Path
+
+import lightning as L
+import torch
+
+from cafe_ad.config import DEFAULT_PARAMS, load_section
+from cafe_ad.features.config import FeatureConfig
+from cafe_ad.io import prepare_resumable_dir, source_digest, write_json
+from cafe_ad.model.config import load_model_config
+from cafe_ad.model.variants import VARIANTS
+from cafe_ad.scenarios import paths
+from cafe_ad.training.augmentation import ContrastiveGenerator
+from cafe_ad.training.checkpoint import MODEL_FILE, epoch_checkpoints, export_model, last_checkpoint
+from cafe_ad.training.config import TrainConfig, load_train_config
+from cafe_ad.training.data import FeatureDataModule
+from cafe_ad.training.module import PlannerModule
+
+log = logging.getLogger(__name__)
+
+DDP_STRATEGY = "ddp_find_unused_parameters_true"  # the release trains DDP with find_unused=True
+DVCLIVE_DIR = "{reports}/{variant}"
+
+
+def read_types(split_root: Path) -> tuple[list[str], torch.Tensor]:
+    """Type names by id and the (n_types,) dominant mask from the split stage's json files."""
+    types_path, dom_path = split_root / paths.SCENARIO_TYPES, split_root / paths.DOMINANT_TYPES
+    for p in (types_path, dom_path):
+        if not p.exists():
+            raise FileNotFoundError(f"{p}: missing; run the split stage first")
+    mapping = json.loads(types_path.read_text())
+    names = [None] * len(mapping)
+    for name, i in mapping.items():
+        if not 0 <= i < len(mapping) or names[i] is not None:
+            raise ValueError(f"{types_path}: ids must be 0..{len(mapping) - 1}, each once")
+        names[i] = name
+    ids = json.loads(dom_path.read_text()).get("dominant_type_ids")
+    if ids is None:
+        raise ValueError(f"{dom_path}: no 'dominant_type_ids' entry")
+    dominant = torch.zeros(len(names), dtype=torch.bool)
+    dominant[torch.as_tensor(ids, dtype=torch.long)] = True
+    return names, dominant
+
+
+def device_count(cfg: TrainConfig) -> int:
+    if cfg.devices != "auto":
+        return int(cfg.devices)
+    return torch.cuda.device_count() if cfg.accelerator in ("auto", "gpu", "cuda") and torch.cuda.is_available() else 1
+
+
+def build_trainer(cfg: TrainConfig, run_dir: Path, reports_dir: Path, variant: str, resume: bool) -> L.Trainer:
+    from dvclive.lightning import DVCLiveLogger  # dvclive must not touch dvc.yaml or make experiments
+
+    logger = DVCLiveLogger(dir=str(reports_dir / variant), dvcyaml=False, save_dvc_exp=False, resume=resume,
+                           report=None)
+    return L.Trainer(
+        max_epochs=cfg.optim.epochs, accelerator=cfg.accelerator, devices=cfg.devices, precision=cfg.precision,
+        strategy=DDP_STRATEGY if device_count(cfg) > 1 else "auto",
+        limit_train_batches=cfg.limit_train_batches, limit_val_batches=cfg.limit_val_batches,
+        callbacks=[epoch_checkpoints(run_dir)], logger=logger, log_every_n_steps=cfg.log_every_n_steps,
+        num_sanity_val_steps=0, reload_dataloaders_every_n_epochs=1, use_distributed_sampler=False,
+        deterministic=False, enable_model_summary=False,
+    )  # fmt: skip
+
+
+def train_variant(variant: str, params: Path, split_root: Path, resume: str) -> dict:
+    """The whole stage for one variant; returns the metrics json's content."""
+    model_cfg, cfg = load_model_config(params), load_train_config(params)
+    feat = load_section(FeatureConfig, "cache", params)
+    type_names, dominant = read_types(split_root)
+    run_dir, reports = Path(cfg.out_dir) / variant, Path(cfg.reports_dir)
+    fingerprint = {"variant": variant, "model": dataclasses.asdict(model_cfg), "train": dataclasses.asdict(cfg),
+                   "types": type_names, "code": source_digest("cafe_ad.training")}
+    reusable = prepare_resumable_dir(run_dir, fingerprint)
+    ckpt = None
+    if resume == "auto":
+        ckpt = last_checkpoint(run_dir) if reusable else None
+    elif resume != "never":
+        ckpt = Path(resume)
+    L.seed_everything(cfg.seed, workers=True, verbose=False)
+    res = feat.cost_map.resolution_m if feat.cost_map.enabled else None
+    dt = 1.0 / feat.sample_rate_hz
+    generator = ContrastiveGenerator(cfg.augmentation, cfg.seed, feat.history_steps, dt, res) if cfg.contrastive else None
+    data = FeatureDataModule(Path(feat.out_dir), cfg.seed, cfg.batch_size, cfg.num_workers, cfg.train_splits,
+                             cfg.val_splits, generator)
+    module = PlannerModule(model_cfg, cfg, variant, type_names, dominant, res, dt)
+    trainer = build_trainer(cfg, run_dir, reports, variant, resume=ckpt is not None)
+    start = time.perf_counter()
+    # our checkpoints hold RNG states (numpy arrays): not loadable with weights_only
+    trainer.fit(module, datamodule=data, ckpt_path=str(ckpt) if ckpt else None, weights_only=False)
+    wall = time.perf_counter() - start
+    result = {
+        "variant": variant,
+        "epochs": trainer.current_epoch,
+        "steps": module.planner_steps(),
+        "resumed_from": str(ckpt) if ckpt else None,
+        "parameters": sum(p.numel() for p in module.model.parameters()),
+        "wall_s": wall,
+        "val": dict(sorted(module.val_metrics.items())),
+    }
+    if trainer.is_global_zero:
+        export_model(run_dir / MODEL_FILE, module.model, model_cfg, cfg, variant, type_names)
+        write_json(reports / f"{variant}.json", result)
+    return result
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--variant", required=True, choices=sorted(VARIANTS), help="planner variant to train")
+    p.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params file")
+    p.add_argument("--split-root", type=Path, default=Path("."), help="folder holding data/split/")
+    p.add_argument("--resume", default="auto",
+                   help="'auto': continue from last.ckpt when the params match; 'never'; or a checkpoint path")
+
+
+def run(args: argparse.Namespace) -> int:
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(message)s")
+    result = train_variant(args.variant, args.params, args.split_root, args.resume)
+    val = result["val"]
+    shown = ", ".join(f"{k} {val[k]:.3f}" for k in ("ade_8s", "fde_8s", "min_ade") if k in val)
+    print(f"train {args.variant}: {result['epochs']} epochs, {result['steps']} steps in "
+          f"{result['wall_s']:.0f} s; val {shown}")
+    return 0

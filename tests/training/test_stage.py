@@ -1,0 +1,68 @@
+"""The train stage on a tiny feature store: its outputs, resume and the inference entry point."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from cafe_ad.cli import main
+from cafe_ad.features.dataset import collate_samples
+from cafe_ad.features.store import FeatureStore, iter_samples
+from cafe_ad.sim.planners.config import load_planner_config
+from cafe_ad.sim.planners.learned import resolve_model
+from cafe_ad.training.inference import load_planner, plan
+from tests.training.conftest import stage_setup
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("stage")
+    params = stage_setup(tmp)
+    assert main(["train", "--variant", "cafe", "--params", str(params), "--split-root", str(tmp)]) == 0
+    return tmp, params
+
+
+def test_stage_writes_checkpoints_model_and_metrics(trained):
+    tmp, _ = trained
+    run = tmp / "data" / "train" / "cafe"
+    assert sorted(p.name for p in run.glob("*.ckpt")) == ["epoch-000.ckpt", "epoch-001.ckpt", "last.ckpt"]
+    metrics = json.loads((tmp / "reports" / "train" / "cafe.json").read_text())
+    assert metrics["epochs"] == 2 and metrics["steps"] == 4  # 2 epochs x limit 2 batches
+    for key in ("ade_1s", "ade_3s", "ade_8s", "min_ade", "classifier_accuracy"):
+        assert key in metrics["val"] and metrics["val"][key] >= 0
+    assert metrics["val"]["min_ade"] <= metrics["val"]["ade_8s"] + 1e-9
+    curves = tmp / "reports" / "train" / "cafe" / "plots" / "metrics" / "train"
+    assert (curves / "loss.tsv").exists() and (curves / "e_prime" / "total.tsv").exists()
+
+
+def test_load_planner_and_plan(trained):
+    tmp, params = trained
+    run = tmp / "data" / "train" / "cafe"
+    model, cfg = load_planner(run / "model.pt")
+    from_ckpt, _ = load_planner(run / "last.ckpt")
+    for a, b in zip(model.state_dict().values(), from_ckpt.state_dict().values()):
+        assert torch.equal(a, b)
+    samples = list(iter_samples(FeatureStore(tmp / "cache")))[:3]
+    batch = collate_samples(samples)
+    result = plan(model, batch)
+    r, m = batch.reference_lines.present.shape[1], cfg.num_modes
+    assert result.trajectory.shape == (3, cfg.future_steps, 3)
+    assert result.candidates.shape == (3, r * m, cfg.future_steps, 3)
+    assert torch.allclose(result.scores.sum(1), torch.ones(3))
+    best, _ = model.plan(batch)
+    assert torch.allclose(best, result.trajectory)
+    # the closed-loop planner's loader takes model.pt as it is
+    learned = load_planner_config(params).learned
+    import dataclasses
+
+    sim_model = resolve_model(None, dataclasses.replace(learned, checkpoint=str(run / "model.pt")))
+    assert torch.allclose(sim_model.plan(batch)[0], best)
+
+
+def test_missing_split_files_are_named(tmp_path):
+    params = stage_setup(tmp_path)
+    (tmp_path / "data" / "split" / "dominant_types.json").unlink()
+    with pytest.raises(FileNotFoundError, match="dominant_types.json"):
+        main(["train", "--variant", "pluto", "--params", str(params), "--split-root", str(tmp_path)])
