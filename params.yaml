@@ -210,9 +210,9 @@ synth:
         # so the histogram has nuPlan's head (stationary / speed / intersection / PUDO) and long tail
         stationary: 1.0
         stationary_in_traffic: 0.25
-        stationary_at_traffic_light_without_lead: 1.0
-        stationary_at_traffic_light_with_lead: 6.0
-        stationary_at_crosswalk: 6.0
+        stationary_at_traffic_light_without_lead: 0.5
+        stationary_at_traffic_light_with_lead: 2.0
+        stationary_at_crosswalk: 3.0
         high_magnitude_speed: 1.0
         medium_magnitude_speed: 2.0
         low_magnitude_speed: 15.0
@@ -414,6 +414,8 @@ model:
     collision_circle_margin_m: 0.2  # subtracted from each ego-circle radius (PLUTO 0.2 m)
     weights: {reg: 1.0, cls: 1.0, pred: 1.0, contrast: 1.0, collision: 1.0, ref_free: 1.0}  # all 1 in PLUTO
   csfi_seed: 0                  # seed of the CSFI partner and lambda draws
+  share_encoder_prefix: true    # forward_pair: E and E' share tokens + encoder up to the first pruning point
+                                # (one dropout/drop-path draw for both; the release draws per pass); false = 2 passes
 
 # --- metrics: nuPlan closed-loop metrics and the CLS-NR / CLS-R score (cafe_ad/sim/metrics) ---
 # Values from nuplan-devkit configs (script/config/common/simulation_metric/**, cited per key)

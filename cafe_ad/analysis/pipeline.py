@@ -19,7 +19,7 @@ import pandas as pd
 from cafe_ad.analysis import long_tail, plots, pruning, relevance, stationary
 from cafe_ad.analysis.config import AnalyzeConfig
 from cafe_ad.analysis.models import find_checkpoints, load_model
-from cafe_ad.analysis.outputs import FINAL_EPOCH, figure_path, write_summary, write_table
+from cafe_ad.analysis.outputs import ANALYSIS_DIR, FIGURES_DIR, FINAL_EPOCH, figure_path, write_summary, write_table
 from cafe_ad.analysis.render import KeptIndices, render_bev
 from cafe_ad.analysis.samples import batches, draw_sample, load_samples, read_index
 
@@ -331,6 +331,8 @@ class Analyzer:
 
 def run_analyze(cfg: AnalyzeConfig, inputs: AnalyzeInputs, out_root: Path) -> dict:
     """Every analysis; writes the summary json and returns it."""
+    for folder in (ANALYSIS_DIR, FIGURES_DIR):  # DVC's directory outputs exist even when nothing could run
+        (Path(out_root) / folder).mkdir(parents=True, exist_ok=True)
     a = Analyzer(cfg, inputs, out_root)
     a.run_relevance()
     a.run_pruning()

@@ -92,7 +92,7 @@ class KeptTokens:
 
     def agent_rows(self) -> torch.Tensor:
         """(B, 1 + ka) rows of the agent arrays: the ego row 0, then the kept agents."""
-        ego = torch.zeros_like(self.agent[:, :1])
+        ego = self.agent.new_zeros(self.agent.shape[0], 1)  # not zeros_like(agent[:, :1]): ka may be 0
         return torch.cat([ego, self.agent + 1], dim=1)
 
     def gather_agents(self, agents: AgentBatch) -> AgentBatch:

@@ -146,6 +146,10 @@ class ModelConfig:
         agent_encoder, apt, relevance_schedule, loss: see their classes. The optimiser and LR
             schedule (``OptimConfig``) live in ``train.optim`` (``cafe_ad.training.config``).
         csfi_seed: seed of the CSFI partner / lambda draws.
+        share_encoder_prefix: ``CafeModel.forward_pair`` computes the part of the two CSFI-step
+            passes that is alike (tokens, encoder up to the first pruning point, line queries)
+            once; its state-dropout / drop-path masks are then one draw for both passes, where
+            the release draws them per pass. False: two independent ``forward`` passes.
     """
 
     dim: int
@@ -167,6 +171,7 @@ class ModelConfig:
     relevance_schedule: RelevanceScheduleConfig
     loss: LossConfig
     csfi_seed: int
+    share_encoder_prefix: bool
 
     @property
     def mode_interval_m(self) -> float:

@@ -2,7 +2,9 @@
 
 L = w_reg L_reg + w_cls L_cls + w_pred L_pred + w_contrast L_contrast + w_collision L_collision
     + w_ref_free L_ref_free. With a triplet batch ([anchors; positives; negatives], B each),
-every term but the contrastive one uses the anchors and positives only.
+every term but the contrastive one uses the anchors and positives only. A sample without a
+reference line (every line padded, or R = 0) has no valid plan: it is left out of the
+regression, classification and collision terms (its other terms still count).
 
 Agent targets follow the encoder's kept agents (``out.kept``): the same indices that pruned and
 re-sorted the agent tokens gather the agent rows, so prediction i is compared with agent i.
@@ -18,6 +20,7 @@ import torch.nn.functional as F
 from cafe_ad.features.containers import AgentBatch, FeatureBatch, PoseIndex, ProjectionIndex
 from cafe_ad.model.collision import collision_loss
 from cafe_ad.model.config import ModelConfig
+from cafe_ad.model.decoder import at_least_one_line
 from cafe_ad.model.planner_model import PlannerOutput, TrajectoryChannel
 
 
@@ -120,7 +123,7 @@ def planner_loss(
     zero = out.trajectory.new_zeros(())
 
     ego_state, ego_valid = state[:, 0], valid[:, 0].float()
-    lines = batch.reference_lines
+    lines = at_least_one_line(batch.reference_lines)  # the decoder's R' = max(R, 1) rows
     r_star, m_star, has_line = assign_modes(
         lines.future_projection[:n], lines.valid_mask[:n], valid[:, 0], cfg.num_modes, cfg.mode_interval_m
     )
@@ -139,9 +142,11 @@ def planner_loss(
     contrast = contrastive_loss(out.hidden, triplet, cfg.loss.contrast_temperature) if triplet is not None else zero
     collision = zero
     if batch.cost_map is not None and cost_map_resolution_m is not None:
-        heading = torch.atan2(best[..., TrajectoryChannel.SIN], best[..., TrajectoryChannel.COS])
+        # only real plans: a sample without a reference line has no supervised candidate
+        planned = best[has_line]
+        heading = torch.atan2(planned[..., TrajectoryChannel.SIN], planned[..., TrajectoryChannel.COS])
         collision = collision_loss(
-            best[..., : TrajectoryChannel.Y + 1], heading, batch.cost_map[:n], cost_map_resolution_m,
+            planned[..., : TrajectoryChannel.Y + 1], heading, batch.cost_map[:n][has_line], cost_map_resolution_m,
             cfg.loss.collision_circle_margin_m,
         )  # fmt: skip
     w = cfg.loss.weights

@@ -141,8 +141,9 @@ def build_reference(time_s: np.ndarray, x: np.ndarray, y: np.ndarray, heading: n
     t = resample_times(float(time_s[0]), float(time_s[-1]), cfg.discretization_time_s)
     x, y, heading = (np.atleast_2d(np.asarray(a, dtype=np.float64)) for a in (x, y, heading))
     unwrapped = np.unwrap(heading, axis=1)
-    grid = np.asarray(time_s, dtype=np.float64)
-    poses = np.stack([interp_rows(t, grid, x), interp_rows(t, grid, y), interp_rows(t, grid, unwrapped)], axis=-1)
+    n = len(x)
+    rows = interp_rows(t, np.asarray(time_s, dtype=np.float64), np.concatenate([x, y, unwrapped]))  # (3B, K)
+    poses = np.moveaxis(rows.reshape(3, n, len(t)), 0, -1)
     if len(t) < 3:
         raise ValueError(f"reference trajectory too short to track: {len(t)} samples at "
                          f"{cfg.discretization_time_s} s (needs >= 3)")
@@ -174,11 +175,12 @@ def _targets(ref: Reference, now_s: np.ndarray, cfg: LQRConfig) -> _Targets:
     """Interpolate the reference at all (Q,) query times at once (trajectory.get_state_at_time)."""
     dt, horizon = cfg.discretization_time_s, cfg.tracking_horizon
     now = np.atleast_1d(np.asarray(now_s, dtype=np.float64))
-    t, poses, t_fit = ref.time_s, ref.poses, ref.time_s[:-1]
-    k_times = now[:, None] + dt * np.arange(horizon)[None, :]  # (Q, H)
-    kappa = interp_rows(k_times.reshape(-1), t_fit, ref.curvature).reshape(len(poses), len(now), horizon)
-    return _Targets(interp_rows(now, t, poses[..., 0]), interp_rows(now, t, poses[..., 1]),
-                    interp_rows(now, t, poses[..., 2]), interp_rows(now + horizon * dt, t_fit, ref.velocity), kappa)
+    n, q = ref.poses.shape[0], len(now)
+    pose = interp_rows(now, ref.time_s, np.moveaxis(ref.poses, -1, 0).reshape(3 * n, -1)).reshape(3, n, q)
+    # speed 1 s ahead and curvature over the horizon share the fit grid: one interpolation
+    ahead = np.concatenate([now + horizon * dt, (now[:, None] + dt * np.arange(horizon)[None, :]).reshape(-1)])
+    fit = interp_rows(ahead, ref.time_s[:-1], np.concatenate([ref.velocity, ref.curvature]))  # (2B, Q + Q H)
+    return _Targets(pose[0], pose[1], pose[2], fit[:n, :q], fit[n:, q:].reshape(n, q, horizon))
 
 
 def _exclusive_cumsum(a: np.ndarray) -> np.ndarray:
@@ -292,9 +294,17 @@ class TwoStageController:
     def step(self, state: EgoStateArray, trajectory: Trajectory, dt_s: float) -> EgoStateArray:
         """The next ego state (0-d fields) after tracking ``trajectory`` (planned now) for ``dt_s``."""
         ref = reference_from_trajectory(trajectory, self.lqr)
-        s1 = state[None] if np.ndim(state.x) == 0 else state
-        accel, rate = lqr_commands(s1, 0.0, ref, self.lqr, self.vehicle)
-        return propagate(s1, accel, rate, dt_s, self.bicycle, self.vehicle)[0]
+        tg = _targets(ref, np.zeros(1), self.lqr)
+        s = {f: np.atleast_1d(np.asarray(getattr(state, f), dtype=np.float64)) for f in _DYNAMIC_FIELDS}
+        wb = self.vehicle.wheel_base
+        accel, rate = _lqr(s["x"], s["y"], s["heading"], s["vx"], s["steering_angle"], tg.x[:, 0], tg.y[:, 0],
+                           tg.heading[:, 0], tg.v_ref[:, 0], tg.kappa[:, 0], self.lqr, wb)
+        nxt = _bicycle(s["x"], s["y"], s["heading"], s["vx"], s["ax"], s["steering_angle"], s["yaw_rate"],
+                       accel, rate, dt_s, self.bicycle, wb)
+        cols = {f: v[0] for f, v in zip(_DYNAMIC_FIELDS, nxt)}
+        cols["time_us"] = np.atleast_1d(np.asarray(state.time_us))[0] + int(round(dt_s * _US))
+        cols["vy"], cols["ay"] = np.float64(0.0), np.float64(0.0)  # rear-axle reference: no lateral motion
+        return EgoStateArray(**cols)
 
     def simulate(self, state: EgoStateArray, time_s: np.ndarray, x: np.ndarray, y: np.ndarray,
                  heading: np.ndarray, n_steps: int) -> EgoStateArray:

@@ -2,7 +2,6 @@ import math
 
 import numpy as np
 import pandas as pd
-import torch
 
 from cafe_ad.analysis.pruning import (
     Group, LayerCapture, agent_rows, group_rows, kept_fractions, kept_vs_pruned, trace_batch, trace_from_captures,

@@ -58,7 +58,7 @@ def test_missing_inputs_are_recorded_not_invented(tmp_path):
     reasons = {(m["analysis"], m["reason"]) for m in doc["missing"]}
     assert ("relevance", "no feature cache samples") in reasons
     assert any(a == "long_tail" for a, _ in reasons) and any(a == "stationary" for a, _ in reasons)
-    assert doc["written"] == [] and not (tmp_path / outputs.ANALYSIS_DIR).exists()
+    assert doc["written"] == [] and not any((tmp_path / outputs.ANALYSIS_DIR).iterdir())
 
 
 def test_report_tables_and_figures(world):
@@ -71,7 +71,7 @@ def test_report_tables_and_figures(world):
                           True)
     text = build_readme(cfg, inputs)
     assert "## Table I: Test14-hard" in text and "## Table II" in text and "**Data:** test" in text
-    assert "pdm_closed_reactive_hard.parquet missing" in text  # no PDM run in the world
+    assert "not run: pdm_closed_reactive_hard.parquet" in text  # no PDM run in the world
     assert "analysis/example_pruning.png" in text
     evals["cafe_reactive_hard"] = evals["cafe_reactive_hard"].assign(score=0.0)
     assert build_readme(cfg, dataclasses.replace(inputs, eval_tables=evals)) != text

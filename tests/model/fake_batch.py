@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Sequence
 
 import torch
 
@@ -21,7 +23,7 @@ HISTORY, FUTURE, POINTS, LINE_POINTS, PROJECTIONS = 21, 80, 20, 30, 8
 
 def _present(b: int, n: int, g: torch.Generator, at_least: int = 0) -> torch.Tensor:
     """(B, n) rows present as a prefix of random length (the collate pads at the end)."""
-    counts = torch.randint(at_least, n + 1, (b,), generator=g)
+    counts = torch.randint(min(at_least, n), n + 1, (b,), generator=g)
     counts[0] = n  # one sample fills the padded size
     return torch.arange(n)[None] < counts[:, None]
 
@@ -113,3 +115,22 @@ def make_batch(
     state[:, 3:] = rnd(b, 4)
     cmap = None if cost_map is None else rnd(b, cost_map, cost_map, scale=3.0)
     return FeatureBatch(meta, state, agents, map_batch, static, lines, causal, cmap)
+
+
+EMPTIABLE = ("agents", "map", "static_objects", "reference_lines")  # groups ``without`` can blank
+
+
+def without(batch: FeatureBatch, group: str, samples: Sequence[int]) -> FeatureBatch:
+    """``batch`` where ``samples`` have no row of ``group`` (as the collate pads: values 0, masks
+    False); for ``agents`` the ego row 0 stays."""
+    if group not in EMPTIABLE:
+        raise ValueError(f"group {group!r} not in {EMPTIABLE}")
+    rows = slice(1, None) if group == "agents" else slice(None)
+    idx = torch.tensor(list(samples), dtype=torch.long)
+    container = getattr(batch, group)
+    changes = {}
+    for f in dataclasses.fields(container):
+        value = getattr(container, f.name).clone()
+        value[idx, rows] = 0  # False for the bool masks
+        changes[f.name] = value
+    return dataclasses.replace(batch, **{group: dataclasses.replace(container, **changes)})

@@ -57,11 +57,24 @@ class PathArray:
 
     def interpolate(self, progress: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(x, y, heading) at arc lengths ``progress`` (any shape; clamped to the path)."""
-        p = np.clip(np.asarray(progress, dtype=np.float64), 0.0, self.length)
-        seg = np.clip(np.searchsorted(self.s, p, side="right") - 1, 0, len(self.s) - 2)
-        t = (p - self.s[seg]) / (self.s[seg + 1] - self.s[seg])
-        xy = self.xy[seg] + t[..., None] * (self.xy[seg + 1] - self.xy[seg])
-        return xy[..., 0], xy[..., 1], self.heading[seg]
+        # np.minimum / np.maximum instead of np.clip: the same values, without clip's Python overhead
+        p = np.minimum(np.maximum(np.asarray(progress, dtype=np.float64), 0.0), self.length)
+        seg = np.minimum(np.maximum(np.searchsorted(self.s, p, side="right") - 1, 0), len(self.s) - 2)
+        s0 = self.s[seg]
+        t = (p - s0) / (self.s[seg + 1] - s0)
+        x0, y0 = self._x[seg], self._y[seg]
+        x, y = x0 + t * (self._x[seg + 1] - x0), y0 + t * (self._y[seg + 1] - y0)
+        if p.ndim == 0:  # 0-d arrays, as before (numpy scalars otherwise)
+            x, y = np.asarray(x), np.asarray(y)
+        return x, y, self.heading[seg]
+
+    @cached_property
+    def _x(self) -> np.ndarray:
+        return np.ascontiguousarray(self.xy[:, 0])
+
+    @cached_property
+    def _y(self) -> np.ndarray:
+        return np.ascontiguousarray(self.xy[:, 1])
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """(N,) arc length of the nearest path point to each (N, 2) point."""

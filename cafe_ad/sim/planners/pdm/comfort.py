@@ -8,11 +8,23 @@ when every sample lies strictly inside every bound.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.signal import savgol_filter
 
 from cafe_ad.sim.planners.config import ComfortBounds
 from cafe_ad.sim.state import EgoStateArray
+
+
+@lru_cache(maxsize=64)
+def savgol_matrix(n: int, window: int, order: int, deriv: int, dt: float) -> np.ndarray:
+    """(n, n) S with ``savgol_filter(x, window, order, deriv, delta=dt)`` == ``x @ S.T`` for any
+    (..., n) x: the filter (mode 'interp', also the edge polynomial fits) is linear in x, so column
+    j of S is the filter of the unit vector e_j. Built once per shape; the (P, n) @ (n, n) product
+    replaces the per-call filter (the same values up to rounding, ~1e-14:
+    tests/sim/test_pdm_equivalence.py)."""
+    return savgol_filter(np.eye(n), window, order, deriv=deriv, delta=dt, axis=0)
 
 
 def _savgol(x: np.ndarray, window: int, order: int, deriv: int, dt: float) -> np.ndarray:
@@ -22,7 +34,7 @@ def _savgol(x: np.ndarray, window: int, order: int, deriv: int, dt: float) -> np
         for _ in range(deriv):
             out = np.gradient(out, dt, axis=-1) if out.shape[-1] > 1 else np.zeros_like(out)
         return out
-    return savgol_filter(x, w, order, deriv=deriv, delta=dt, axis=-1)
+    return x @ savgol_matrix(x.shape[-1], w, order, deriv, float(dt)).T
 
 
 def is_comfortable(states: EgoStateArray, dt_s: float, b: ComfortBounds) -> np.ndarray:

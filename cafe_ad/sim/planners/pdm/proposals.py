@@ -112,20 +112,41 @@ def ego_boxes(x: np.ndarray, y: np.ndarray, heading: np.ndarray) -> np.ndarray:
                                        PACIFICA.half_width))
 
 
+@dataclass(frozen=True)
+class _ProposalHits:
+    """The lead index's hits of every proposal's path, concatenated (H total): hit h belongs to
+    path ``path[h]`` and is object ``obj[h]`` at map ``map[h]`` with centroid progress ``progress[h]``."""
+
+    path: np.ndarray
+    map: np.ndarray
+    obj: np.ndarray
+    progress: np.ndarray
+
+    @classmethod
+    def of(cls, index: LeadIndex) -> "_ProposalHits":
+        parts = [(np.full(len(m), k), m, o, s) for k, (m, o, s) in enumerate(index.hits)]
+        return cls(*(np.concatenate([p[i] for p in parts]) if parts else np.zeros(0) for i in range(4)))
+
+
 def find_leads(index: LeadIndex, path_index: np.ndarray, progress: np.ndarray, x: np.ndarray, y: np.ndarray,
-               heading: np.ndarray, map_idx: int, free_gap: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(gap, lead speed) per proposal at map ``map_idx``; no lead -> (free_gap, 0)."""
+               heading: np.ndarray, map_idx: int, free_gap: np.ndarray,
+               hits: "_ProposalHits | None" = None) -> tuple[np.ndarray, np.ndarray]:
+    """(gap, lead speed) per proposal at map ``map_idx``; no lead -> (free_gap, 0).
+
+    ``hits`` (``_ProposalHits.of(index)``) may be passed to skip rebuilding it at every call.
+    """
     gap, lead_v = free_gap.copy(), np.zeros_like(progress)
-    rows, objs = [], []
-    for p in range(len(progress)):  # P = 15 proposals: build the pair list, then one vectorized distance
-        m, o, s = index.hits[path_index[p]]
-        ahead = (m == map_idx) & (s > progress[p])
-        rows.append(np.full(int(ahead.sum()), p))
-        objs.append(o[ahead])
-    rows, objs = np.concatenate(rows).astype(np.int64), np.concatenate(objs).astype(np.int64)
+    hits = _ProposalHits.of(index) if hits is None else hits
+    # (P, H) pairs proposal x hit of its own path at this map ahead of it; row-major nonzero keeps
+    # the order of a per-proposal loop (proposal, then hit order)
+    ahead = ((hits.path[None, :] == path_index[:, None]) & (hits.map == map_idx)[None, :]
+             & (hits.progress[None, :] > progress[:, None]))
+    rows, cols = np.nonzero(ahead)
     if len(rows) == 0:
         return gap, lead_v
-    dist = shapely.distance(ego_boxes(x[rows], y[rows], heading[rows]), index.polygons[objs])
+    objs = hits.obj[cols].astype(np.int64)
+    # one footprint per proposal, shared by its pairs (shapely distance broadcasts)
+    dist = shapely.distance(ego_boxes(x, y, heading)[rows], index.polygons[objs])
     order = np.lexsort((dist, rows))
     first = order[np.r_[True, rows[order][1:] != rows[order][:-1]]]
     r, j = rows[first], objs[first]
@@ -146,16 +167,17 @@ def unroll(props_paths: tuple[PathArray, ...], path_index: np.ndarray, target: n
     prog[:, 0], vel[:, 0] = progress0, v0
     gap, lead_v = free_gap0.copy(), np.zeros(P)
     quirk = cfg.first_step_lead_at_origin
+    hits = _ProposalHits.of(index)
+    steps = start_step + np.arange(n_steps)
+    maps = forecast.map_index(steps, cfg.dt_s)  # every step's map at once (same values as per step)
+    refresh = (steps - 1) % cfg.lead_refresh_steps == 0 if quirk else steps % cfg.lead_refresh_steps == 0
     for i in range(n_steps):
-        step = start_step + i
-        refresh = (step - 1) % cfg.lead_refresh_steps == 0 if quirk else step % cfg.lead_refresh_steps == 0
-        if quirk and step == 0:
+        if quirk and steps[i] == 0:
             gap, lead_v = np.full(P, cfg.idm.min_gap_m), np.zeros(P)
-        elif refresh or i == 0:
+        elif refresh[i] or i == 0:
             x, y, h = _poses(props_paths, path_index, prog[:, i])
             free = free_gap0 - (prog[:, i] - progress0)
-            gap, lead_v = find_leads(index, path_index, prog[:, i], x, y, h,
-                                     int(forecast.map_index(step, cfg.dt_s)), free)
+            gap, lead_v = find_leads(index, path_index, prog[:, i], x, y, h, int(maps[i]), free, hits)
         prog[:, i + 1], vel[:, i + 1], acc[:, i] = idm_step(prog[:, i], vel[:, i], target, gap, lead_v,
                                                             cfg.dt_s, cfg.idm)
     acc[:, -1] = acc[:, -2] if n_steps else 0.0

@@ -87,11 +87,15 @@ def ego_areas(corners: np.ndarray, center: np.ndarray, rear: np.ndarray, index: 
     corner_hit = np.zeros(n * (N_CORNERS + 1), dtype=bool)
     corner_hit[hits.point[is_corner]] = True
     non_drivable = ~corner_hit.reshape(n, N_CORNERS + 1)[:, :N_CORNERS].all(axis=1)
-    pairs, counts = np.unique(np.stack([frame[is_corner], poly[is_corner]], axis=1), axis=0, return_counts=True)
-    n_polys = np.bincount(pairs[:, 0], minlength=n) if len(pairs) else np.zeros(n, int)
+    # distinct (frame, polygon) pairs holding a corner, as one int64 key (a 1-D unique is much
+    # cheaper than unique(axis=0) on the stacked pairs; the same pairs and counts)
+    n_geom = len(index.ids)
+    keys, counts = np.unique(frame[is_corner].astype(np.int64) * n_geom + poly[is_corner], return_counts=True)
+    pair_frame = keys // n_geom
+    n_polys = np.bincount(pair_frame, minlength=n) if len(keys) else np.zeros(n, int)
     single = np.zeros(n, dtype=bool)
-    if len(pairs):
-        single[pairs[counts == N_CORNERS, 0]] = True
+    if len(keys):
+        single[pair_frame[counts == N_CORNERS]] = True
     multiple = (n_polys > 1) & ~single
     at_center = ~is_corner
     on_route = np.zeros(n, dtype=bool)
