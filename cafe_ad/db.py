@@ -130,7 +130,10 @@ def connect(root: str | os.PathLike = ".", read_only: bool = True, *, attach_log
     """
     root = Path(root)
     con = duckdb.connect(":memory:")
-    con.execute("SET enable_progress_bar = false")
+    try:
+        con.execute("SET enable_progress_bar = false")
+    except duckdb.InvalidInputException:
+        pass  # inside Jupyter without ipywidgets DuckDB refuses the setting; the bar is off there anyway
     for view in VIEWS:
         _create_view(con, view, root)
     if attach_logs:

@@ -25,7 +25,7 @@ from cafe_ad.sim.planners.config import IdmPlannerConfig
 from cafe_ad.sim.planners.idm_law import idm_step
 from cafe_ad.sim.planners.path import PathArray, concat_baselines
 from cafe_ad.sim.planners.route import RouteLanes, bfs_route_plan, start_lane_devkit
-from cafe_ad.sim.state import Observation, TrafficLightFrame, Trajectory, box_corners, corner_polygons
+from cafe_ad.sim.state import Corner, Observation, TrafficLightFrame, Trajectory
 
 
 @dataclass(frozen=True)
@@ -66,6 +66,30 @@ def red_route_polygons(api: MapAPI, lights: TrafficLightFrame, route_lanes: froz
             if poly is not None:
                 out.append(poly)
     return out
+
+
+def _touches_any(parts: tuple, polygons: np.ndarray) -> np.ndarray:
+    """(K,) bool: polygon k intersects the union of ``parts``. Equivalent-but-different: the
+    devkit intersects the unioned corridor + footprint; a union intersects P iff one of its parts
+    does, so the (costly) polygon union is skipped."""
+    hit = shapely.intersects(parts[0], polygons)
+    for part in parts[1:]:
+        hit |= shapely.intersects(part, polygons)
+    return hit
+
+
+_RING = [int(c) for c in (Corner.FRONT_LEFT, Corner.REAR_LEFT, Corner.REAR_RIGHT, Corner.FRONT_RIGHT)]
+
+
+def centre_box(x: float, y: float, heading: float):
+    """The ego footprint centred at (x, y): ``corner_polygons(box_corners(x, y, heading, L/2, L/2,
+    W/2))`` for one pose, with the same arithmetic but none of the broadcasting (per IDM step)."""
+    c, s = np.cos(heading), np.sin(heading)
+    half_l, half_w = 0.5 * PACIFICA.length, PACIFICA.half_width
+    lon = (half_l, half_l, -half_l, -half_l)  # Corner order FL, FR, RL, RR
+    lat = (half_w, -half_w, half_w, -half_w)
+    corners = [(x + lon[i] * c - lat[i] * s, y + lon[i] * s + lat[i] * c) for i in _RING]
+    return shapely.polygons(np.array(corners, dtype=np.float64))
 
 
 class IdmPlanner(Planner):
@@ -113,8 +137,9 @@ class IdmPlanner(Planner):
         look = self._v0 * n * dt
         footprint = ego.footprints()
         # Candidates: objects touching any corridor the unroll can build (the ego cannot outrun v0).
-        big = shapely.union(path.corridor(progress, progress + 2.0 * look, PACIFICA.half_width), footprint)
-        cand = np.nonzero(shapely.intersects(big, occ.polygons))[0] if len(occ.polygons) else np.zeros(0, int)
+        big = path.corridor(progress, progress + 2.0 * look, PACIFICA.half_width)
+        cand = (np.nonzero(_touches_any((big, footprint), occ.polygons))[0] if len(occ.polygons)
+                else np.zeros(0, int))
         prog = np.empty(n + 1)
         vel = np.empty(n + 1)
         prog[0], vel[0] = progress, v
@@ -123,8 +148,7 @@ class IdmPlanner(Planner):
             gap, lead_v = self._lead(path, occ, cand, prog[k], pose_heading, footprint, look)
             prog[k + 1], vel[k + 1], _ = idm_step(prog[k], vel[k], self._v0, gap, lead_v, dt, cfg.idm)
             x, y, pose_heading = (float(a) for a in path.interpolate(np.array(prog[k + 1])))
-            footprint = corner_polygons(box_corners(x, y, pose_heading, 0.5 * PACIFICA.length,
-                                                    0.5 * PACIFICA.length, PACIFICA.half_width))
+            footprint = centre_box(x, y, pose_heading)
         x, y, h = path.interpolate(prog[1:])
         d = PACIFICA.rear_axle_to_center
         rx = np.concatenate([[float(ego.x)], x - d * np.cos(h)])
@@ -138,8 +162,8 @@ class IdmPlanner(Planner):
         free_gap = path.length - progress - 0.5 * PACIFICA.length
         if len(cand) == 0:
             return free_gap, 0.0
-        corridor = shapely.union(path.corridor(progress, progress + look, PACIFICA.half_width), footprint)
-        hit = cand[shapely.intersects(corridor, occ.polygons[cand])]
+        corridor = path.corridor(progress, progress + look, PACIFICA.half_width)
+        hit = cand[_touches_any((corridor, footprint), occ.polygons[cand])]
         if len(hit) == 0:
             return free_gap, 0.0
         dist = shapely.distance(footprint, occ.polygons[hit])

@@ -167,7 +167,7 @@ def unroll(props_paths: tuple[PathArray, ...], path_index: np.ndarray, target: n
     prog[:, 0], vel[:, 0] = progress0, v0
     gap, lead_v = free_gap0.copy(), np.zeros(P)
     quirk = cfg.first_step_lead_at_origin
-    hits = _ProposalHits.of(index)
+    hits, stack = _ProposalHits.of(index), _PathStack.of(props_paths)
     steps = start_step + np.arange(n_steps)
     maps = forecast.map_index(steps, cfg.dt_s)  # every step's map at once (same values as per step)
     refresh = (steps - 1) % cfg.lead_refresh_steps == 0 if quirk else steps % cfg.lead_refresh_steps == 0
@@ -175,7 +175,7 @@ def unroll(props_paths: tuple[PathArray, ...], path_index: np.ndarray, target: n
         if quirk and steps[i] == 0:
             gap, lead_v = np.full(P, cfg.idm.min_gap_m), np.zeros(P)
         elif refresh[i] or i == 0:
-            x, y, h = _poses(props_paths, path_index, prog[:, i])
+            x, y, h = stack.poses(path_index, prog[:, i])
             free = free_gap0 - (prog[:, i] - progress0)
             gap, lead_v = find_leads(index, path_index, prog[:, i], x, y, h, int(maps[i]), free, hits)
         prog[:, i + 1], vel[:, i + 1], acc[:, i] = idm_step(prog[:, i], vel[:, i], target, gap, lead_v,
@@ -184,14 +184,51 @@ def unroll(props_paths: tuple[PathArray, ...], path_index: np.ndarray, target: n
     return prog, vel, acc
 
 
+@dataclass(frozen=True)
+class _PathStack:
+    """L paths padded to one (L, N) table so one call interpolates every proposal on its own path.
+
+    Attributes:
+        s: (L, N) arc lengths, padded with +inf. x, y, heading: (L, N) vertices (0-padded, never read).
+        n: (L,) vertex counts. length: (L,) path lengths.
+    """
+
+    s: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    heading: np.ndarray
+    n: np.ndarray
+    length: np.ndarray
+
+    @classmethod
+    def of(cls, paths: tuple[PathArray, ...]) -> "_PathStack":
+        n = np.array([len(p.s) for p in paths])
+        table = np.zeros((4, len(paths), int(n.max())))
+        table[0] = np.inf  # padding sorts after every progress
+        for k, p in enumerate(paths):  # L = 3 paths
+            table[:, k, : n[k]] = p.s, p.xy[:, 0], p.xy[:, 1], p.heading
+        return cls(*table, n, np.array([p.length for p in paths]))
+
+    def poses(self, path_index: np.ndarray, progress: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``paths[path_index[r]].interpolate(progress[r])`` for every row r of (P,) or (P, T)
+        ``progress``: the same arithmetic (``searchsorted(side='right')`` is the count of
+        vertices <= p), so the same values."""
+        k = path_index.reshape((-1,) + (1,) * (progress.ndim - 1))
+        p = np.minimum(np.maximum(progress, 0.0), self.length[k])
+        s = self.s[k]  # (P, 1..., N)
+        count = (s <= p[..., None]).sum(-1)
+        seg = np.minimum(np.maximum(count - 1, 0), self.n[k] - 2)
+        s0, s1 = np.take_along_axis(s, seg[..., None], -1)[..., 0], np.take_along_axis(s, seg[..., None] + 1, -1)[..., 0]
+        t = (p - s0) / (s1 - s0)
+        take = lambda a, i: a[k, i]  # noqa: E731
+        x0, y0 = take(self.x, seg), take(self.y, seg)
+        return x0 + t * (take(self.x, seg + 1) - x0), y0 + t * (take(self.y, seg + 1) - y0), take(self.heading, seg)
+
+
 def _poses(paths: tuple[PathArray, ...], path_index: np.ndarray, progress: np.ndarray
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rear-axle poses (same shape as ``progress``, rows = proposals) on each proposal's path."""
-    x, y, h = (np.empty_like(progress) for _ in range(3))
-    for k, path in enumerate(paths):  # L = 3 paths
-        rows = path_index == k
-        x[rows], y[rows], h[rows] = path.interpolate(progress[rows])
-    return x, y, h
+    return _PathStack.of(paths).poses(path_index, progress)
 
 
 def generate_proposals(centerline: PathArray, rear_xy: np.ndarray, speed: float, speed_limit: float,

@@ -1,0 +1,176 @@
+"""The mine and evaluate stages end to end on a tiny nuPlan-format root (the simulator tests' world).
+
+The root holds two logs (a straight drive, a lane change); the split and tag tables are written
+by hand, so the stages run without extract/split. Mining uses log replay (fast); evaluate runs
+log replay and IDM, records a broken scenario as failed with its traceback, and refuses a learned
+planner whose checkpoint is missing.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+import yaml
+
+from cafe_ad.cli import main
+from cafe_ad.config import read_yaml
+from cafe_ad.model.config import load_model_config
+from cafe_ad.model.planner_model import CafeModel
+from cafe_ad.model.variants import get_variant
+from cafe_ad.scenarios import paths
+from cafe_ad.sim.mining import CHALLENGE_TYPES
+from cafe_ad.stages.evaluate import EVAL_DIR, EVAL_PLANNERS, REPORT_DIR, split_path
+from cafe_ad.stages.mine import POOL_RESULTS, REPORT
+from tests.features.conftest import PARAMS
+from tests.sim import world
+from tests.sim.test_metrics_log_replay import N_FRAMES, _straight
+
+ANCHOR, LATE = 60, 80  # frames (20 Hz): LATE is 1 s after ANCHOR, inside the 15 s threshold
+S_TO_US = 1_000_000
+
+
+@pytest.fixture(scope="module")
+def root(tmp_path_factory) -> tuple[Path, Path, dict]:
+    """(out_root, params file, {name: tokens}) with the logs, split and tag tables in place."""
+    out = tmp_path_factory.mktemp("stages")
+    data = out / "nuplan"
+    world.write_root(data / "maps")
+    logs = {}
+    for name, spec in (("straight", _straight(N_FRAMES)), ("curvy", world.curvy_expert(N_FRAMES))):
+        db = data / "nuplan-v1.1" / "splits" / "test" / f"{name}.db"
+        db.parent.mkdir(parents=True, exist_ok=True)
+        logs[name] = world.write_log(db, spec)
+    ts = lambda frame: int(world.T0_US + frame * world.FRAME_US)  # noqa: E731
+    split = pd.DataFrame({
+        "token": [logs["straight"][ANCHOR], logs["straight"][LATE], logs["curvy"][ANCHOR], logs["curvy"][LATE]],
+        "log_name": ["straight", "straight", "curvy", "curvy"],
+        "scenario_type": ["high_magnitude_speed", "high_magnitude_speed", "changing_lane", "changing_lane"],
+        "split": ["test", "test", "test", "train"],
+        "timestamp_us": [ts(ANCHOR), ts(LATE), ts(ANCHOR), ts(LATE)],
+    })
+    tags = pd.concat([split[["token", "scenario_type"]],
+                      pd.DataFrame({"token": [logs["straight"][ANCHOR]], "scenario_type": ["following_lane_with_lead"]})])
+    for rel, table in ((paths.SPLIT, split), (paths.SCENARIOS, tags)):
+        (out / rel).parent.mkdir(parents=True, exist_ok=True)
+        table.to_parquet(out / rel)
+    params = read_yaml(PARAMS)
+    params["data"].update(nuplan_root=None, synthetic_root=str(data))
+    params["mine"].update(planner="log_replay", pool_per_type=2, keep_per_type=1, workers=1)
+    params["scenario"]["duration_s"] = 6.0  # 60 iterations: the stages, not long drives, are under test
+    params["train"]["out_dir"] = str(out / "train")
+    (out / "params.yaml").write_text(yaml.safe_dump(params))
+    return out, out / "params.yaml", logs
+
+
+def _cli(*args) -> int:
+    return main([*args])
+
+
+def _evaluate(root, planner, obs="nonreactive", split="hard", workers=1) -> tuple[int, pd.DataFrame, dict]:
+    out, params, _ = root
+    rc = _cli("evaluate", "--planner", planner, "--observation", obs, "--split", split, "--params", str(params),
+              "--out-root", str(out), "--workers", str(workers), "--no-progress")
+    stem = f"{planner}_{obs}_{split}"
+    if rc != 0:
+        return rc, pd.DataFrame(), {}
+    return rc, pd.read_parquet(out / EVAL_DIR / f"{stem}.parquet"), json.loads((out / REPORT_DIR / f"{stem}.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def mined(root):
+    out, params, _ = root
+    assert _cli("mine", "--params", str(params), "--out-root", str(out), "--no-progress") == 0
+    return json.loads((out / REPORT).read_text())
+
+
+def test_mine_writes_splits_and_reports_absent_types(root, mined):
+    out, _, logs = root
+    hard, rnd = pd.read_parquet(out / split_path("hard")), pd.read_parquet(out / split_path("random"))
+    pool = pd.read_parquet(out / POOL_RESULTS)
+    # candidates: 3 (type, token) pairs; the LATE straight token is thinned (1 s after ANCHOR), the
+    # curvy LATE token is in train; the ANCHOR straight token counts for both of its types
+    want = {("changing_lane", logs["curvy"][ANCHOR]), ("following_lane_with_lead", logs["straight"][ANCHOR]),
+            ("high_magnitude_speed", logs["straight"][ANCHOR])}
+    assert set(zip(pool.scenario_type, pool.token)) == want
+    assert (pool["status"] == "ok").all(), pool["traceback"].dropna().tolist()
+    assert set(zip(hard.scenario_type, hard.token)) == want  # K = 1 of one candidate each
+    assert set(zip(rnd.scenario_type, rnd.token)) == want
+    assert hard["score"].between(0, 1).all()
+    assert mined["num_candidates"] == 3 and mined["num_hard"] == 3
+    assert set(mined["absent_types"]) == set(CHALLENGE_TYPES) - {t for t, _ in want}
+    assert mined["short_types_pool"] == {t: 0 for t in mined["absent_types"]} | {t: 1 for t, _ in want}
+    assert mined["short_types_hard"] == {t: 0 for t in mined["absent_types"]}
+
+
+def test_evaluate_log_replay_writes_every_metric_and_type(root, mined):
+    rc, table, doc = _evaluate(root, "log_replay")
+    assert rc == 0
+    assert len(table) == 3 and (table["status"] == "ok").all()
+    assert doc["benchmark"] == "CLS-NR" and doc["num_scenarios"] == 3 and doc["num_failed"] == 0
+    assert set(doc["per_type"]) == set(table["scenario_type"])
+    assert set(doc["metrics"]) >= {"no_ego_at_fault_collisions", "drivable_area_compliance", "ego_is_comfortable",
+                                   "ego_progress_along_expert_route", "time_to_collision_within_bound"}
+    assert doc["score"] == pytest.approx(table["score"].mean())
+    assert doc["score"] > 0.85  # the expert on a clean world
+
+
+def test_evaluate_is_deterministic_across_worker_counts(root, mined):
+    _, one, doc1 = _evaluate(root, "idm", obs="reactive", workers=1)
+    _, two, doc2 = _evaluate(root, "idm", obs="reactive", workers=2)
+    assert doc1 == doc2 and doc1["benchmark"] == "CLS-R"
+    metric_cols = [c for c in one.columns if c not in ("wall_s", "traceback")]
+    pd.testing.assert_frame_equal(one[metric_cols], two[metric_cols])
+
+
+def test_failed_scenario_is_recorded_and_scored_zero(root, mined):
+    out, _, logs = root
+    hard = pd.read_parquet(out / split_path("hard"))
+    broken = pd.DataFrame({"token": ["00000000deadbeef"], "log_name": ["straight"], "scenario_type": ["stopping_with_lead"],
+                           "timestamp_us": [0], "score": [np.nan], "status": ["ok"]})
+    pd.concat([hard, broken]).to_parquet(out / split_path("broken"))
+    from cafe_ad.stages import evaluate as ev
+
+    table = ev.simulate_table(pd.read_parquet(out / split_path("broken"))[ev.SPLIT_COLUMNS], "log_replay",
+                              "nonreactive", "broken", 1, root[1], False, out)
+    bad = table[table["token"] == "00000000deadbeef"].iloc[0]
+    assert bad["status"] == "failed" and "no MergedPointCloud lidar_pc with token" in bad["traceback"]
+    from cafe_ad.sim.metrics.config import MetricsConfig
+    from cafe_ad.config import load_section
+    from cafe_ad.sim.results import metrics_document
+
+    doc = metrics_document(table, load_section(MetricsConfig, "metrics", root[1]), failed_as_zero=True)
+    assert doc["num_failed"] == 1 and doc["per_type"]["stopping_with_lead"]["score"] == 0.0
+    assert doc["score"] == pytest.approx(table["score"].fillna(0.0).mean())
+
+
+def test_missing_checkpoint_names_the_file(root, mined, capsys):
+    rc, _, _ = _evaluate(root, "cafe_hybrid")
+    assert rc == 1
+    assert str(root[0] / "train" / "cafe" / "model.pt") in capsys.readouterr().err
+
+
+def test_planner_names_cover_the_report_tables():
+    rows = read_yaml(PARAMS)["report"]
+    for _, name in rows["table1"] + rows["table2"]:
+        assert name in EVAL_PLANNERS, name
+    assert EVAL_PLANNERS["pluto"].kind == "learned" and EVAL_PLANNERS["pluto_hybrid"].kind == "hybrid"
+
+
+def test_learned_planner_loads_the_variant_checkpoint(root, mined):
+    out, params, _ = root
+    cfg = load_model_config(params)
+    torch.manual_seed(0)
+    ckpt = out / "train" / "pluto" / "model.pt"
+    ckpt.parent.mkdir(parents=True, exist_ok=True)
+    torch.save({"model": CafeModel(cfg, 4, get_variant("pluto")).eval()}, ckpt)
+    hard = pd.read_parquet(out / split_path("hard"))
+    hard[hard["scenario_type"] == "high_magnitude_speed"].to_parquet(out / split_path("random"))
+    rc, table, doc = _evaluate(root, "pluto", split="random")
+    assert rc == 0 and len(table) == 1
+    assert (table["status"] == "ok").all(), table["traceback"].tolist()
+    assert doc["planner"] == "pluto" and doc["score"] is not None

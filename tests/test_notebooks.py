@@ -1,0 +1,56 @@
+"""The three analysis notebooks execute top to bottom (nbclient) on small stage outputs.
+
+The outputs are built in the test: a constructed miniature of the upstream stages
+(``tests/analysis/builders.py``) and the analyze stage's own functions on it. The notebooks read
+them through ``cafe_ad.db.connect()``; the end-to-end test runs the real pipeline.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from tests.analysis.test_stages import INPUTS, small_config
+
+nbformat = pytest.importorskip("nbformat")
+nbclient = pytest.importorskip("nbclient")
+
+REPO = Path(__file__).resolve().parents[1]
+NOTEBOOKS = ("relevance_quantiles", "pruning_statistics", "long_tail")
+TIMEOUT_S = 120  # per cell
+
+
+@pytest.fixture(scope="module")
+def stage_outputs(tmp_path_factory) -> Path:
+    from cafe_ad.analysis.pipeline import run_analyze
+    from tests.analysis.builders import write_world
+
+    root = tmp_path_factory.mktemp("nb")
+    write_world(root, variants=("pluto", "cafe"))
+    run_analyze(small_config(), INPUTS, root)
+    return root
+
+
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_notebook_is_stored_without_outputs(name):
+    nb = nbformat.read(REPO / "notebooks" / f"{name}.ipynb", as_version=4)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert code and all(not c.outputs and c.execution_count is None for c in code)
+
+
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_notebook_runs_on_stage_outputs(name, stage_outputs, monkeypatch):
+    from jupyter_client.kernelspec import NoSuchKernel
+
+    monkeypatch.setenv("CAFE_AD_ROOT", str(stage_outputs))
+    nb = nbformat.read(REPO / "notebooks" / f"{name}.ipynb", as_version=4)
+    client = nbclient.NotebookClient(nb, timeout=TIMEOUT_S, kernel_name="python3",
+                                     resources={"metadata": {"path": str(stage_outputs)}})
+    try:
+        client.execute()
+    except NoSuchKernel:
+        pytest.skip("no python3 Jupyter kernel is installed")
+    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"]
+    assert not errors
+    assert any(o.output_type in ("execute_result", "display_data") for c in nb.cells for o in c.get("outputs", []))
