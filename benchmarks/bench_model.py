@@ -1,13 +1,15 @@
 """Training-step time of each planner variant relative to ``pluto``, and CSFI time vs batch size.
 
 A step is forward + backward + AdamW step (+ the classifier's own step); ``csfi`` / ``cafe`` run
-the post-warm-up step, (L(E) + L(E')) / 2. Run: ``PYTHONPATH=. .venv/bin/python
+the post-warm-up step, (L(E) + L(E')) / 2, with two ``forward`` passes and (``+pair``) with
+``forward_pair``'s shared encoder prefix. Run: ``PYTHONPATH=. .venv/bin/python
 benchmarks/bench_model.py [--batch 8 --agents 33 --polygons 80 --repeats 5]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import time
 
@@ -26,24 +28,30 @@ N_TYPES = 50
 COST_MAP_RES = 0.2
 
 
-def train_step(model: CafeModel, variant: Variant, batch, opt, clf_opt, gen: torch.Generator) -> None:
+def train_step(model: CafeModel, variant: Variant, batch, opt, clf_opt, gen: torch.Generator, pair: bool) -> None:
+    """One optimiser step; ``pair`` runs the CSFI step's two passes through ``forward_pair``."""
     cfg = model.cfg
-    out1 = model(batch, prune=False if variant.csfi else variant.apt)
-    loss = planner_loss(out1, batch, cfg, None, COST_MAP_RES).total
     if variant.csfi:
         csfi = CsfiInputs(batch.meta.type_id, torch.arange(N_TYPES) < 8, 0.7, gen)
-        out2 = model(batch, prune=variant.apt, csfi=csfi)
-        loss = 0.5 * (loss + planner_loss(out2, batch, cfg, None, COST_MAP_RES).total)
+        if pair:
+            out1, out2 = model.forward_pair(batch, csfi)
+        else:
+            out1, out2 = model(batch, prune=False), model(batch, prune=variant.apt, csfi=csfi)
+        loss = 0.5 * (
+            planner_loss(out1, batch, cfg, None, COST_MAP_RES).total + planner_loss(out2, batch, cfg, None, COST_MAP_RES).total
+        )
         clf_loss = F.cross_entropy(out2.scenario_logits, batch.meta.type_id)
         clf_opt.zero_grad()
         clf_loss.backward()
         clf_opt.step()
+    else:
+        loss = planner_loss(model(batch, prune=variant.apt), batch, cfg, None, COST_MAP_RES).total
     opt.zero_grad()
     loss.backward()
     opt.step()
 
 
-def make_runner(cfg, variant: Variant):
+def make_runner(cfg, variant: Variant, pair: bool):
     """A closure doing one training step of a fresh ``variant`` model."""
     torch.manual_seed(0)
     model = CafeModel(cfg, N_TYPES, variant)
@@ -53,15 +61,26 @@ def make_runner(cfg, variant: Variant):
         opt = torch.optim.AdamW(model.planner_parameters(), lr=1e-3)
         clf_opt = torch.optim.AdamW(model.classifier.parameters(), lr=1e-3)
     gen = torch.Generator().manual_seed(0)
-    return lambda batch: train_step(model, variant, batch, opt, clf_opt, gen)
+    return lambda batch: train_step(model, variant, batch, opt, clf_opt, gen, pair)
+
+
+def runners(cfg) -> dict[str, object]:
+    """Every variant; the CSFI variants twice: two ``forward`` passes, and ``forward_pair`` with
+    the shared encoder prefix (``+pair``)."""
+    out = {name: make_runner(cfg, v, pair=False) for name, v in VARIANTS.items()}
+    shared = dataclasses.replace(cfg, share_encoder_prefix=True)
+    for name, v in VARIANTS.items():
+        if v.two_pass:
+            out[f"{name}+pair"] = make_runner(shared, v, pair=True)
+    return out
 
 
 def time_variants(cfg, batch, repeats: int, warmup: int) -> dict[str, list[float]]:
     """Step times per variant, measured round-robin so machine load hits all variants alike."""
-    runners = {name: make_runner(cfg, v) for name, v in VARIANTS.items()}
-    times: dict[str, list[float]] = {name: [] for name in runners}
+    steps = runners(cfg)
+    times: dict[str, list[float]] = {name: [] for name in steps}
     for i in range(warmup + repeats):
-        for name, run in runners.items():
+        for name, run in steps.items():
             t = time.perf_counter()
             run(batch)
             if i >= warmup:
@@ -101,7 +120,7 @@ def main() -> None:
     for name, ts in times.items():
         lo, med = min(ts), statistics.median(ts)
         print(
-            f"train step {name:6s} min {lo * 1000:7.1f} ms ({lo / base_min:4.2f}x pluto)"
+            f"train step {name:10s} min {lo * 1000:7.1f} ms ({lo / base_min:4.2f}x pluto)"
             f"  median {med * 1000:7.1f} ms ({med / base_med:4.2f}x pluto)"
         )
     tokens = 1 + args.agents - 1 + args.polygons + args.statics

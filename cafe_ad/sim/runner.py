@@ -10,6 +10,7 @@ simulation itself is deterministic, so the same inputs give the same results.
 from __future__ import annotations
 
 import multiprocessing as mp
+import sys
 import time
 import traceback
 from dataclasses import dataclass, replace
@@ -108,6 +109,8 @@ def run_one(ref: ScenarioRef, job: _Job) -> SimulationResult:
 def _init_worker(job: _Job) -> None:
     global _JOB
     _JOB = job
+    if "torch" in sys.modules:  # learned planners: one intra-op thread per worker, no oversubscription
+        sys.modules["torch"].set_num_threads(1)
 
 
 def _run_indexed(item: tuple[int, ScenarioRef]) -> tuple[int, SimulationResult]:

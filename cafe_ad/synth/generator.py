@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import datetime as dt
 import multiprocessing as mp
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -235,6 +236,10 @@ def _run(jobs: list, n_workers: int) -> Iterator[tuple[str, int, dict[str, int]]
     if n_workers <= 1:
         yield from map(_generate_one, jobs)
         return
-    # spawn: no inherited state; maxtasksperchild bounds memory growth in long runs
-    with mp.get_context("spawn").Pool(n_workers, maxtasksperchild=50) as pool:
-        yield from pool.imap_unordered(_generate_one, jobs)
+    # spawn: no inherited state; max_tasks_per_child bounds memory growth in long runs. A process
+    # pool executor (unlike multiprocessing.Pool) raises BrokenProcessPool if a worker dies,
+    # instead of waiting forever for its task.
+    with ProcessPoolExecutor(n_workers, mp_context=mp.get_context("spawn"), max_tasks_per_child=50) as pool:
+        futures = [pool.submit(_generate_one, job) for job in jobs]
+        for future in as_completed(futures):
+            yield future.result()

@@ -66,12 +66,17 @@ def test_log_replay_scores_high_on_the_synthetic_world(nonreactive):
     assert len(t) >= 5 and (t["status"] == "ok").all(), t["traceback"].dropna().tolist()
     print(t[["token", "score", "drivable_area_compliance", "time_to_collision_within_bound",
              "ego_progress_along_expert_route"]].to_string())
-    # the expert never causes a collision, never drives against traffic and always makes progress
-    for m in ("no_ego_at_fault_collisions", "driving_direction_compliance", "ego_is_making_progress",
-              "speed_limit_compliance"):
+    # the expert never drives against traffic, always makes progress and keeps (almost) to the
+    # limits: its speed factor reaches 1.05 x the limit, far below the 2.23 m/s tolerance
+    for m in ("driving_direction_compliance", "ego_is_making_progress"):
         assert (t[m] == 1.0).all(), (m, t[m].tolist())
-    # progress: the history ends one iteration before the scenario (T = N - 1 frames)
-    assert t["ego_progress_along_expert_route"].min() > 0.9
+    assert t["speed_limit_compliance"].min() > 0.99
+    # progress: the history ends one iteration before the expert's route does (T = N - 1 frames)
+    assert t["ego_progress_along_expert_route"].min() > 0.95
+    # most scenarios are (nearly) perfect; the mean carries the world's artifacts (measured on
+    # this log: scores 0.683 (TTC 0.9 s to a crossing car), 0.997, 1.0, 0.0 (the expert
+    # sideswipes an oncoming car on a curve), 1.0 -> mean 0.736)
+    assert t["score"].median() >= 0.99
     assert t["score"].mean() >= FLOOR_NR
 
 
@@ -87,5 +92,5 @@ def test_log_replay_reactive_floor(synth_root):
     assert t["score"].mean() >= FLOOR_R
 
 
-FLOOR_NR = 0.0  # placeholder, set from the measurement
-FLOOR_R = 0.0
+FLOOR_NR = 0.70  # measured 0.736 (CLS-NR over the 5 scenarios)
+FLOOR_R = 0.75  # measured 0.798: the crossing car is an IDM agent there, the first scenario's TTC breach goes

@@ -161,16 +161,21 @@ def test_planner_names_cover_the_report_tables():
     assert EVAL_PLANNERS["pluto"].kind == "learned" and EVAL_PLANNERS["pluto_hybrid"].kind == "hybrid"
 
 
-def test_learned_planner_loads_the_variant_checkpoint(root, mined):
+def test_learned_planners_load_their_variant_checkpoint(root):
+    """``pluto`` / ``pluto_hybrid`` load <train.out_dir>/pluto/model.pt (the wiring; the learned
+    planner's closed-loop behaviour is the planners' tests' business)."""
+    from cafe_ad.sim.planners.hybrid import HybridPlanner
+    from cafe_ad.sim.planners.learned import LearnedPlanner
+    from cafe_ad.stages.evaluate import build_planner_factory
+
     out, params, _ = root
-    cfg = load_model_config(params)
     torch.manual_seed(0)
+    saved = CafeModel(load_model_config(params), 4, get_variant("pluto")).eval()
     ckpt = out / "train" / "pluto" / "model.pt"
     ckpt.parent.mkdir(parents=True, exist_ok=True)
-    torch.save({"model": CafeModel(cfg, 4, get_variant("pluto")).eval()}, ckpt)
-    hard = pd.read_parquet(out / split_path("hard"))
-    hard[hard["scenario_type"] == "high_magnitude_speed"].to_parquet(out / split_path("random"))
-    rc, table, doc = _evaluate(root, "pluto", split="random")
-    assert rc == 0 and len(table) == 1
-    assert (table["status"] == "ok").all(), table["traceback"].tolist()
-    assert doc["planner"] == "pluto" and doc["score"] is not None
+    torch.save({"model": saved}, ckpt)
+    for name, cls in (("pluto", LearnedPlanner), ("pluto_hybrid", HybridPlanner)):
+        planner = build_planner_factory(name, params, out)(None)  # the factories ignore the scenario
+        assert isinstance(planner, cls)
+        for (k, a), (_, b) in zip(saved.state_dict().items(), planner.model.state_dict().items()):
+            assert torch.equal(a, b), k
