@@ -650,7 +650,8 @@ mine:
   all_tags: true              # a token counts for every challenge type it is tagged with (nuPlan: one scenario per (token, tag))
   timestamp_threshold_s: 15.0 # scenarios of one type in one log >= 15 s apart (planTF test14 configs); null = off
   pool_per_type: 3            # N scenarios per type run with PDM-Closed (paper profile: PlanTF's 100) ...
-  keep_per_type: 2            # ... the K worst kept (Test14-hard); Test14-random: K random per type (paper: 20)
+  keep_per_type: 1            # ... the K worst kept (Test14-hard); Test14-random: K random per type (paper: 20).
+                              # Small default: 36 evaluate runs x K per type must fit the 20-min default repro
   planner: pdm_closed         # the mining planner
   observation: nonreactive    # CLS-NR scores rank the pool
   seed: 0                     # pool and random-split draws
@@ -696,6 +697,7 @@ train:
   out_dir: data/train           # <out_dir>/<variant>/: last.ckpt, one checkpoint per epoch, model.pt
   reports_dir: reports/train    # <reports_dir>/<variant>.json (DVC metrics), <reports_dir>/<variant>/ (dvclive)
   log_every_n_steps: 1          # training-curve logging interval (steps)
+  torch_threads: 1              # intra-op threads; 1 on small CPUs, where 2 threads beside the loader workers thrash (0 = torch default)
 
 # --- analyze: relevance quantiles, pruning statistics, stationary progress, long tail (cafe_ad/analysis) ---
 # Inputs are read where the other stages write them (train.out_dir, cache.out_dir, data/eval,

@@ -75,16 +75,24 @@ def runners(cfg) -> dict[str, object]:
     return out
 
 
-def time_variants(cfg, batch, repeats: int, warmup: int) -> dict[str, list[float]]:
-    """Step times per variant, measured round-robin so machine load hits all variants alike."""
+CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}  # cpu: this process's CPU seconds
+
+
+def time_variants(cfg, batch, repeats: int, warmup: int, clock: str = "wall") -> dict[str, list[float]]:
+    """Step times per variant, measured round-robin so machine load hits all variants alike.
+
+    ``clock="cpu"`` counts this process's CPU time, which a loaded machine inflates less than
+    wall time (it does not count time the process waits for a core).
+    """
+    now = CLOCKS[clock]
     steps = runners(cfg)
     times: dict[str, list[float]] = {name: [] for name in steps}
     for i in range(warmup + repeats):
         for name, run in steps.items():
-            t = time.perf_counter()
+            t = now()
             run(batch)
             if i >= warmup:
-                times[name].append(time.perf_counter() - t)
+                times[name].append(now() - t)
     return times
 
 
@@ -110,12 +118,17 @@ def main() -> None:
     p.add_argument("--lines", type=int, default=3)
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--warmup", type=int, default=2)
+    p.add_argument("--clock", choices=sorted(CLOCKS), default="wall")
+    p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
     args = p.parse_args()
+    if args.threads is not None:
+        torch.set_num_threads(args.threads)
     cfg = load_model_config()
     batch = make_batch(args.batch, args.agents, args.polygons, args.statics, args.lines, seed=0, cost_map=100)
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, small config (D={cfg.dim})")
     print(f"batch B={args.batch} A={args.agents} M={args.polygons} S={args.statics} R={args.lines}")
-    times = time_variants(cfg, batch, args.repeats, args.warmup)
+    print(f"clock {args.clock}")
+    times = time_variants(cfg, batch, args.repeats, args.warmup, args.clock)
     base_min, base_med = min(times["pluto"]), statistics.median(times["pluto"])
     for name, ts in times.items():
         lo, med = min(ts), statistics.median(ts)

@@ -24,6 +24,7 @@ train:
   batch_size: 32
   devices: 4
   num_workers: 8
+  torch_threads: 0            # GPU machines: torch decides
   limit_train_batches: null
   limit_val_batches: null
 

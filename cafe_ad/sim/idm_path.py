@@ -11,9 +11,10 @@ import shapely
 
 from cafe_ad.nuplan.map_api import MapAPI
 from cafe_ad.sim.config import IDMAgentsConfig
-from cafe_ad.sim.state import box_corners, corner_polygons
+from cafe_ad.sim.planners.boxes import box_polygon
 
 _MIN_SEGMENT_M = 1e-9  # consecutive duplicate points (lane end = connector start) are merged
+_ALLCLOSE_RTOL, _ALLCLOSE_ATOL = 1e-5, 1e-8  # numpy.allclose defaults (the zero-length path test)
 
 
 class Path2D:
@@ -42,9 +43,18 @@ class Path2D:
         return float(min(max(s, 0.0), self.length))
 
     def pose_at(self, s: float) -> tuple[float, float, float]:
+        """(x, y, heading) at arc length ``s`` (clamped): ``np.interp`` of each column, written out
+        once for the three (same arithmetic: slope (f[j+1] - f[j]) / (s[j+1] - s[j]) times
+        (s - s[j]) plus f[j]; the last vertex exactly), as it runs several times per agent and step."""
         s = self.clamp(s)
-        return (float(np.interp(s, self.s, self.xy[:, 0])), float(np.interp(s, self.s, self.xy[:, 1])),
-                float(np.interp(s, self.s, self.heading)))
+        if len(self.s) == 1 or s >= self.s[-1]:
+            return float(self.xy[-1, 0]), float(self.xy[-1, 1]), float(self.heading[-1])
+        j = int(np.searchsorted(self.s, s, side="right")) - 1
+        s0, ds = self.s[j], self.s[j + 1] - self.s[j]
+        (x0, y0), (x1, y1) = self.xy[j], self.xy[j + 1]
+        h0, h1 = self.heading[j], self.heading[j + 1]
+        return (float((x1 - x0) / ds * (s - s0) + x0), float((y1 - y0) / ds * (s - s0) + y0),
+                float((h1 - h0) / ds * (s - s0) + h0))
 
     def project(self, x: float, y: float) -> float:
         """Arc length of the point of the path nearest to (x, y)."""
@@ -73,8 +83,13 @@ def start_curvature(xy: np.ndarray) -> float:
     return float(abs(p.heading[1] - p.heading[0]) / max(0.5 * p.s[2], _MIN_SEGMENT_M))
 
 
+def _close(a: np.ndarray, b: np.ndarray) -> bool:
+    """``np.allclose(a, b)`` (default tolerances) for two finite 2-D points, without its overhead."""
+    return all(abs(float(u) - float(v)) <= _ALLCLOSE_ATOL + _ALLCLOSE_RTOL * abs(float(v)) for u, v in zip(a, b))
+
+
 def _line(points: np.ndarray) -> shapely.LineString:
-    if len(points) < 2 or np.allclose(points[0], points[-1]):  # a zero-length path-to-go
+    if len(points) < 2 or _close(points[0], points[-1]):  # a zero-length path-to-go
         points = np.vstack([points[:1], points[:1] + _MIN_SEGMENT_M * 1e3])
     return shapely.LineString(points)
 
@@ -89,15 +104,22 @@ class IDMAgent:
         self.path, self.progress, self.velocity = path, float(progress), float(velocity)
         self.target_velocity = float(target_velocity)
         self.length, self.width, self.height = length, width, height
+        self._pose_key: tuple | None = None  # (path, progress) of the cached pose
+        self._pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     # -- geometry ------------------------------------------------------------------------------
     def pose(self) -> tuple[float, float, float]:
-        """Box centre pose at the progress clamped to the path."""
-        return self.path.pose_at(self.progress)
+        """Box centre pose at the progress clamped to the path (memoised until the path or the
+        progress changes: it is read several times per step)."""
+        key = self._pose_key
+        if key is None or key[0] is not self.path or key[1] != self.progress:
+            self._pose = self.path.pose_at(self.progress)
+            self._pose_key = (self.path, self.progress)
+        return self._pose
 
     def polygon(self) -> shapely.Polygon:
         x, y, h = self.pose()
-        return corner_polygons(box_corners(x, y, h, 0.5 * self.length, 0.5 * self.length, 0.5 * self.width))
+        return box_polygon(x, y, h, 0.5 * self.length, 0.5 * self.width)
 
     def projected_footprint(self) -> shapely.Geometry:
         """Box plus the path from progress - L/2 to progress + L/2 + v T buffered by W/2."""

@@ -123,13 +123,17 @@ class IDMObservation(ObservationModel):
         self._scenario, self._cfg, self._map = scenario, cfg, scenario.map_api
         self._open_types = [int(CATEGORY_TYPES[n]) for n in cfg.open_loop_types]
         self._index = 0
+        self._open_cache: tuple[int, Optional[Observation]] = (-1, None)
         self._occupancy = _Occupancy()
         self.agents: dict[str, IDMAgent] = {}
         self._spawn(scenario.observations[0], scenario.expert[0])
 
     def _open_loop(self, index: int) -> Observation:
-        obs = self._scenario.observations[index]
-        return obs.select(np.isin(obs.category, self._open_types))
+        """The replayed objects of frame ``index`` (kept for the observation of the same frame)."""
+        if self._open_cache[0] != index:
+            obs = self._scenario.observations[index]
+            self._open_cache = (index, obs.select(np.isin(obs.category, self._open_types)))
+        return self._open_cache[1]
 
     def _spawn(self, obs: Observation, ego: EgoStateArray) -> None:
         cfg, occ = self._cfg, self._occupancy

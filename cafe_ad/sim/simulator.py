@@ -21,19 +21,31 @@ from cafe_ad.sim.state import US_PER_S, EgoStateArray, Trajectory
 
 
 class HistoryBuffer:
-    """Rolling (ego, observation) buffer of ``size`` frames, pre-filled from the log's past."""
+    """Rolling (ego, observation) buffer of ``size`` frames, pre-filled from the log's past.
+
+    The stacked ego history handed to the planner is kept up to date incrementally (drop the
+    oldest row, append the new one) instead of re-concatenating every frame at every iteration;
+    the same array either way.
+    """
 
     def __init__(self, scenario: SimScenario):
         self.ego: deque[EgoStateArray] = deque((scenario.past_ego[i] for i in range(len(scenario.past_ego))),
                                                maxlen=scenario.buffer_size)
         self.observations = deque(scenario.past_observations, maxlen=scenario.buffer_size)
+        self._ego_array: EgoStateArray | None = None
 
     def append(self, ego: EgoStateArray, observation) -> None:
+        full = self.ego.maxlen is not None and len(self.ego) == self.ego.maxlen
         self.ego.append(ego)
         self.observations.append(observation)
+        if self._ego_array is not None:
+            kept = self._ego_array[1:] if full else self._ego_array
+            self._ego_array = EgoStateArray.concat([kept, ego])
 
     def planner_input(self, iteration: SimulationIteration, lights) -> PlannerInput:
-        return PlannerInput(iteration, EgoStateArray.concat(list(self.ego)), tuple(self.observations), lights)
+        if self._ego_array is None:
+            self._ego_array = EgoStateArray.concat(list(self.ego))
+        return PlannerInput(iteration, self._ego_array, tuple(self.observations), lights)
 
 
 def step_ego(controller: TwoStageController, ego: EgoStateArray, trajectory: Trajectory,

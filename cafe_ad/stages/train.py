@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import hashlib
 import json
 import logging
 import time
@@ -24,6 +25,7 @@ import torch
 
 from cafe_ad.config import DEFAULT_PARAMS, load_section
 from cafe_ad.features.config import FeatureConfig
+from cafe_ad.features.store import INDEX_FILE
 from cafe_ad.io import prepare_resumable_dir, source_digest, write_json
 from cafe_ad.model.config import load_model_config
 from cafe_ad.model.variants import VARIANTS
@@ -60,6 +62,11 @@ def read_types(split_root: Path) -> tuple[list[str], torch.Tensor]:
     return names, dominant
 
 
+def file_md5(path: Path) -> str | None:
+    """md5 of a file (the store's index: a rebuilt cache restarts training), None if absent."""
+    return hashlib.md5(path.read_bytes()).hexdigest() if path.exists() else None
+
+
 def device_count(cfg: TrainConfig) -> int:
     if cfg.devices != "auto":
         return int(cfg.devices)
@@ -84,11 +91,14 @@ def build_trainer(cfg: TrainConfig, run_dir: Path, reports_dir: Path, variant: s
 def train_variant(variant: str, params: Path, split_root: Path, resume: str) -> dict:
     """The whole stage for one variant; returns the metrics json's content."""
     model_cfg, cfg = load_model_config(params), load_train_config(params)
+    if cfg.torch_threads > 0:
+        torch.set_num_threads(cfg.torch_threads)
     feat = load_section(FeatureConfig, "cache", params)
     type_names, dominant = read_types(split_root)
     run_dir, reports = Path(cfg.out_dir) / variant, Path(cfg.reports_dir)
     fingerprint = {"variant": variant, "model": dataclasses.asdict(model_cfg), "train": dataclasses.asdict(cfg),
-                   "types": type_names, "code": source_digest("cafe_ad.training")}
+                   "types": type_names, "dominant": dominant.tolist(), "code": source_digest("cafe_ad.training", "cafe_ad.model"),
+                   "cache_index_md5": file_md5(Path(feat.out_dir) / INDEX_FILE)}
     reusable = prepare_resumable_dir(run_dir, fingerprint)
     ckpt = None
     if resume == "auto":

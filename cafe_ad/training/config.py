@@ -77,6 +77,7 @@ class TrainConfig:
         out_dir: checkpoints and the final model go to ``out_dir/<variant>/``.
         reports_dir: metrics json ``reports_dir/<variant>.json``, dvclive ``reports_dir/<variant>/``.
         log_every_n_steps: training-curve logging interval.
+        torch_threads: intra-op threads of torch in the training process (0 = torch's default).
     """
 
     optim: OptimConfig
@@ -96,6 +97,7 @@ class TrainConfig:
     out_dir: str
     reports_dir: str
     log_every_n_steps: int
+    torch_threads: int
 
     def validate(self) -> None:
         if self.batch_size < 1 or self.num_workers < 0 or self.log_every_n_steps < 1:

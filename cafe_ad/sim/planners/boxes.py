@@ -8,8 +8,14 @@ the two boxes' edge directions; touching counts as overlapping (shapely ``inters
 from __future__ import annotations
 
 import numpy as np
+import shapely
 
 from cafe_ad.sim.state import Corner
+
+# footprint ring order (counter-clockwise), as ``cafe_ad.sim.state.corner_polygons``
+_RING = (Corner.FRONT_LEFT, Corner.REAR_LEFT, Corner.REAR_RIGHT, Corner.FRONT_RIGHT)
+_LON = {Corner.FRONT_LEFT: 1.0, Corner.FRONT_RIGHT: 1.0, Corner.REAR_LEFT: -1.0, Corner.REAR_RIGHT: -1.0}
+_LAT = {Corner.FRONT_LEFT: 1.0, Corner.FRONT_RIGHT: -1.0, Corner.REAR_LEFT: 1.0, Corner.REAR_RIGHT: -1.0}
 
 
 def _axes(corners: np.ndarray) -> np.ndarray:
@@ -46,3 +52,15 @@ def relative_angle(origin_xy: np.ndarray, heading: np.ndarray, target_xy: np.nda
 def translate(corners: np.ndarray, offset_xy: np.ndarray) -> np.ndarray:
     """(..., 4, 2) corners moved by (..., 2) offsets."""
     return corners + offset_xy[..., None, :]
+
+
+def box_polygon(x: float, y: float, heading: float, half_length: float, half_width: float) -> shapely.Polygon:
+    """One box centred at (x, y): ``corner_polygons(box_corners(x, y, heading, half_length,
+    half_length, half_width))`` with the same arithmetic, without the array broadcasting (it is
+    built once per agent and step on the IDM hot paths)."""
+    c, s = np.cos(heading), np.sin(heading)
+    ring = []
+    for k in _RING:
+        lon, lat = _LON[k] * half_length, _LAT[k] * half_width
+        ring.append((x + lon * c - lat * s, y + lon * s + lat * c))
+    return shapely.polygons(np.array(ring, dtype=np.float64))

@@ -21,11 +21,12 @@ import shapely
 from cafe_ad.nuplan.map_api import MapAPI
 from cafe_ad.nuplan.vehicle import PACIFICA
 from cafe_ad.sim.planner import Planner, PlannerInitialization, PlannerInput
+from cafe_ad.sim.planners.boxes import box_polygon
 from cafe_ad.sim.planners.config import IdmPlannerConfig
 from cafe_ad.sim.planners.idm_law import idm_step
 from cafe_ad.sim.planners.path import PathArray, concat_baselines
 from cafe_ad.sim.planners.route import RouteLanes, bfs_route_plan, start_lane_devkit
-from cafe_ad.sim.state import Corner, Observation, TrafficLightFrame, Trajectory
+from cafe_ad.sim.state import Observation, TrafficLightFrame, Trajectory
 
 
 @dataclass(frozen=True)
@@ -76,20 +77,6 @@ def _touches_any(parts: tuple, polygons: np.ndarray) -> np.ndarray:
     for part in parts[1:]:
         hit |= shapely.intersects(part, polygons)
     return hit
-
-
-_RING = [int(c) for c in (Corner.FRONT_LEFT, Corner.REAR_LEFT, Corner.REAR_RIGHT, Corner.FRONT_RIGHT)]
-
-
-def centre_box(x: float, y: float, heading: float):
-    """The ego footprint centred at (x, y): ``corner_polygons(box_corners(x, y, heading, L/2, L/2,
-    W/2))`` for one pose, with the same arithmetic but none of the broadcasting (per IDM step)."""
-    c, s = np.cos(heading), np.sin(heading)
-    half_l, half_w = 0.5 * PACIFICA.length, PACIFICA.half_width
-    lon = (half_l, half_l, -half_l, -half_l)  # Corner order FL, FR, RL, RR
-    lat = (half_w, -half_w, half_w, -half_w)
-    corners = [(x + lon[i] * c - lat[i] * s, y + lon[i] * s + lat[i] * c) for i in _RING]
-    return shapely.polygons(np.array(corners, dtype=np.float64))
 
 
 class IdmPlanner(Planner):
@@ -148,7 +135,7 @@ class IdmPlanner(Planner):
             gap, lead_v = self._lead(path, occ, cand, prog[k], pose_heading, footprint, look)
             prog[k + 1], vel[k + 1], _ = idm_step(prog[k], vel[k], self._v0, gap, lead_v, dt, cfg.idm)
             x, y, pose_heading = (float(a) for a in path.interpolate(np.array(prog[k + 1])))
-            footprint = centre_box(x, y, pose_heading)
+            footprint = box_polygon(x, y, pose_heading, 0.5 * PACIFICA.length, PACIFICA.half_width)
         x, y, h = path.interpolate(prog[1:])
         d = PACIFICA.rear_axle_to_center
         rx = np.concatenate([[float(ego.x)], x - d * np.cos(h)])
