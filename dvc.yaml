@@ -73,3 +73,35 @@ stages:
     outs:
       - data/cache:
           persist: true
+
+  train:
+    # One planner variant per matrix item: `dvc repro` trains the whole APT x CSFI ablation.
+    matrix:
+      variant: [pluto, apt, csfi, cafe]
+    cmd: python pipeline/train.py --variant ${item.variant}
+    deps:
+      - pipeline/train.py
+      - cafe_ad/stages/train.py
+      - cafe_ad/training
+      - cafe_ad/model
+      - cafe_ad/features
+      - data/cache
+      - data/split/scenario_types.json
+      - data/split/dominant_types.json
+    params:
+      - model
+      - train
+      - cache.out_dir
+      - cache.sample_rate_hz
+      - cache.history_s
+      - cache.cost_map
+    outs:
+      - data/train/${item.variant}:
+          persist: true  # resumes from last.ckpt when the fingerprint matches
+    metrics:
+      - reports/train/${item.variant}.json:
+          cache: false
+    plots:
+      - reports/train/${item.variant}/plots/metrics:
+          cache: false
+          x: step

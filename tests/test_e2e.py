@@ -37,13 +37,15 @@ def _run(cmd: list[str], cwd: Path) -> str:
     return proc.stdout
 
 
-def _declared_outputs(dvc_yaml: dict) -> list[str]:
-    paths = []
-    for stage in dvc_yaml.get("stages", {}).values():
-        for key in ("outs", "metrics", "plots"):
-            for item in stage.get(key, []):
-                paths.append(next(iter(item)) if isinstance(item, dict) else item)
-    return paths
+def _stage_names(repo: Path) -> set[str]:
+    """Every stage of dvc.yaml, matrix items expanded (e.g. train@pluto)."""
+    out = _run(["dvc", "stage", "list", "--name-only"], repo)
+    return {line.strip() for line in out.splitlines() if line.strip()}
+
+
+def _locked_outputs(lock: dict) -> dict[str, list[str]]:
+    """stage -> the output paths dvc.lock recorded for it (matrix items resolved)."""
+    return {name: [o["path"] for o in stage.get("outs", [])] for name, stage in lock.get("stages", {}).items()}
 
 
 @pytest.fixture(scope="module")
@@ -60,8 +62,10 @@ def tiny_repo(tmp_path_factory) -> Path:
 
 
 def test_every_stage_runs_and_writes_its_outputs(tiny_repo):
-    dvc_yaml = yaml.safe_load((tiny_repo / "dvc.yaml").read_text())
-    missing = [p for p in _declared_outputs(dvc_yaml) if not (tiny_repo / p).exists()]
+    lock = yaml.safe_load((tiny_repo / "dvc.lock").read_text())
+    outputs = _locked_outputs(lock)
+    assert set(outputs) == _stage_names(tiny_repo), "a stage of dvc.yaml did not run"
+    missing = [p for paths in outputs.values() for p in paths if not (tiny_repo / p).exists()]
     assert not missing, f"declared outputs not written: {missing}"
     status = _run(["dvc", "status"], tiny_repo)
     assert "changed" not in status, status
@@ -72,3 +76,18 @@ def test_sql_answers_over_stage_outputs(tiny_repo):
     assert "n" in out
     n = int(out.strip().split()[-1])
     assert n > 0
+
+
+@pytest.mark.parametrize("name", ["relevance_quantiles", "pruning_statistics", "long_tail"])
+def test_notebooks_run_on_the_pipeline_outputs(tiny_repo, name):
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    nb = nbformat.read(tiny_repo / "notebooks" / f"{name}.ipynb", as_version=4)
+    os.environ["CAFE_AD_ROOT"] = str(tiny_repo)
+    try:
+        nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
+                                resources={"metadata": {"path": str(tiny_repo)}}).execute()
+    finally:
+        os.environ.pop("CAFE_AD_ROOT", None)
+    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"]
+    assert not errors, errors
