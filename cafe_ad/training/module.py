@@ -106,11 +106,15 @@ class PlannerModule(L.LightningModule):
     def planner_passes(self, batch: TrainBatch) -> list[tuple[str, PlannerOutput, LossTerms]]:
         """The forward passes of this step and their losses (see the module docstring)."""
         fb, v = batch.features, self.variant
-        passes = [(PASS_E, self.model(fb, prune=v.apt and not v.csfi))]
         if v.csfi and not self.in_warmup():
             q = relevance_quantile(self.relevance_step, self.model_cfg.relevance_schedule)
             csfi = CsfiInputs(fb.meta.type_id, self.dominant, q, self.csfi_generator)
-            passes.append((PASS_E_PRIME, self.model(fb, prune=v.apt, csfi=csfi)))
+            # E and E' share the encoder prefix up to the first pruning point when
+            # model.share_encoder_prefix is set (see CafeModel.forward_pair), else two full passes.
+            out_e, out_e_prime = self.model.forward_pair(fb, csfi)
+            passes = [(PASS_E, out_e), (PASS_E_PRIME, out_e_prime)]
+        else:
+            passes = [(PASS_E, self.model(fb, prune=v.apt and not v.csfi))]
         return [(name, out, self._loss(out, batch)) for name, out in passes]
 
     def _loss(self, out: PlannerOutput, batch: TrainBatch) -> LossTerms:
@@ -158,9 +162,8 @@ class PlannerModule(L.LightningModule):
         fb = batch.features
         out = self.model(fb, prune=False)
         state, valid = future_state(fb.agents, self.model_cfg.history_steps, self.model_cfg.future_steps)
-        lines = fb.reference_lines
-        present = lines.present & lines.valid_mask.any(dim=-1)
-        self._val.update(out, state[:, 0, :, :2], valid[:, 0], present, fb.meta.type_id)
+        # the model's own line mask: (B, R') with R' >= 1 even for a batch without reference lines
+        self._val.update(out, state[:, 0, :, :2], valid[:, 0], out.line_valid, fb.meta.type_id)
         terms = planner_loss(out, fb, self.model_cfg, None, self.cost_map_resolution_m)
         self.log("val/loss", terms.total, batch_size=fb.batch_size, sync_dist=True)
 

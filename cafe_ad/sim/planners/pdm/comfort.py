@@ -23,7 +23,7 @@ def savgol_matrix(n: int, window: int, order: int, deriv: int, dt: float) -> np.
     (..., n) x: the filter (mode 'interp', also the edge polynomial fits) is linear in x, so column
     j of S is the filter of the unit vector e_j. Built once per shape; the (P, n) @ (n, n) product
     replaces the per-call filter (the same values up to rounding, ~1e-14:
-    tests/sim/test_pdm_equivalence.py)."""
+    tests/sim/test_fast_paths.py)."""
     return savgol_filter(np.eye(n), window, order, deriv=deriv, delta=dt, axis=0)
 
 
