@@ -129,62 +129,64 @@ stages:
           cache: false
 
   evaluate:
-    # Rule-based planners, closed loop, nuPlan's scoring: CLS-NR (nonreactive) and CLS-R (reactive).
+    # Rule-based planners in closed loop with nuPlan's scoring, on both mined splits:
+    # CLS-NR (nonreactive agents) and CLS-R (reactive). One process per planner.
     matrix:
       planner: [log_replay, idm, pdm_closed]
-      obs: [nonreactive, reactive]
-      split: [hard, random]
-    cmd: python pipeline/evaluate.py --planner ${item.planner} --observation ${item.obs} --split ${item.split}
-    deps: &eval_deps
+    cmd: python pipeline/evaluate.py --planner ${item.planner}
+    deps:
       - pipeline/evaluate.py
       - cafe_ad/sim
       - cafe_ad/stages/evaluate.py
-      - data/mine/test14_${item.split}.parquet
+      - data/mine/test14_hard.parquet
+      - data/mine/test14_random.parquet
       - data/nuplan
-    params: &eval_params [evaluate, metrics, sim, planners, scenario, data]
+    params: [evaluate, metrics, sim, planners, scenario, data]
     outs:
-      - data/eval/${item.planner}_${item.obs}_${item.split}.parquet
+      - data/eval/${item.planner}_nonreactive_hard.parquet
+      - data/eval/${item.planner}_reactive_hard.parquet
+      - data/eval/${item.planner}_nonreactive_random.parquet
+      - data/eval/${item.planner}_reactive_random.parquet
     metrics:
-      - reports/eval/${item.planner}_${item.obs}_${item.split}.json:
+      - reports/eval/${item.planner}_nonreactive_hard.json:
+          cache: false
+      - reports/eval/${item.planner}_reactive_hard.json:
+          cache: false
+      - reports/eval/${item.planner}_nonreactive_random.json:
+          cache: false
+      - reports/eval/${item.planner}_reactive_random.json:
           cache: false
 
   evaluate_learned:
-    # Table I and II: the learned planners without post-processing (pluto, cafe on both
-    # splits; the apt and csfi ablations too).
+    # The learned planners: without post-processing (pluto, apt, csfi, cafe; Tables I and II),
+    # and with PLUTO's post-processing (pluto_hybrid, cafe_hybrid; Table I).
     matrix:
-      variant: [pluto, apt, csfi, cafe]
-      obs: [nonreactive, reactive]
-      split: [hard, random]
-    cmd: python pipeline/evaluate.py --planner ${item.variant} --observation ${item.obs} --split ${item.split}
-    deps: &learned_deps
+      planner: [pluto, apt, csfi, cafe, pluto_hybrid, cafe_hybrid]
+    cmd: python pipeline/evaluate.py --planner ${item.planner}
+    deps:
       - pipeline/evaluate.py
       - cafe_ad/sim
       - cafe_ad/stages/evaluate.py
       - cafe_ad/model
       - cafe_ad/features
-      - data/mine/test14_${item.split}.parquet
+      - data/mine/test14_hard.parquet
+      - data/mine/test14_random.parquet
       - data/nuplan
-      - data/train/${item.variant}
-    params: &learned_params [evaluate, metrics, sim, planners, scenario, data, cache, train.out_dir]
+      - data/train
+    params: [evaluate, metrics, sim, planners, scenario, data, cache, train.out_dir]
     outs:
-      - data/eval/${item.variant}_${item.obs}_${item.split}.parquet
+      - data/eval/${item.planner}_nonreactive_hard.parquet
+      - data/eval/${item.planner}_reactive_hard.parquet
+      - data/eval/${item.planner}_nonreactive_random.parquet
+      - data/eval/${item.planner}_reactive_random.parquet
     metrics:
-      - reports/eval/${item.variant}_${item.obs}_${item.split}.json:
+      - reports/eval/${item.planner}_nonreactive_hard.json:
           cache: false
-
-  evaluate_hybrid:
-    # Table I: the learned candidates rescored by the PDM-style evaluator (PLUTO's post-processing).
-    matrix:
-      variant: [pluto, cafe]
-      obs: [nonreactive, reactive]
-      split: [hard, random]
-    cmd: python pipeline/evaluate.py --planner ${item.variant}_hybrid --observation ${item.obs} --split ${item.split}
-    deps: *learned_deps
-    params: *learned_params
-    outs:
-      - data/eval/${item.variant}_hybrid_${item.obs}_${item.split}.parquet
-    metrics:
-      - reports/eval/${item.variant}_hybrid_${item.obs}_${item.split}.json:
+      - reports/eval/${item.planner}_reactive_hard.json:
+          cache: false
+      - reports/eval/${item.planner}_nonreactive_random.json:
+          cache: false
+      - reports/eval/${item.planner}_reactive_random.json:
           cache: false
 
   analyze:

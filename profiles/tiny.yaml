@@ -3,7 +3,7 @@
 # returns to the default).
 synth:
   logs: 3
-  log_duration_s: 120.0   # 6 scenes of 20 s; the devkit's scene rule keeps the middle 2
+  log_duration_s: 160.0   # 8 scenes of 20 s; the devkit's scene rule keeps the middle 4
 extract:
   workers: 2
 split:

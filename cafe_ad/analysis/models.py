@@ -81,5 +81,6 @@ def load_model(path: Path, device: str) -> Any:
         except ImportError:
             raise ValueError(f"{path}: not a pickled CafeModel, and cafe_ad.training.inference is not "
                              "available to read it") from None
-        model = _as_model(load_planner(Path(path)))
+        model, _cfg = load_planner(Path(path), device)
+        model = _as_model(model)
     return model.to(device).eval()

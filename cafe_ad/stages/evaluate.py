@@ -135,8 +135,10 @@ def simulate_table(table: pd.DataFrame, planner: str, observation: str, split: s
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--planner", required=True, choices=list(EVAL_PLANNERS))
-    p.add_argument("--observation", required=True, choices=OBSERVATIONS)
-    p.add_argument("--split", required=True, choices=SPLITS, help="a mine-stage split")
+    p.add_argument("--observation", nargs="+", default=list(OBSERVATIONS), choices=OBSERVATIONS,
+                   help="observation model(s) (default: all)")
+    p.add_argument("--split", nargs="+", default=list(SPLITS), choices=SPLITS,
+                   help="mine-stage split(s) (default: all)")
     p.add_argument("--workers", type=int, default=None, help="simulation processes (default: evaluate.workers)")
     p.add_argument("--params", type=Path, default=DEFAULT_PARAMS)
     p.add_argument("--out-root", type=Path, default=Path("."), help="folder the inputs/outputs live under")
@@ -144,8 +146,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Evaluate one planner on each requested observation model x split (one process: the
+    imports and the model load are paid once); stops at the first run that cannot start."""
+    for split in args.split:
+        for observation in args.observation:
+            rc = evaluate_one(args, observation, split)
+            if rc:
+                return rc
+    return 0
+
+
+def evaluate_one(args: argparse.Namespace, observation: str, split: str) -> int:
     ecfg = load_section(EvaluateConfig, "evaluate", args.params)
-    src = args.out_root / split_path(args.split)
+    src = args.out_root / split_path(split)
     if not src.exists():
         print(f"cafe-ad evaluate: {src}: not found (run the mine stage)", file=sys.stderr)
         return 1
@@ -156,16 +169,16 @@ def run(args: argparse.Namespace) -> int:
         return 1
     workers = ecfg.workers if args.workers is None else args.workers
     try:
-        out = simulate_table(table[SPLIT_COLUMNS], args.planner, args.observation, args.split, workers,
+        out = simulate_table(table[SPLIT_COLUMNS], args.planner, observation, split, workers,
                              args.params, not args.no_progress, args.out_root)
     except (CheckpointMissing, FileNotFoundError) as err:
         print(f"cafe-ad evaluate: {err}", file=sys.stderr)
         return 1
-    name = run_name(args.planner, args.observation, args.split)
+    name = run_name(args.planner, observation, split)
     write_parquet(args.out_root / EVAL_DIR / f"{name}.parquet", out)
     doc = json_safe(metrics_document(out, load_section(MetricsConfig, "metrics", args.params), ecfg.failed_as_zero))
-    doc.update(planner=args.planner, observation=args.observation, split=args.split,
-               benchmark=BENCHMARK[args.observation])
+    doc.update(planner=args.planner, observation=observation, split=split,
+               benchmark=BENCHMARK[observation])
     write_json(args.out_root / REPORT_DIR / f"{name}.json", doc)
     for row in out.loc[out["status"] != "ok", ["token", "scenario_type", "traceback"]].itertuples():
         print(f"evaluate: {row.token} ({row.scenario_type}) failed, scored "
