@@ -27,13 +27,35 @@ def _axes(corners: np.ndarray) -> np.ndarray:
     return np.stack([u, v], axis=-2)
 
 
-def boxes_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(...) bool: do boxes ``a`` (..., 4, 2) and ``b`` (..., 4, 2) (broadcast) overlap or touch."""
+def _bounding_circles(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(..., 2) centres and (...) radii of circles that contain each box (or segment)."""
+    centre = corners.mean(axis=-2)
+    radius = np.sqrt(((corners - centre[..., None, :]) ** 2).sum(-1).max(-1))
+    return centre, radius
+
+
+def _separating_axis_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     axes = np.concatenate(np.broadcast_arrays(_axes(a), _axes(b)), axis=-2)  # (..., 4, 2)
     pa = np.einsum("...kd,...jd->...kj", axes, a)  # (..., 4 axes, 4 corners)
     pb = np.einsum("...kd,...jd->...kj", axes, b)
     separated = (pa.max(-1) < pb.min(-1)) | (pb.max(-1) < pa.min(-1))
     return ~np.any(separated, axis=-1)
+
+
+def boxes_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(...) bool: do boxes ``a`` (..., 4, 2) and ``b`` (..., 4, 2) (broadcast) overlap or touch.
+
+    Exact: the separating-axis test runs only on the pairs whose bounding circles meet (a pair
+    whose circles are apart cannot overlap); in a scene most pairs are far apart.
+    """
+    ca, ra = _bounding_circles(a)
+    cb, rb = _bounding_circles(b)
+    near = ((ca - cb) ** 2).sum(-1) <= (ra + rb) ** 2  # broadcast (...)
+    out = np.zeros(near.shape, dtype=bool)
+    if near.any():
+        shape = near.shape + (4, 2)
+        out[near] = _separating_axis_overlap(np.broadcast_to(a, shape)[near], np.broadcast_to(b, shape)[near])
+    return out
 
 
 def front_edges(corners: np.ndarray) -> np.ndarray:
