@@ -21,11 +21,11 @@ scenario:
 # --- synth: the synthetic nuPlan-format world (cafe_ad/synth) ---
 synth:
   # The synthetic world (cafe_ad/synth): logs of an expert ego driving through traffic in the four
-  # towns. Default profile: 12 logs x 150 s = 30 min of driving (the devkit drops the first 2 and
-  # last 2 scenes of each log, so a log needs > 4 scenes to contribute scenarios).
+  # towns. Default profile: 8 logs x 225 s = 30 min of driving. The devkit drops the first 2 and
+  # last 2 scenes of each log, so longer logs waste less: 225 s = 11 scenes, 7 of them valid.
   seed: 20240601          # root seed: per-log seeds and the towns derive from it
-  logs: 12                # number of log DBs
-  log_duration_s: 150.0   # driving per log
+  logs: 8                 # number of log DBs
+  log_duration_s: 225.0   # driving per log (s)
   scene_duration_s: 20.0  # nuPlan scenes are at most ~20 s (docs/nuplan_schema.md)
   split: trainval         # nuplan-v1.1/splits/<split>/
   workers: 2              # processes generating logs in parallel (--workers overrides)
