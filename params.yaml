@@ -681,7 +681,7 @@ train:
   precision: 32-true            # fp32, as released
   train_splits: [train]         # feature-store split values trained on
   val_splits: [val]             # ... and validated on (open-loop metrics)
-  limit_train_batches: 4        # batches per epoch; null = the whole split (paper: null)
+  limit_train_batches: 25       # batches per epoch; null = the whole split (paper: null)
   limit_val_batches: 4          # validation batches per epoch; null = all
   contrastive: true             # PLUTO's [anchor; positive; negative] batches + contrastive loss
   augmentation:                 # PLUTO's contrastive scenario generator
