@@ -128,8 +128,8 @@ synth:
   episodes:                        # the mix; weight = relative frequency, duration_s = (lo, hi)
     cruise:               {weight: 3.0, duration_s: [20.0, 40.0], traffic_factor: 0.6, parked_factor: 0.5, pedestrian_factor: 0.5, traffic_speed_factor: 1.0}
     urban:                {weight: 3.0, duration_s: [20.0, 40.0], traffic_factor: 1.0, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 1.0}
-    congestion:           {weight: 2.0, duration_s: [20.0, 40.0], traffic_factor: 4.0, parked_factor: 2.0, pedestrian_factor: 1.0, traffic_speed_factor: 0.4}
-    red_light_queue:      {weight: 2.0, duration_s: [20.0, 40.0], traffic_factor: 2.0, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 0.9}
+    congestion:           {weight: 3.0, duration_s: [20.0, 40.0], traffic_factor: 4.0, parked_factor: 2.0, pedestrian_factor: 1.0, traffic_speed_factor: 0.4}
+    red_light_queue:      {weight: 2.5, duration_s: [20.0, 40.0], traffic_factor: 2.0, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 0.9}
     pickup_dropoff:       {weight: 1.5, duration_s: [30.0, 50.0], traffic_factor: 1.0, parked_factor: 1.0, pedestrian_factor: 1.5, traffic_speed_factor: 1.0}
     crossing_pedestrians: {weight: 0.6, duration_s: [15.0, 25.0], traffic_factor: 1.0, parked_factor: 1.0, pedestrian_factor: 2.0, traffic_speed_factor: 1.0}
     long_vehicle:         {weight: 0.6, duration_s: [15.0, 30.0], traffic_factor: 0.8, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 1.0}
@@ -219,7 +219,7 @@ synth:
         traversing_intersection: 1.0
         traversing_traffic_light_intersection: 0.5
         traversing_pickup_dropoff: 0.25
-        on_pickup_dropoff: 0.25
+        on_pickup_dropoff: 1.0
         near_long_vehicle: 4.0
         behind_long_vehicle: 4.0
         following_lane_with_slow_lead: 15.0

@@ -239,7 +239,8 @@ def test_traversing_pickup_dropoff_only_while_moving():
     tags = tag_drive(recording(ego_track(x), agents(T, [])), INDEX, CFG)
     tr, on = frames_of(tags, "traversing_pickup_dropoff"), frames_of(tags, "on_pickup_dropoff")
     v = np.gradient(x, DT_S)
-    assert len(tr) > 0 and np.all(v[tr] > 0.3) and len(on) > len(tr)
+    assert len(tr) > 0 and np.all(v[tr] > 0.3)
+    assert len(on) > 0 and np.any(v[on] < 0.3)  # on_ keeps tagging while the ego stands in the zone
 
 
 def test_waiting_for_pedestrian_on_crosswalk():
