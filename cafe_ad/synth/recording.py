@@ -13,12 +13,12 @@ This module is a contract between ``cafe_ad.synth.world`` (writes it), ``cafe_ad
 
 from __future__ import annotations
 
-import enum
 from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
 
+from cafe_ad.nuplan.schema import CATEGORY_TYPES, TRAFFIC_LIGHT_STRINGS, TrackedObjectType, TrafficLightStatusType
 from cafe_ad.nuplan.vehicle import PACIFICA
 
 # nuPlan's lidar_pc rate (devkit: _database_row_interval = 0.05 s).
@@ -40,37 +40,16 @@ class Pacifica:
     REAR_AXLE_TO_CENTER = PACIFICA.rear_axle_to_center
 
 
-class Category(enum.IntEnum):
-    """Tracked-object category; ``CATEGORY_NAMES[c]`` is the nuPlan ``category.name``."""
-
-    VEHICLE = 0
-    PEDESTRIAN = 1
-    BICYCLE = 2
-    TRAFFIC_CONE = 3
-    BARRIER = 4
-    CZONE_SIGN = 5
-    GENERIC_OBJECT = 6
-
-
-# nuPlan category names (devkit raw_mapping global2local), indexed by Category.
-CATEGORY_NAMES: tuple[str, ...] = (
-    "vehicle", "pedestrian", "bicycle", "traffic_cone", "barrier", "czone_sign", "generic_object",
-)
+# The log format's enums are the one home of these values (cafe_ad/nuplan/schema.py).
+Category = TrackedObjectType  # tracked-object category; CATEGORY_NAMES[c] is its category.name
+# nuPlan category names (devkit raw_mapping global2local), indexed by Category value.
+CATEGORY_NAMES: tuple[str, ...] = tuple(name for name, _ in sorted(CATEGORY_TYPES.items(), key=lambda kv: kv[1]))
 # Agents move (devkit TrackedObjectType agents); the rest are static objects.
 AGENT_CATEGORIES = (Category.VEHICLE, Category.PEDESTRIAN, Category.BICYCLE)
 
-
-class LightStatus(enum.IntEnum):
-    """Traffic-light status; values match the devkit's TrafficLightStatusType (0..3)."""
-
-    GREEN = 0
-    YELLOW = 1
-    RED = 2
-    UNKNOWN = 3
-
-
-# traffic_light_status.status strings, indexed by LightStatus.
-LIGHT_STATUS_NAMES: tuple[str, ...] = ("green", "yellow", "red", "unknown")
+LightStatus = TrafficLightStatusType  # values 0..3 as the devkit's TrafficLightStatusType
+# traffic_light_status.status strings, indexed by LightStatus value.
+LIGHT_STATUS_NAMES: tuple[str, ...] = tuple(name for name, _ in sorted(TRAFFIC_LIGHT_STRINGS.items(), key=lambda kv: kv[1]))
 
 
 @dataclass
