@@ -6,6 +6,8 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
+# dvc stages call `python`: it must be the venv's, whatever the caller's PATH holds
+export PATH := $(abspath $(VENV))/bin:$(PATH)
 
 .PHONY: setup repro test bench clean
 

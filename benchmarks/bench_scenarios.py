@@ -56,6 +56,26 @@ def _extract(root: Path, out: Path, workers: int) -> tuple[float, int]:
     return dt, int(pd.read_parquet(out / "data/scenarios/scenarios.parquet", columns=["token"]).shape[0])
 
 
+def _steady_state(root: Path) -> tuple[int, float]:
+    """Per-log work alone (read, descriptors, Arrow rows) in this process, one core, after the
+    maps of every location are loaded once: the rate a large root sees, start-up amortised."""
+    from cafe_ad.config import load_section
+    from cafe_ad.nuplan.log_reader import LogDB
+    from cafe_ad.scenarios.config import ExtractConfig
+    from cafe_ad.scenarios.route_map import route_map_for
+    from cafe_ad.stages.extract import _read_one
+
+    cfg = load_section(ExtractConfig, "extract").descriptors
+    maps = str(root / "maps")
+    dbs = sorted(root.rglob("*.db"))
+    for db in dbs:  # warm the per-worker map cache (one load per location)
+        with LogDB(db) as log:
+            route_map_for(maps, log.log.map_version, "nuplan-maps-v1.0")
+    t0 = time.perf_counter()
+    n = sum(_read_one(db, cfg, maps, "nuplan-maps-v1.0").scenarios.num_rows for db in dbs)
+    return n, time.perf_counter() - t0
+
+
 def _rss_child(root: Path, n_logs: int) -> None:
     """Run in a child: extract the first n logs, print peak RSS (MiB) of this process."""
     import shutil
@@ -91,7 +111,7 @@ def _bench_split(rows: int) -> float:
     t0 = time.perf_counter()
     make_split(md, cfg)
     t_sample = time.perf_counter() - t0
-    listed = md["token"].sample(100_000, random_state=0).tolist()
+    listed = md["token"].sample(min(100_000, rows), random_state=0).tolist()
     t0 = time.perf_counter()
     make_split(md, dataclasses.replace(cfg, max_per_type=None), listed)
     return t_sample, time.perf_counter() - t0
@@ -121,8 +141,11 @@ def main() -> None:
         out = Path(tmp) / "out"
         out.mkdir()
         dt, n = _extract(root, out, workers=1)
-        print(f"extract, 1 worker: {n} scenario rows in {dt:.2f} s = {n / dt:.0f} scenarios/s per core "
-              "(includes reading, maps, Parquet, stats, plot)")
+        print(f"extract stage, 1 worker: {n} scenario rows in {dt:.2f} s = {n / dt:.0f} scenarios/s per core "
+              "(everything: imports, maps, Parquet, stats, plot)")
+        n, dt = _steady_state(root)
+        print(f"extract per-log work, 1 core: {n} scenario rows in {dt:.2f} s = {n / dt:.0f} scenarios/s per core "
+              "(reading + descriptors; start-up and map loading amortised)")
         for k in args.logs:
             rss = subprocess.run([sys.executable, __file__, "--root", str(root), "--rss-child", str(k)],
                                  capture_output=True, text=True, check=True).stdout.split()[-1]
