@@ -28,6 +28,7 @@ import numpy as np
 import shapely
 from shapely import STRtree
 
+from cafe_ad.nuplan.polygon_index import PolygonIndex, as_points
 from cafe_ad.nuplan.map_layers import DRIVABLE_AREA_LAYERS, Layer, MapData, MapLayer, StopPolygonType
 
 STOP_LINE_SEPARATOR = ","  # lane_connectors.traffic_light_stop_line_fids is comma-separated
@@ -155,11 +156,6 @@ def _coords(geometry: np.ndarray) -> list[np.ndarray]:
     return np.split(xy, np.cumsum(counts)[:-1]) if len(geometry) else []
 
 
-def _as_points(points: np.ndarray) -> np.ndarray:
-    xy = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    return shapely.points(xy)
-
-
 class MapAPI:
     """Read-only queries over one location's map (coordinates in its projected CRS, metres)."""
 
@@ -282,10 +278,10 @@ class MapAPI:
         geoms = [l.polygon if l.polygon is not None else conn_lines[l.id] for l in lanes]
         self._lane_tree_ids = np.array([l.id for l in lanes], dtype=object)
         self._lane_tree_is_connector = np.array([l.is_connector for l in lanes], dtype=bool)
-        self._lane_tree = STRtree(np.array(geoms, dtype=object))
+        self._lane_index = PolygonIndex(geoms)
         drivable = [self._layers[l].geometry for l in DRIVABLE_AREA_LAYERS]
         self._drivable_geoms = np.concatenate(drivable) if drivable else np.zeros(0, object)
-        self._drivable_tree = STRtree(self._drivable_geoms)
+        self._drivable_index = PolygonIndex(self._drivable_geoms)
         self._layer_trees: dict[Layer, tuple[np.ndarray, STRtree]] = {}
         for layer, data in self._layers.items():
             geom = data.geometry
@@ -392,8 +388,8 @@ class MapAPI:
         """Nearest lane/connector polygon of each (N, 2) point; distance 0 inside."""
         if len(self._lane_tree_ids) == 0:
             raise ValueError(f"map {self.location} has no lanes")
-        (inp, hit), dist = self._lane_tree.query_nearest(
-            _as_points(points), return_distance=True, all_matches=False
+        (inp, hit), dist = self._lane_index.tree.query_nearest(
+            as_points(points), return_distance=True, all_matches=False
         )
         order = np.argsort(inp, kind="stable")
         hit = hit[order]
@@ -406,23 +402,23 @@ class MapAPI:
 
     def lanes_at(self, x: float, y: float) -> tuple[str, ...]:
         """Ids of the lanes and connectors whose polygon holds (x, y)."""
-        hit = self._lane_tree.query(shapely.Point(x, y), predicate="intersects")
-        return tuple(self._lane_tree_ids[np.sort(hit)])
+        hit = self._lane_index.pairs(np.array([[x, y]]))[1]
+        return tuple(self._lane_tree_ids[hit])
 
     def is_in_lane_or_connector(self, points: np.ndarray) -> np.ndarray:
         """(N,) bool: is each (N, 2) point in some lane or connector polygon."""
-        return self._covered(self._lane_tree, points)
+        return self._lane_index.covered(points)
 
     def in_drivable_area(self, points: np.ndarray) -> np.ndarray:
         """(N,) bool: is each (N, 2) point in the drivable area."""
-        return self._covered(self._drivable_tree, points)
+        return self._drivable_index.covered(points)
 
     def distance_to_drivable(self, points: np.ndarray) -> np.ndarray:
         """(N,) float64 distance (m) of each point to the drivable area (0 inside; inf if none)."""
-        pts = _as_points(points)
+        pts = as_points(points)
         out = np.full(len(pts), np.inf)
         if len(self._drivable_geoms):
-            (inp, _), dist = self._drivable_tree.query_nearest(pts, return_distance=True, all_matches=False)
+            (inp, _), dist = self._drivable_index.tree.query_nearest(pts, return_distance=True, all_matches=False)
             out[inp] = dist
         return out
 
@@ -435,13 +431,6 @@ class MapAPI:
             ids, tree = self._layer_trees[Layer(layer)]
             hit = np.sort(tree.query(point, predicate="dwithin", distance=radius))
             out[Layer(layer)] = tuple(ids[hit])
-        return out
-
-    @staticmethod
-    def _covered(tree: STRtree, points: np.ndarray) -> np.ndarray:
-        pts = _as_points(points)
-        out = np.zeros(len(pts), dtype=bool)
-        out[tree.query(pts, predicate="intersects")[0]] = True
         return out
 
     # ---------------------------------------------------------------------------- consistency

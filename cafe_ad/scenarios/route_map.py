@@ -18,6 +18,7 @@ import shapely
 from shapely import STRtree
 
 from cafe_ad.nuplan.errors import NuPlanFormatError
+from cafe_ad.nuplan.polygon_index import PolygonIndex
 
 NO_CONNECTOR = -1
 
@@ -27,12 +28,12 @@ class RouteMap:
     """Spatial indexes of one location.
 
     Attributes:
-        intersections: STRtree over intersection polygons (None when the map has none).
+        intersections: the intersection polygons.
         connector_ids: (C,) int64 lane_connectors fids, in the order of ``connectors``.
         connectors: STRtree over the connector centrelines (None when the map has none).
     """
 
-    intersections: Optional[STRtree]
+    intersections: PolygonIndex
     connector_ids: np.ndarray
     connectors: Optional[STRtree]
 
@@ -42,17 +43,12 @@ class RouteMap:
         paths = {int(c): api.baseline_path(c) for c in api.lane_connector_ids}
         ids = np.asarray(sorted(c for c, xy in paths.items() if len(xy) >= 2), np.int64)
         lines = [shapely.linestrings(paths[int(c)]) for c in ids]
-        return RouteMap(STRtree(geoms) if len(geoms) else None, ids,
+        return RouteMap(PolygonIndex(geoms), ids,
                         STRtree(np.asarray(lines, dtype=object)) if lines else None)
 
     def in_intersection(self, xy: np.ndarray) -> np.ndarray:
         """(T,) bool: each point lies in (or on the edge of) an intersection polygon."""
-        out = np.zeros(len(xy), bool)
-        if self.intersections is None or not len(xy):
-            return out
-        inp, _ = self.intersections.query(shapely.points(xy), predicate="intersects")
-        out[inp] = True
-        return out
+        return self.intersections.covered(xy)
 
     def nearest_connector(self, xy: np.ndarray) -> np.ndarray:
         """(T,) int64 fid of the lane connector whose centreline is nearest to each point."""

@@ -7,6 +7,7 @@ import pytest
 import shapely
 from shapely import STRtree
 
+from cafe_ad.nuplan.polygon_index import PolygonIndex
 from cafe_ad.nuplan.schema import TrackedObjectType as T
 from cafe_ad.scenarios.config import DescriptorConfig
 from cafe_ad.scenarios.descriptors import (
@@ -104,7 +105,7 @@ def test_traversal_connector_is_the_branch_driven() -> None:
     # Two connectors share the entry point (0, 0): straight to (20, 0) and left to (10, 10).
     straight = shapely.linestrings([[0, 0], [10, 0], [20, 0]])
     left = shapely.linestrings([[0, 0], [7, 3], [10, 10]])
-    rm = RouteMap(STRtree(np.array([shapely.box(0, -5, 20, 12)])), np.array([11, 12]),
+    rm = RouteMap(PolygonIndex([shapely.box(0, -5, 20, 12)]), np.array([11, 12]),
                   STRtree(np.array([straight, left], dtype=object)))
     xy = np.stack([np.arange(-5, 25, 1.0), np.zeros(30)], axis=1)  # the ego drives straight
     inside = rm.in_intersection(xy)

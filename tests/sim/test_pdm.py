@@ -16,7 +16,7 @@ from cafe_ad.sim.planners.pdm.planner import PdmClosedPlanner, prepare_forecast
 from cafe_ad.sim.planners.pdm.proposals import generate_proposals
 from cafe_ad.sim.planners.pdm.scorer import Multiplier, score_proposals
 from cafe_ad.sim.planners.route import RouteLanes
-from cafe_ad.sim.state import EgoStateArray, box_corners
+from cafe_ad.sim.state import Corner, EgoStateArray, box_corners
 from tests.features.conftest import OX, OY, W
 from tests.sim.planner_world import LANE1_Y, ROUTE, closed_loop, controller, ego_at, objects, planner_cfg, world_api
 
@@ -44,6 +44,25 @@ def test_boxes_overlap_matches_shapely():
     from cafe_ad.sim.state import corner_polygons
     import shapely
     assert np.array_equal(boxes_overlap(a, b), shapely.intersects(corner_polygons(a), corner_polygons(b)))
+
+
+def test_boxes_overlap_broadcasts_and_front_edges_match_shapely():
+    import shapely
+    from cafe_ad.sim.planners.boxes import front_edges
+    from cafe_ad.sim.state import corner_polygons
+    rng = np.random.default_rng(1)
+    ego = box_corners(rng.uniform(0, 8, (5, 7, 1)), rng.uniform(0, 8, (5, 7, 1)), rng.uniform(-3, 3, (5, 7, 1)),
+                      3.9, 1.1, 1.0)
+    obj = box_corners(rng.uniform(0, 8, (1, 7, 4)), rng.uniform(0, 8, (1, 7, 4)), rng.uniform(-3, 3, (1, 7, 4)),
+                      1.0, 1.0, 0.4)
+    got = boxes_overlap(ego, obj)
+    assert got.shape == (5, 7, 4) and got.any() and not got.all()
+    want = shapely.intersects(corner_polygons(ego), corner_polygons(obj))
+    assert np.array_equal(got, want)
+    edge = front_edges(ego)  # degenerate boxes: the segment FL-FR
+    fl, fr = ego[..., Corner.FRONT_LEFT, :], ego[..., Corner.FRONT_RIGHT, :]
+    lines = shapely.linestrings(np.stack([fl, fr], axis=-2))
+    assert np.array_equal(boxes_overlap(edge, obj), shapely.intersects(lines, corner_polygons(obj)))
 
 
 def test_centerline_and_proposal_shapes(api):

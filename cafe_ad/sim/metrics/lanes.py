@@ -23,9 +23,9 @@ from typing import Optional, Sequence
 
 import numpy as np
 import shapely
-from shapely import STRtree
 
 from cafe_ad.nuplan.map_api import MapAPI
+from cafe_ad.nuplan.polygon_index import PolygonIndex, as_points
 from cafe_ad.sim.metrics.geometry import Corner
 
 RouteObjects = tuple[str, ...]
@@ -50,16 +50,16 @@ class LaneIndex:
         self.predecessors = {i.id: i.predecessors for i in infos}
         self._order = {i: k for k, i in enumerate(ids)}
         self._baselines: dict[str, shapely.LineString] = {}
-        self._tree = STRtree(np.array(geoms, dtype=object))
+        self._index = PolygonIndex(geoms)
         inter = map_api.intersections().geometry
-        self._intersections = STRtree(inter) if len(inter) else None
+        self._intersections = PolygonIndex(inter)
 
     def containing(self, points: np.ndarray) -> list[frozenset]:
         """Per (N, 2) point, the ids of every lane and connector whose polygon holds it."""
-        pts = shapely.points(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+        pts = as_points(points)
         out: list[set] = [set() for _ in range(len(pts))]
         if len(self.ids):
-            p, g = self._tree.query(pts, predicate="intersects")
+            p, g = self._index.pairs(pts)
             for i, j in zip(p.tolist(), g.tolist()):
                 out[i].add(self.ids[j])
         return [frozenset(s) for s in out]
@@ -72,11 +72,7 @@ class LaneIndex:
 
     def in_intersection(self, points: np.ndarray) -> np.ndarray:
         """(N,) bool: is each point inside an intersection polygon."""
-        pts = shapely.points(np.asarray(points, dtype=np.float64).reshape(-1, 2))
-        out = np.zeros(len(pts), dtype=bool)
-        if self._intersections is not None:
-            out[self._intersections.query(pts, predicate="intersects")[0]] = True
-        return out
+        return self._intersections.covered(points)
 
     def baseline(self, object_id: str) -> shapely.LineString:
         """The object's baseline path as a LineString (cached)."""

@@ -21,25 +21,37 @@ _LAT = {Corner.FRONT_LEFT: 1.0, Corner.FRONT_RIGHT: -1.0, Corner.REAR_LEFT: 1.0,
 def _axes(corners: np.ndarray) -> np.ndarray:
     """(..., 2, 2) unit axes of each box: along FL->FR (lateral) and its perpendicular."""
     d = corners[..., Corner.FRONT_RIGHT, :] - corners[..., Corner.FRONT_LEFT, :]
-    n = np.linalg.norm(d, axis=-1, keepdims=True)
+    n = np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1])[..., None]
     u = d / np.where(n > 0, n, 1.0)
-    v = np.stack([-u[..., 1], u[..., 0]], axis=-1)
-    return np.stack([u, v], axis=-2)
+    return np.stack([u, np.stack([-u[..., 1], u[..., 0]], axis=-1)], axis=-2)
+
+
+def _max4(a: np.ndarray) -> np.ndarray:
+    """Max over a last axis of length 4 (elementwise on slices: numpy's reductions over short
+    axes are many times slower at these sizes)."""
+    return np.maximum(np.maximum(a[..., 0], a[..., 1]), np.maximum(a[..., 2], a[..., 3]))
+
+
+def _min4(a: np.ndarray) -> np.ndarray:
+    return np.minimum(np.minimum(a[..., 0], a[..., 1]), np.minimum(a[..., 2], a[..., 3]))
 
 
 def _bounding_circles(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(..., 2) centres and (...) radii of circles that contain each box (or segment)."""
-    centre = corners.mean(axis=-2)
-    radius = np.sqrt(((corners - centre[..., None, :]) ** 2).sum(-1).max(-1))
-    return centre, radius
+    x, y = corners[..., 0], corners[..., 1]  # (..., 4)
+    cx = 0.25 * (x[..., 0] + x[..., 1] + x[..., 2] + x[..., 3])
+    cy = 0.25 * (y[..., 0] + y[..., 1] + y[..., 2] + y[..., 3])
+    dx, dy = x - cx[..., None], y - cy[..., None]
+    return np.stack([cx, cy], axis=-1), np.sqrt(_max4(dx * dx + dy * dy))
 
 
 def _separating_axis_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    axes = np.concatenate(np.broadcast_arrays(_axes(a), _axes(b)), axis=-2)  # (..., 4, 2)
-    pa = np.einsum("...kd,...jd->...kj", axes, a)  # (..., 4 axes, 4 corners)
-    pb = np.einsum("...kd,...jd->...kj", axes, b)
-    separated = (pa.max(-1) < pb.min(-1)) | (pb.max(-1) < pa.min(-1))
-    return ~np.any(separated, axis=-1)
+    """(M,) bool for (M, 4, 2) box pairs: no axis of either box separates them."""
+    axes = np.concatenate([_axes(a), _axes(b)], axis=-2)  # (M, 4 axes, 2)
+    pa = axes @ np.swapaxes(a, -1, -2)  # (M, 4 axes, 4 corners): batched 2x2 products
+    pb = axes @ np.swapaxes(b, -1, -2)
+    separated = (_max4(pa) < _min4(pb)) | (_max4(pb) < _min4(pa))  # (M, 4 axes)
+    return ~_max4(separated)
 
 
 def boxes_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -50,7 +62,8 @@ def boxes_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """
     ca, ra = _bounding_circles(a)
     cb, rb = _bounding_circles(b)
-    near = ((ca - cb) ** 2).sum(-1) <= (ra + rb) ** 2  # broadcast (...)
+    dx, dy = ca[..., 0] - cb[..., 0], ca[..., 1] - cb[..., 1]
+    near = dx * dx + dy * dy <= (ra + rb) ** 2  # broadcast (...)
     out = np.zeros(near.shape, dtype=bool)
     if near.any():
         shape = near.shape + (4, 2)

@@ -8,6 +8,7 @@ predictions (``hybrid.py``). Red lights are map polygons, static over time.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import shapely
@@ -58,9 +59,16 @@ class Forecast:
         return np.clip(idx, 0, len(self.time_s) - 1)
 
     def corners(self) -> np.ndarray:
-        """(K, N, 4, 2) box corners (``Corner`` order)."""
+        """(K, N, 4, 2) box corners (``Corner`` order); computed once (the scorer asks for them
+        at every look-ahead offset)."""
+        return self._corners
+
+    @cached_property
+    def _corners(self) -> np.ndarray:
         half = 0.5 * self.length
-        return box_corners(self.x, self.y, self.heading, half, half, 0.5 * self.width)
+        corners = box_corners(self.x, self.y, self.heading, half, half, 0.5 * self.width)
+        corners.flags.writeable = False  # shared by every caller
+        return corners
 
     def polygons(self) -> np.ndarray:
         """(K, N) shapely boxes."""

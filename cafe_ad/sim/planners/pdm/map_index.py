@@ -10,9 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import shapely
-
 from cafe_ad.nuplan.map_api import MapAPI
+from cafe_ad.nuplan.polygon_index import PolygonIndex
 
 
 @dataclass(frozen=True)
@@ -40,10 +39,9 @@ class DrivableIndex:
         self.is_lane = np.array([True] * len(lanes) + [False] * len(parks), dtype=bool)
         self.speed_limit = np.array(
             [np.nan if l.speed_limit_mps is None else l.speed_limit_mps for l in lanes] + [np.nan] * len(parks))
-        self.geometry = np.array([l.polygon for l in lanes] + parks, dtype=object)
-        self._tree = shapely.STRtree(self.geometry)
-        self._inter_tree = shapely.STRtree(np.asarray(api.intersections().geometry, dtype=object))
-        self._has_inter = len(api.intersections().geometry) > 0
+        self._areas = PolygonIndex([l.polygon for l in lanes] + parks)
+        self.geometry = self._areas.geometry
+        self._intersections = PolygonIndex(api.intersections().geometry)
 
     def route_mask(self, route_lane_ids: frozenset[str]) -> np.ndarray:
         """(G,) bool, the polygon is a lane / connector of the route."""
@@ -51,15 +49,8 @@ class DrivableIndex:
 
     def hits(self, points: np.ndarray) -> AreaHits:
         """Polygons holding each of the (Q, 2) points (edges count as inside)."""
-        pts = shapely.points(np.asarray(points, dtype=np.float64).reshape(-1, 2))
-        q, g = self._tree.query(pts, predicate="intersects")
-        order = np.lexsort((g, q))
-        return AreaHits(q[order], g[order])
+        return AreaHits(*self._areas.pairs(points))
 
     def in_intersection(self, points: np.ndarray) -> np.ndarray:
         """(Q,) bool, the point lies in an intersection polygon."""
-        pts = shapely.points(np.asarray(points, dtype=np.float64).reshape(-1, 2))
-        out = np.zeros(len(pts), dtype=bool)
-        if self._has_inter:
-            out[self._inter_tree.query(pts, predicate="intersects")[0]] = True
-        return out
+        return self._intersections.covered(points)

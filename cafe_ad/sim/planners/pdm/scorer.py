@@ -115,15 +115,19 @@ def _at_fault(states: EgoStateArray, corners: np.ndarray, areas: EgoAreas, forec
     overlap = boxes_overlap(corners[:, :, None], obj[None])  # (P, T, N)
     if not overlap.any():
         return overlap
-    ego_stopped = (states.speed <= cfg.stopped_speed_mps)[:, :, None]
-    track_stopped = ~forecast.is_agent[None, None] | (forecast.speed[map_idx][None] <= cfg.stopped_speed_mps)
-    obj_center = np.stack([forecast.x[map_idx], forecast.y[map_idx]], axis=-1)  # (T, N, 2)
-    rear = np.stack([states.x, states.y], axis=-1)[:, :, None]  # (P, T, 1, 2)
-    behind = relative_angle(rear, states.heading[:, :, None], obj_center[None]) > cfg.behind_angle_rad
-    front = boxes_overlap(front_edges(corners)[:, :, None], obj[None])
-    lateral_fault = (areas.multiple_lanes | areas.non_drivable)[:, :, None]
-    fault = ~ego_stopped & (track_stopped | (~behind & (front | lateral_fault)))
-    return overlap & fault
+    # classify only the overlapping (proposal, step, object) triples: a few of P x T x N
+    p, t, n = np.nonzero(overlap)
+    k = map_idx[t]
+    ego_stopped = states.speed[p, t] <= cfg.stopped_speed_mps
+    track_stopped = ~forecast.is_agent[n] | (forecast.speed[k, n] <= cfg.stopped_speed_mps)
+    obj_center = np.stack([forecast.x[k, n], forecast.y[k, n]], axis=-1)
+    rear = np.stack([states.x[p, t], states.y[p, t]], axis=-1)
+    behind = relative_angle(rear, states.heading[p, t], obj_center) > cfg.behind_angle_rad
+    front = boxes_overlap(front_edges(corners[p, t]), obj[t, n])
+    lateral_fault = (areas.multiple_lanes | areas.non_drivable)[p, t]
+    fault = np.zeros_like(overlap)
+    fault[p, t, n] = ~ego_stopped & (track_stopped | (~behind & (front | lateral_fault)))
+    return fault
 
 
 def _first_time(mask: np.ndarray, dt: float) -> np.ndarray:
@@ -165,13 +169,16 @@ def _ttc(states: EgoStateArray, corners: np.ndarray, areas: EgoAreas, forecast: 
     steps = np.arange(T)
     for f in cfg.ttc_future_steps:  # 4 look-ahead offsets
         m = forecast.map_index(steps + f, dt)
-        obj = forecast.corners()[m]
         moved = translate(corners, direction * f * dt)
-        overlap = boxes_overlap(moved[:, :, None], obj[None])
-        center = np.stack([forecast.x[m], forecast.y[m]], axis=-1)[None]
-        ang = relative_angle(rear, states.heading[:, :, None], center)
-        relevant = ((ang < cfg.ahead_angle_rad) | relaxed) & (ang <= cfg.behind_angle_rad)
-        hit |= (overlap & relevant).any(axis=-1) & moving
+        overlap = boxes_overlap(moved[:, :, None], forecast.corners()[m][None])
+        # the angle test only where boxes overlap (a few pairs of P x T x N)
+        p, t, n = np.nonzero(overlap & moving[:, :, None])
+        if not len(p):
+            continue
+        center = np.stack([forecast.x[m[t], n], forecast.y[m[t], n]], axis=-1)
+        ang = relative_angle(rear[p, t, 0], states.heading[p, t], center)
+        relevant = ((ang < cfg.ahead_angle_rad) | relaxed[p, t, 0]) & (ang <= cfg.behind_angle_rad)
+        hit[p[relevant], t[relevant]] = True
     first = np.argmax(hit, axis=1)
     return np.where(hit.any(axis=1), first * dt, np.inf)
 
