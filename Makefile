@@ -2,6 +2,7 @@
 #   make repro   set up the virtual environment and run the whole pipeline (dvc repro)
 #   make test    set up the virtual environment and run the test suite (what .ci/run calls)
 #   make bench   print the benchmark figures
+#   make bench-seeds  seed-to-seed spread of the headline numbers (after make repro)
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -9,7 +10,7 @@ STAMP  := $(VENV)/.installed-stamp
 # dvc stages call `python`: it must be the venv's, whatever the caller's PATH holds
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup repro test bench clean
+.PHONY: setup repro test bench bench-seeds clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -27,6 +28,10 @@ test: setup
 
 bench: setup
 	$(PY) benchmarks/run_all.py
+
+# seed-to-seed spread of the headline numbers (after `make repro`; retrains per seed)
+bench-seeds: setup
+	$(PY) benchmarks/seed_spread.py --seeds 0 1 2 --reuse-workspace
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis

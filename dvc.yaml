@@ -109,7 +109,8 @@ stages:
   mine:
     # Test14-hard / Test14-random on any data: challenge-type scenarios of the test split, N per
     # type simulated with PDM-Closed and the K worst kept; K random per type. Absent or short
-    # types are listed in reports/mine.json, never padded.
+    # types are listed in reports/mine.json, never padded. Also the stationary set: static-type
+    # test scenarios whose expert moves off (the stationary-progress analysis).
     cmd: python pipeline/mine.py
     deps:
       - pipeline/mine.py
@@ -119,17 +120,19 @@ stages:
       - data/split/split.parquet
       - data/scenarios/scenarios.parquet
       - data/nuplan
-    params: [mine, metrics, sim, planners, scenario, data]
+    params: [mine, metrics, sim, planners, scenario, data, extract.static_types]
     outs:
       - data/mine/test14_hard.parquet
       - data/mine/test14_random.parquet
+      - data/mine/stationary_moving.parquet
       - data/mine/pool_results.parquet
     metrics:
       - reports/mine.json:
           cache: false
 
   evaluate:
-    # Rule-based planners in closed loop with nuPlan's scoring, on both mined splits:
+    # Rule-based planners in closed loop with nuPlan's scoring, on the mined splits (the two
+    # Test14 splits and the stationary set):
     # CLS-NR (nonreactive agents) and CLS-R (reactive). One process per planner.
     matrix:
       planner: [log_replay, idm, pdm_closed]
@@ -140,6 +143,7 @@ stages:
       - cafe_ad/stages/evaluate.py
       - data/mine/test14_hard.parquet
       - data/mine/test14_random.parquet
+      - data/mine/stationary_moving.parquet
       - data/nuplan
     params: [evaluate, metrics, sim, planners, scenario, data]
     outs:
@@ -147,6 +151,8 @@ stages:
       - data/eval/${item.planner}_reactive_hard.parquet
       - data/eval/${item.planner}_nonreactive_random.parquet
       - data/eval/${item.planner}_reactive_random.parquet
+      - data/eval/${item.planner}_nonreactive_stationary.parquet
+      - data/eval/${item.planner}_reactive_stationary.parquet
     metrics:
       - reports/eval/${item.planner}_nonreactive_hard.json:
           cache: false
@@ -155,6 +161,10 @@ stages:
       - reports/eval/${item.planner}_nonreactive_random.json:
           cache: false
       - reports/eval/${item.planner}_reactive_random.json:
+          cache: false
+      - reports/eval/${item.planner}_nonreactive_stationary.json:
+          cache: false
+      - reports/eval/${item.planner}_reactive_stationary.json:
           cache: false
 
   evaluate_learned:
@@ -171,6 +181,7 @@ stages:
       - cafe_ad/features
       - data/mine/test14_hard.parquet
       - data/mine/test14_random.parquet
+      - data/mine/stationary_moving.parquet
       - data/nuplan
       - data/train
     params: [evaluate, metrics, sim, planners, scenario, data, cache, train.out_dir]
@@ -179,6 +190,8 @@ stages:
       - data/eval/${item.planner}_reactive_hard.parquet
       - data/eval/${item.planner}_nonreactive_random.parquet
       - data/eval/${item.planner}_reactive_random.parquet
+      - data/eval/${item.planner}_nonreactive_stationary.parquet
+      - data/eval/${item.planner}_reactive_stationary.parquet
     metrics:
       - reports/eval/${item.planner}_nonreactive_hard.json:
           cache: false
@@ -187,6 +200,10 @@ stages:
       - reports/eval/${item.planner}_nonreactive_random.json:
           cache: false
       - reports/eval/${item.planner}_reactive_random.json:
+          cache: false
+      - reports/eval/${item.planner}_nonreactive_stationary.json:
+          cache: false
+      - reports/eval/${item.planner}_reactive_stationary.json:
           cache: false
 
   analyze:

@@ -651,6 +651,7 @@ mine:
   timestamp_threshold_s: 15.0 # scenarios of one type in one log >= 15 s apart (planTF test14 configs); null = off
   pool_per_type: 3            # N scenarios per type run with PDM-Closed (paper profile: PlanTF's 100) ...
   keep_per_type: 1            # ... the K worst kept (Test14-hard); Test14-random: K random per type (paper: 20).
+  stationary_per_type: 2      # static-type scenarios whose expert moves off, per type (stationary-progress analysis); 0 = none
                               # Small default: 36 evaluate runs x K per type must fit the 20-min default repro
   planner: pdm_closed         # the mining planner
   observation: nonreactive    # CLS-NR scores rank the pool
@@ -663,8 +664,8 @@ evaluate:
   workers: 2                  # simulation processes (--workers overrides)
 
 # --- train: one planner variant per run (cafe_ad/training; `cafe-ad train --variant V`) ---
-# `small` default: the synthetic default trains each of the 4 variants in about a minute on 2
-# CPU cores (few batches per epoch). Paper values: profiles/paper.yaml. Try a change with e.g.
+# `small` default: the synthetic default trains each of the 4 variants in about a minute and a
+# half on 2 CPU cores (few batches per epoch). Paper values: profiles/paper.yaml. Try a change with e.g.
 # `dvc exp run -S train.optim.epochs=6`.
 train:
   optim:                        # AdamW + WarmupCos, per epoch (PLUTO / CAFE-AD trainer)
@@ -672,7 +673,7 @@ train:
     min_lr: 1.0e-06             # cosine floor (a literal in PLUTO's code)
     weight_decay: 0.0001        # on Linear/Conv/attention weights only (release 1e-4)
     warmup_epochs: 1            # linear LR warm-up; also the CSFI-free phase (paper 3)
-    epochs: 3                   # total epochs (paper 25)
+    epochs: 6                   # total epochs (paper 25)
   batch_size: 4                 # anchors per device and step; x3 with the contrastive triplet (paper 32)
   seed: 0                       # global RNGs, epoch shuffle, augmentation draws
   num_workers: 2                # DataLoader workers per device (augmentation runs in them)
@@ -681,7 +682,7 @@ train:
   precision: 32-true            # fp32, as released
   train_splits: [train]         # feature-store split values trained on
   val_splits: [val]             # ... and validated on (open-loop metrics)
-  limit_train_batches: 25       # batches per epoch; null = the whole split (paper: null)
+  limit_train_batches: 35       # batches per epoch; null = the whole split (paper: null)
   limit_val_batches: 4          # validation batches per epoch; null = all
   contrastive: true             # PLUTO's [anchor; positive; negative] batches + contrastive loss
   augmentation:                 # PLUTO's contrastive scenario generator
@@ -722,7 +723,7 @@ analyze:
     confidence: 0.95              # two-sided percentile interval
   stationary:                     # progress on static-type scenarios where the expert moves off
     observation: nonreactive      # CLS-NR runs
-    split: hard                   # Test14-hard
+    split: stationary             # the mine stage's stationary set (static types, expert moves off)
     planners: {pluto: pluto, cafe: cafe}  # variant -> evaluate planner name; the first is the paired baseline
   long_tail:                      # per-type score vs the type's training count
     observation: nonreactive

@@ -33,3 +33,4 @@ train:
 mine:
   pool_per_type: 100
   keep_per_type: 20
+  stationary_per_type: 20

@@ -21,3 +21,4 @@ train:                    # every variant trains 2 epochs of 2 batches: warm-up,
 mine:                     # 2 scenarios per type mined, the worst 1 kept (and 1 random)
   pool_per_type: 2
   keep_per_type: 1
+  stationary_per_type: 1

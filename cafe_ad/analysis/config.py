@@ -85,7 +85,7 @@ class EvalRunConfig:
 
     Attributes:
         observation: 'nonreactive' or 'reactive'.
-        split: the mine-stage split ('hard' or 'random').
+        split: the mine-stage split ('hard', 'random' or 'stationary').
         planners: {label: evaluate planner name}, e.g. {pluto: pluto, cafe: cafe}.
     """
 

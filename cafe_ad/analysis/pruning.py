@@ -252,7 +252,9 @@ def route_pruning(maps: pd.DataFrame) -> pd.DataFrame:
 
 
 def final_kept(trace: PruningTrace, group: Group, sample: int) -> np.ndarray:
-    """Original indices of ``group`` tokens of batch row ``sample`` kept after the last layer."""
+    """Original indices of ``group`` tokens of batch row ``sample`` kept after the last layer
+    (valid tokens only: a padded slot of the batch is never a token of the sample)."""
+    valid = np.asarray(trace.valid[group][sample], bool)
     if not trace.blocks:
-        return np.flatnonzero(trace.valid[group][sample])
-    return np.flatnonzero(trace.kept[-1][group][sample])
+        return np.flatnonzero(valid)
+    return np.flatnonzero(np.asarray(trace.kept[-1][group][sample], bool) & valid)

@@ -9,13 +9,16 @@
 - Hard: run the mining planner (PDM-Closed) on the pool and keep the ``keep_per_type``
   lowest-scoring scenarios per type (ties broken by token; a failed simulation scores 0).
 - Random: ``keep_per_type`` uniformly drawn candidates per type (seeded, its own stream).
+- Stationary (not a Test14 split): up to ``stationary_per_type`` scenarios per static type
+  (``extract.static_types``) of the pool split whose expert moves off within the horizon
+  (``expert_moves``), for the progress-on-stationary-scenarios analysis (seeded, its own stream).
 Types with fewer scenarios than asked are reported, never padded.
 """
 
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Optional
 
 import numpy as np
@@ -36,6 +39,7 @@ class _Stream(enum.IntEnum):
 
     POOL = 1
     RANDOM = 2
+    STATIONARY = 3
 
 
 @dataclass(frozen=True)
@@ -47,6 +51,7 @@ class MineConfig:
         all_tags: a token counts for every type it is tagged with (else its split-table type).
         timestamp_threshold_s: min time between two scenarios of one type in one log (None: off).
         pool_per_type: N scenarios simulated per type. keep_per_type: K kept per type.
+        stationary_per_type: scenarios per static type in the stationary split (0: none).
         planner: the mining planner. observation: 'nonreactive' or 'reactive'.
         seed: pool and random-split draws. workers: simulation processes.
     """
@@ -57,6 +62,7 @@ class MineConfig:
     timestamp_threshold_s: Optional[float]
     pool_per_type: int
     keep_per_type: int
+    stationary_per_type: int
     planner: str
     observation: str
     seed: int
@@ -65,6 +71,8 @@ class MineConfig:
     def validate(self) -> None:
         if not 0 < self.keep_per_type <= self.pool_per_type:
             raise ValueError("need 0 < keep_per_type <= pool_per_type")
+        if self.stationary_per_type < 0:
+            raise ValueError("stationary_per_type must be >= 0")
         if self.timestamp_threshold_s is not None and self.timestamp_threshold_s < 0:
             raise ValueError("timestamp_threshold_s must be >= 0 or null")
         if len(set(self.types)) != len(self.types):
@@ -124,6 +132,21 @@ def sample_pool(cands: pd.DataFrame, cfg: MineConfig) -> pd.DataFrame:
 def random_split(cands: pd.DataFrame, cfg: MineConfig) -> pd.DataFrame:
     """Test14-random: K random candidates per type."""
     return _draw(cands, cfg.keep_per_type, cfg.seed, _Stream.RANDOM)
+
+
+def stationary_split(split_table: pd.DataFrame, tags: pd.DataFrame, static_types: tuple[str, ...],
+                     cfg: MineConfig) -> pd.DataFrame:
+    """Up to ``stationary_per_type`` pool-split scenarios per static type whose expert moves off.
+
+    ``tags``: the extract stage's rows with columns token, scenario_type, expert_moves. A token
+    counts for every static type it is tagged with; the timestamp thinning applies as for Test14.
+    """
+    static_cfg = replace(cfg, types=tuple(static_types), all_tags=True)
+    cands = candidates(split_table, tags[["token", "scenario_type"]], static_cfg)
+    moves = tags[["token", "expert_moves"]].drop_duplicates("token")
+    cands = cands.merge(moves, on="token", how="inner")
+    cands = cands[cands["expert_moves"].fillna(False).astype(bool)].drop(columns="expert_moves")
+    return _draw(cands, cfg.stationary_per_type, cfg.seed, _Stream.STATIONARY)
 
 
 def hardest(scored: pd.DataFrame, k: int) -> pd.DataFrame:

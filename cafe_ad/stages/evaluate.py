@@ -36,7 +36,10 @@ OBSERVATIONS = ("nonreactive", "reactive")
 BENCHMARK = {"nonreactive": "CLS-NR", "reactive": "CLS-R"}
 MINE_DIR = Path("data/mine")
 EVAL_DIR, REPORT_DIR = Path("data/eval"), Path("reports/eval")
-SPLITS = ("hard", "random")  # the mine stage's splits
+# the mine stage's splits -> file stems under MINE_DIR ("stationary": static-type scenarios whose
+# expert moves off, for the stationary-progress analysis; not a Test14 split)
+SPLIT_FILES = {"hard": "test14_hard", "random": "test14_random", "stationary": "stationary_moving"}
+SPLITS = tuple(SPLIT_FILES)
 SPLIT_COLUMNS = ["token", "log_name", "scenario_type"]  # what a split file must hold
 RULE_BASED = ("log_replay", "idm", "pdm_closed")  # registry names, used as-is
 HYBRID_SUFFIX = "_hybrid"
@@ -74,7 +77,8 @@ class CheckpointMissing(FileNotFoundError):
 
 
 def split_path(split: str) -> Path:
-    return MINE_DIR / f"test14_{split}.parquet"
+    """The file of a mined split (any other name: ``<name>.parquet`` beside them)."""
+    return MINE_DIR / f"{SPLIT_FILES.get(split, split)}.parquet"
 
 
 def run_name(planner: str, observation: str, split: str) -> str:
@@ -147,33 +151,48 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Evaluate one planner on each requested observation model x split (one process: the
-    imports and the model load are paid once); stops at the first run that cannot start."""
+    imports and the model load are paid once). A scenario in several splits (the mined splits
+    overlap, entirely so on a small root) is simulated once per observation model, as the
+    outcome depends only on planner, scenario and observation; stops at the first run that
+    cannot start."""
+    ecfg = load_section(EvaluateConfig, "evaluate", args.params)
+    tables = {}
     for split in args.split:
-        for observation in args.observation:
-            rc = evaluate_one(args, observation, split)
-            if rc:
-                return rc
+        table = _split_table(args.out_root / split_path(split))
+        if table is None:
+            return 1
+        tables[split] = table
+    workers = ecfg.workers if args.workers is None else args.workers
+    union = pd.concat(list(tables.values()), ignore_index=True).drop_duplicates(SPLIT_COLUMNS, ignore_index=True)
+    for observation in args.observation:
+        try:
+            full = simulate_table(union, args.planner, observation, "+".join(args.split), workers,
+                                  args.params, not args.no_progress, args.out_root)
+        except (CheckpointMissing, FileNotFoundError) as err:
+            print(f"cafe-ad evaluate: {err}", file=sys.stderr)
+            return 1
+        for split, table in tables.items():
+            keep = full.merge(table.drop_duplicates(SPLIT_COLUMNS), on=SPLIT_COLUMNS, how="inner")
+            _write_run(args, ecfg, keep.assign(split=split)[full.columns].reset_index(drop=True), observation, split)
     return 0
 
 
-def evaluate_one(args: argparse.Namespace, observation: str, split: str) -> int:
-    ecfg = load_section(EvaluateConfig, "evaluate", args.params)
-    src = args.out_root / split_path(split)
+def _split_table(src: Path) -> Optional[pd.DataFrame]:
+    """The mined split's (token, log_name, scenario_type) rows, or None (reported) when unusable."""
     if not src.exists():
         print(f"cafe-ad evaluate: {src}: not found (run the mine stage)", file=sys.stderr)
-        return 1
+        return None
     table = pd.read_parquet(src)
     absent = [c for c in SPLIT_COLUMNS if c not in table.columns]
     if absent:
         print(f"cafe-ad evaluate: {src}: missing column(s) {absent}", file=sys.stderr)
-        return 1
-    workers = ecfg.workers if args.workers is None else args.workers
-    try:
-        out = simulate_table(table[SPLIT_COLUMNS], args.planner, observation, split, workers,
-                             args.params, not args.no_progress, args.out_root)
-    except (CheckpointMissing, FileNotFoundError) as err:
-        print(f"cafe-ad evaluate: {err}", file=sys.stderr)
-        return 1
+        return None
+    return table[SPLIT_COLUMNS]
+
+
+def _write_run(args: argparse.Namespace, ecfg: EvaluateConfig, out: pd.DataFrame, observation: str,
+               split: str) -> None:
+    """Write one (observation, split) run: its results table and its metrics document."""
     name = run_name(args.planner, observation, split)
     write_parquet(args.out_root / EVAL_DIR / f"{name}.parquet", out)
     doc = json_safe(metrics_document(out, load_section(MetricsConfig, "metrics", args.params), ecfg.failed_as_zero))
@@ -186,4 +205,3 @@ def evaluate_one(args: argparse.Namespace, observation: str, split: str) -> int:
     score = "n/a" if doc["score"] is None else f"{100 * doc['score']:.2f}"
     print(f"evaluate: {name}: {doc['benchmark']} {score} over {doc['num_scenarios']} scenarios "
           f"({doc['num_failed']} failed)")
-    return 0

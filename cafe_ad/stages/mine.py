@@ -3,7 +3,8 @@
 Reads the split stage's table (which tokens are in the pool split) and the extract stage's tags
 (every type of a token), simulates the pool with the mining planner, and writes
 ``data/mine/test14_hard.parquet`` (with the mining planner's score), ``data/mine/test14_random.parquet``,
-the pool's results ``data/mine/pool_results.parquet`` and ``reports/mine.json``: the sizes, the
+the stationary set ``data/mine/stationary_moving.parquet`` (static types, expert moves off), the
+pool's results ``data/mine/pool_results.parquet`` and ``reports/mine.json``: the sizes, the
 candidates per type, and the types short of N (pool) or K (splits), absent types included.
 """
 
@@ -18,7 +19,10 @@ import pandas as pd
 from cafe_ad.config import DEFAULT_PARAMS, load_section
 from cafe_ad.io import write_json, write_parquet
 from cafe_ad.scenarios import paths
-from cafe_ad.sim.mining import KEY, MineConfig, candidates, hardest, random_split, sample_pool, short_types, type_counts
+from cafe_ad.scenarios.config import ExtractConfig
+from cafe_ad.sim.mining import (
+    KEY, MineConfig, candidates, hardest, random_split, sample_pool, short_types, stationary_split, type_counts,
+)
 from cafe_ad.sim.results import json_safe
 from cafe_ad.stages.evaluate import MINE_DIR, SPLIT_COLUMNS, simulate_table, split_path
 
@@ -34,35 +38,40 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
-def _read_inputs(root: Path, cfg: MineConfig) -> tuple[pd.DataFrame, pd.DataFrame | None]:
+def _read_inputs(root: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The split table and the extract stage's (token, scenario_type, expert_moves) rows."""
     split_file, tags_file = root / paths.SPLIT, root / paths.SCENARIOS
-    for f, stage in ((split_file, "split"), *(((tags_file, "extract"),) if cfg.all_tags else ())):
+    for f, stage in ((split_file, "split"), (tags_file, "extract")):
         if not f.exists():
             raise FileNotFoundError(f"{f}: not found (run the {stage} stage)")
     split = pd.read_parquet(split_file, columns=[*MINED_COLUMNS, "split"])
-    tags = pd.read_parquet(tags_file, columns=["token", "scenario_type"]) if cfg.all_tags else None
+    tags = pd.read_parquet(tags_file, columns=["token", "scenario_type", "expert_moves"])
     return split, tags
 
 
 def mine(root: Path, params: Path, workers: int | None = None, progress: bool = True) -> dict:
     """Run the stage under ``root``; returns the report (also written to reports/mine.json)."""
     cfg = load_section(MineConfig, "mine", params)
-    split, tags = _read_inputs(root, cfg)
-    cands = candidates(split, tags, cfg)
+    static_types = tuple(load_section(ExtractConfig, "extract", params).static_types)
+    split, tags = _read_inputs(root)
+    cands = candidates(split, tags[["token", "scenario_type"]] if cfg.all_tags else None, cfg)
     pool = sample_pool(cands, cfg)
     scored = simulate_table(pool[SPLIT_COLUMNS], cfg.planner, cfg.observation, "pool",
                             cfg.workers if workers is None else workers, params, progress, root)
     merged = pool.merge(scored[[*KEY, "score", "status"]], on=KEY, how="left")
     hard = hardest(merged, cfg.keep_per_type)
     rnd = random_split(cands, cfg)
+    still = stationary_split(split, tags, static_types, cfg)
     write_parquet(root / POOL_RESULTS, scored)
+    write_parquet(root / split_path("stationary"), still[MINED_COLUMNS])
     write_parquet(root / split_path("hard"), hard[[*MINED_COLUMNS, "score", "status"]])
     write_parquet(root / split_path("random"), rnd[MINED_COLUMNS])
     report = {
         "planner": cfg.planner, "observation": cfg.observation, "pool_split": cfg.pool_split,
         "pool_per_type": cfg.pool_per_type, "keep_per_type": cfg.keep_per_type,
         "num_candidates": int(len(cands)), "num_pool": int(len(pool)), "num_hard": int(len(hard)),
-        "num_random": int(len(rnd)), "pool_failed": int((scored["status"] != "ok").sum()),
+        "num_random": int(len(rnd)), "num_stationary": int(len(still)),
+        "stationary_per_type": type_counts(still, static_types), "pool_failed": int((scored["status"] != "ok").sum()),
         "candidates_per_type": type_counts(cands, cfg.types),
         "absent_types": sorted(t for t, n in type_counts(cands, cfg.types).items() if n == 0),
         "short_types_pool": short_types(pool, cfg.types, cfg.pool_per_type),
@@ -90,5 +99,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"mine: types with fewer than {report['keep_per_type']} scenarios (not padded): {short}",
               file=sys.stderr)
     print(f"mine: {report['num_candidates']} candidates, pool {report['num_pool']} "
-          f"({report['pool_failed']} failed), hard {report['num_hard']}, random {report['num_random']}")
+          f"({report['pool_failed']} failed), hard {report['num_hard']}, random {report['num_random']}, "
+          f"stationary {report['num_stationary']}")
     return 0

@@ -21,7 +21,7 @@ from cafe_ad.io import write_text
 from cafe_ad.nuplan.roots import DataConfig, real_root
 from cafe_ad.scenarios import paths
 from cafe_ad.sim.metrics.config import EvaluateConfig, MetricsConfig
-from cafe_ad.stages.evaluate import EVAL_DIR, MINE_DIR
+from cafe_ad.stages.evaluate import EVAL_DIR, split_path
 
 CACHE_SUMMARY = "summary.json"  # written by the cache stage in cache.out_dir
 
@@ -42,12 +42,13 @@ def collect_inputs(root: Path, params: Path) -> ReportInputs:
     sizes = {"logs": split.get("num_logs"), "train scenarios": split.get("num_train"),
              "val": split.get("num_val"), "test": split.get("num_test"),
              "cached samples": cache.get("samples_built")}
-    for name in ("hard", "random"):
-        p = root / MINE_DIR / f"test14_{name}.parquet"
-        sizes[f"Test14-{name}"] = len(pd.read_parquet(p, columns=["token"])) if p.exists() else None
+    for name, label in (("hard", "Test14-hard"), ("random", "Test14-random"), ("stationary", "stationary set")):
+        p = root / split_path(name)
+        sizes[label] = len(pd.read_parquet(p, columns=["token"])) if p.exists() else None
     acfg = load_section(AnalyzeConfig, "analyze", params)
     seeds = {"synth": raw["synth"]["seed"], "split": raw["split"]["seed"], "mine": raw["mine"]["seed"],
-             "train": raw.get("train", {}).get("seed"), "analysis sample": acfg.sample.seed,
+             "train": raw.get("train", {}).get("seed"), "csfi": raw.get("model", {}).get("csfi_seed"),
+             "analysis sample": acfg.sample.seed,
              "bootstrap": acfg.bootstrap.seed}
     line = data_line(real is None, str(real if real is not None else data.synthetic_root), sizes, seeds)
     return ReportInputs(evals, _json(root / outputs.SUMMARY), tables, figures_relative_to(outputs.README, root),

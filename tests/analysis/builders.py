@@ -156,5 +156,7 @@ def write_world(root: Path, variants: tuple[str, ...] = ("pluto", "cafe", "csfi"
             score = {t: 0.5 + 0.05 * k + 0.01 * (i % 4) for i, t in enumerate(toks)}
             prog = {t: min(1.0, 0.3 + 0.1 * k + 0.02 * i) for i, t in enumerate(toks)}
             making = {t: float(p >= 0.2) for t, p in prog.items()}
-            eval_table(planner, score, prog, making, obs).to_parquet(root / f"data/eval/{planner}_{obs}_hard.parquet")
+            for split in ("hard", "stationary"):  # Test14-hard and the mine stage's stationary set
+                eval_table(planner, score, prog, making, obs, split).to_parquet(
+                    root / f"data/eval/{planner}_{obs}_{split}.parquet")
     return samples

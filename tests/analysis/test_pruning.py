@@ -4,7 +4,8 @@ import numpy as np
 import pandas as pd
 
 from cafe_ad.analysis.pruning import (
-    Group, LayerCapture, agent_rows, group_rows, kept_fractions, kept_vs_pruned, trace_batch, trace_from_captures,
+    Group, LayerCapture, PruningTrace, agent_rows, final_kept, group_rows, kept_fractions, kept_vs_pruned,
+    trace_batch, trace_from_captures,
     within_group_rank,
 )
 from cafe_ad.features.dataset import collate_samples
@@ -62,3 +63,16 @@ def test_kept_vs_pruned_rates():
     kept = s[(s.scenario_type == "x") & s.kept].iloc[0]
     pruned = s[(s.scenario_type == "x") & ~s.kept].iloc[0]
     assert kept.distance_m == 10.0 and kept.lead_rate == 0.5 and pruned.interacting_rate == 0.5
+
+
+def test_final_kept_never_returns_a_padded_slot():
+    # batch of 2: row 0 has 2 valid map tokens of the 4 padded slots; the model kept slot 3 (padding)
+    valid = np.array([[True, True, False, False], [True, True, True, True]])
+    kept = np.array([[True, False, False, True], [False, True, True, False]])
+    none = np.zeros((2, 0), bool)
+    trace = PruningTrace((1,), (none, valid, none), ((none, np.zeros((2, 4), np.int64), none),),
+                         ((none, kept, none),), ((0, 4, 0),))
+    assert final_kept(trace, Group.MAP, 0).tolist() == [0]
+    assert final_kept(trace, Group.MAP, 1).tolist() == [1, 2]
+    no_layers = PruningTrace((), (none, valid, none), (), (), ())
+    assert final_kept(no_layers, Group.MAP, 0).tolist() == [0, 1]

@@ -9,15 +9,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cafe_ad.sim.mining import (CHALLENGE_TYPES, MineConfig, candidates, hardest, random_split, sample_pool,
-                                short_types, thin_by_timestamp, type_counts)
+                                short_types, stationary_split, thin_by_timestamp, type_counts)
 
 S = 1_000_000  # µs per s
 
 
-def _cfg(n=5, k=2, seed=0, all_tags=False, threshold=None):
+def _cfg(n=5, k=2, seed=0, all_tags=False, threshold=None, still=2):
     return MineConfig(pool_split="test", types=("a", "b", "c"), all_tags=all_tags, timestamp_threshold_s=threshold,
-                      pool_per_type=n, keep_per_type=k, planner="pdm_closed", observation="nonreactive", seed=seed,
-                      workers=1)
+                      pool_per_type=n, keep_per_type=k, stationary_per_type=still, planner="pdm_closed",
+                      observation="nonreactive", seed=seed, workers=1)
 
 
 def _split(counts={"a": 8, "b": 1, "c": 4}):
@@ -87,3 +87,16 @@ def test_thinned_scenarios_are_spaced_and_earliest_kept(seconds, threshold):
 
 def test_fourteen_challenge_types():
     assert len(set(CHALLENGE_TYPES)) == 14
+
+
+def test_stationary_split_keeps_static_types_whose_expert_moves():
+    split = _split({"a": 3, "s": 4, "t": 1})
+    tags = split[["token", "scenario_type"]].copy()
+    tags["expert_moves"] = [True, True, True, True, False, True, True, True, False]  # s001 stays put
+    tags = pd.concat([tags, pd.DataFrame({"token": ["a000"], "scenario_type": ["t"], "expert_moves": [True]})])
+    still = stationary_split(split, tags, ("s", "t"), _cfg(still=2))
+    assert set(still["scenario_type"]) == {"s", "t"}  # a is not static; the train token is not in the pool
+    assert still.groupby("scenario_type").size().to_dict() == {"s": 2, "t": 2}  # t000 and a000 (tagged t)
+    assert "s001" not in set(still["token"]) and "zz_train" not in set(still["token"])
+    pd.testing.assert_frame_equal(still, stationary_split(split, tags, ("s", "t"), _cfg(still=2)))
+    assert stationary_split(split, tags, ("s", "t"), _cfg(still=0)).empty

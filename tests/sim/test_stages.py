@@ -54,7 +54,9 @@ def root(tmp_path_factory) -> tuple[Path, Path, dict]:
         "timestamp_us": [ts(ANCHOR), ts(LATE), ts(ANCHOR), ts(LATE)],
     })
     tags = pd.concat([split[["token", "scenario_type"]],
-                      pd.DataFrame({"token": [logs["straight"][ANCHOR]], "scenario_type": ["following_lane_with_lead"]})])
+                      pd.DataFrame({"token": [logs["straight"][ANCHOR]] * 2,
+                                    "scenario_type": ["following_lane_with_lead", "stationary"]})])
+    tags["expert_moves"] = True  # the straight expert drives on: its stationary tag is a stuck-ego case
     for rel, table in ((paths.SPLIT, split), (paths.SCENARIOS, tags)):
         (out / rel).parent.mkdir(parents=True, exist_ok=True)
         table.to_parquet(out / rel)
@@ -105,6 +107,9 @@ def test_mine_writes_splits_and_reports_absent_types(root, mined):
     assert set(mined["absent_types"]) == set(CHALLENGE_TYPES) - {t for t, _ in want}
     assert mined["short_types_pool"] == {t: 0 for t in mined["absent_types"]} | {t: 1 for t, _ in want}
     assert mined["short_types_hard"] == {t: 0 for t in mined["absent_types"]}
+    still = pd.read_parquet(out / split_path("stationary"))
+    assert list(zip(still.scenario_type, still.token)) == [("stationary", logs["straight"][ANCHOR])]
+    assert mined["num_stationary"] == 1 and mined["stationary_per_type"]["stationary"] == 1
 
 
 def test_evaluate_log_replay_writes_every_metric_and_type(root, mined):
