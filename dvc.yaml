@@ -152,7 +152,6 @@ stages:
       - data/eval/${item.planner}_nonreactive_random.parquet
       - data/eval/${item.planner}_reactive_random.parquet
       - data/eval/${item.planner}_nonreactive_stationary.parquet
-      - data/eval/${item.planner}_reactive_stationary.parquet
     metrics:
       - reports/eval/${item.planner}_nonreactive_hard.json:
           cache: false
@@ -163,8 +162,6 @@ stages:
       - reports/eval/${item.planner}_reactive_random.json:
           cache: false
       - reports/eval/${item.planner}_nonreactive_stationary.json:
-          cache: false
-      - reports/eval/${item.planner}_reactive_stationary.json:
           cache: false
 
   evaluate_learned:
@@ -191,7 +188,6 @@ stages:
       - data/eval/${item.planner}_nonreactive_random.parquet
       - data/eval/${item.planner}_reactive_random.parquet
       - data/eval/${item.planner}_nonreactive_stationary.parquet
-      - data/eval/${item.planner}_reactive_stationary.parquet
     metrics:
       - reports/eval/${item.planner}_nonreactive_hard.json:
           cache: false
@@ -202,8 +198,6 @@ stages:
       - reports/eval/${item.planner}_reactive_random.json:
           cache: false
       - reports/eval/${item.planner}_nonreactive_stationary.json:
-          cache: false
-      - reports/eval/${item.planner}_reactive_stationary.json:
           cache: false
 
   analyze:

@@ -662,6 +662,7 @@ mine:
 evaluate:
   failed_as_zero: true        # a failed simulation scores 0 in CLS (true) or is left out (false; the devkit writes no metrics for it)
   workers: 2                  # simulation processes (--workers overrides)
+  stationary_observations: [nonreactive]  # the stationary set's runs (what analyze.stationary reads); Test14 splits: both
 
 # --- train: one planner variant per run (cafe_ad/training; `cafe-ad train --variant V`) ---
 # `small` default: the synthetic default trains each of the 4 variants in about a minute and a

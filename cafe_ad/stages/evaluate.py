@@ -163,15 +163,17 @@ def run(args: argparse.Namespace) -> int:
             return 1
         tables[split] = table
     workers = ecfg.workers if args.workers is None else args.workers
-    union = pd.concat(list(tables.values()), ignore_index=True).drop_duplicates(SPLIT_COLUMNS, ignore_index=True)
     for observation in args.observation:
+        runs = {s: t for s, t in tables.items()
+                if s != "stationary" or observation in ecfg.stationary_observations}
+        union = pd.concat(list(runs.values()), ignore_index=True).drop_duplicates(SPLIT_COLUMNS, ignore_index=True)
         try:
-            full = simulate_table(union, args.planner, observation, "+".join(args.split), workers,
+            full = simulate_table(union, args.planner, observation, "+".join(runs), workers,
                                   args.params, not args.no_progress, args.out_root)
         except (CheckpointMissing, FileNotFoundError) as err:
             print(f"cafe-ad evaluate: {err}", file=sys.stderr)
             return 1
-        for split, table in tables.items():
+        for split, table in runs.items():
             keep = full.merge(table.drop_duplicates(SPLIT_COLUMNS), on=SPLIT_COLUMNS, how="inner")
             _write_run(args, ecfg, keep.assign(split=split)[full.columns].reset_index(drop=True), observation, split)
     return 0

@@ -93,7 +93,9 @@ class MetricsConfig:
 @dataclass(frozen=True)
 class EvaluateConfig:
     """``evaluate`` section: failed_as_zero (CLS counts a failed simulation as 0, else leaves it
-    out), workers (simulation processes)."""
+    out), workers (simulation processes), stationary_observations (the observation models the
+    mine stage's stationary set is run with; the Test14 splits get every one)."""
 
     failed_as_zero: bool
     workers: int
+    stationary_observations: tuple[str, ...]
