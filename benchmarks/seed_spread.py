@@ -52,7 +52,7 @@ def _project_files() -> list[str]:
 
 def _learned_planners(repo: Path) -> list[str]:
     doc = yaml.safe_load((repo / "dvc.yaml").read_text())
-    return [item["planner"] for item in doc["stages"]["evaluate_learned"]["foreach"]]
+    return list(doc["stages"]["evaluate_learned"]["matrix"]["planner"])
 
 
 def _seed_of(params: dict) -> tuple[int, int]:
