@@ -44,8 +44,6 @@ class Pacifica:
 Category = TrackedObjectType  # tracked-object category; CATEGORY_NAMES[c] is its category.name
 # nuPlan category names (devkit raw_mapping global2local), indexed by Category value.
 CATEGORY_NAMES: tuple[str, ...] = tuple(name for name, _ in sorted(CATEGORY_TYPES.items(), key=lambda kv: kv[1]))
-# Agents move (devkit TrackedObjectType agents); the rest are static objects.
-AGENT_CATEGORIES = (Category.VEHICLE, Category.PEDESTRIAN, Category.BICYCLE)
 
 LightStatus = TrafficLightStatusType  # values 0..3 as the devkit's TrafficLightStatusType
 # traffic_light_status.status strings, indexed by LightStatus value.

@@ -30,8 +30,7 @@ class LeadIndex:
     """Corridor hits per path: object k (flat index into ``polygons``) at map m with progress s.
 
     Attributes:
-        polygons: (K*N + R,) shapely: forecast boxes (map-major; None for a box far from every
-            corridor, never hit) then the red lights.
+        polygons: (K*N + R,) shapely: forecast boxes (map-major) then the red lights.
         speed_xy: (K*N + R, 2) float64 global velocity (0 for lights).
         hits: per path, (map (H,), flat object (H,), centroid progress (H,)) arrays; a red light
             is listed at every map.
@@ -85,26 +84,16 @@ def build_lead_index(paths: tuple[PathArray, ...], start: np.ndarray, forecast: 
                      ) -> LeadIndex:
     """Objects touching each path's corridor [start, start + look_m], with their progress."""
     k, n = len(forecast.time_s), forecast.num_objects
-    corridors = [path.corridor(float(s0), float(s0) + look_m, PACIFICA.half_width) for path, s0 in zip(paths, start)]
-    # Only boxes whose bounding box meets a corridor's can touch it: build shapely polygons for
-    # those alone (the others, most of K x N, stay None and are never in the tree).
-    boxes = np.full(k * n, None, dtype=object)
-    if n:
-        corners = forecast.corners().reshape(-1, 4, 2)
-        box_lo, box_hi = corners.min(axis=1), corners.max(axis=1)  # (K*N, 2)
-        cb = shapely.bounds(np.asarray(corridors, dtype=object))  # (L, 4) xmin, ymin, xmax, ymax
-        near = ((box_lo[:, None, 0] <= cb[None, :, 2]) & (box_hi[:, None, 0] >= cb[None, :, 0])
-                & (box_lo[:, None, 1] <= cb[None, :, 3]) & (box_hi[:, None, 1] >= cb[None, :, 1])).any(axis=1)
-        boxes[near] = corner_polygons(corners[near])
+    boxes = forecast.polygons().reshape(-1) if n else np.zeros(0, dtype=object)
     lights = forecast.red_light_polygons
     polygons = np.concatenate([boxes, lights]).astype(object)
     speed = np.concatenate([np.stack([forecast.vx.reshape(-1), forecast.vy.reshape(-1)], axis=1),
                             np.zeros((len(lights), 2))])
     hits = []
-    present = np.flatnonzero(~shapely.is_missing(polygons))  # tree position -> flat index
-    tree = shapely.STRtree(polygons[present])
-    for path, corridor in zip(paths, corridors):
-        obj = np.sort(present[tree.query(corridor, predicate="intersects")])
+    tree = shapely.STRtree(polygons)
+    for path, s0 in zip(paths, start):
+        corridor = path.corridor(float(s0), float(s0) + look_m, PACIFICA.half_width)
+        obj = np.sort(tree.query(corridor, predicate="intersects"))
         prog = path.project(shapely.get_coordinates(shapely.centroid(polygons[obj]))) if len(obj) else np.zeros(0)
         is_box = obj < k * n
         m = np.where(is_box, obj // max(n, 1), -1)
@@ -224,17 +213,16 @@ class _PathStack:
         """``paths[path_index[r]].interpolate(progress[r])`` for every row r of (P,) or (P, T)
         ``progress``: the same arithmetic (``searchsorted(side='right')`` is the count of
         vertices <= p), so the same values."""
-        k = np.broadcast_to(path_index.reshape((-1,) + (1,) * (progress.ndim - 1)), progress.shape)
+        k = path_index.reshape((-1,) + (1,) * (progress.ndim - 1))
         p = np.minimum(np.maximum(progress, 0.0), self.length[k])
-        count = np.empty(p.shape, dtype=np.int64)
-        for path in range(len(self.n)):  # L = 3 paths: one binary search each
-            rows = k == path
-            count[rows] = np.searchsorted(self.s[path, : self.n[path]], p[rows], side="right")
+        s = self.s[k]  # (P, 1..., N)
+        count = (s <= p[..., None]).sum(-1)
         seg = np.minimum(np.maximum(count - 1, 0), self.n[k] - 2)
-        s0, s1 = self.s[k, seg], self.s[k, seg + 1]
+        s0, s1 = np.take_along_axis(s, seg[..., None], -1)[..., 0], np.take_along_axis(s, seg[..., None] + 1, -1)[..., 0]
         t = (p - s0) / (s1 - s0)
-        x0, y0 = self.x[k, seg], self.y[k, seg]
-        return x0 + t * (self.x[k, seg + 1] - x0), y0 + t * (self.y[k, seg + 1] - y0), self.heading[k, seg]
+        take = lambda a, i: a[k, i]  # noqa: E731
+        x0, y0 = take(self.x, seg), take(self.y, seg)
+        return x0 + t * (take(self.x, seg + 1) - x0), y0 + t * (take(self.y, seg + 1) - y0), take(self.heading, seg)
 
 
 def _poses(paths: tuple[PathArray, ...], path_index: np.ndarray, progress: np.ndarray
