@@ -413,6 +413,15 @@ class MapAPI:
         """(N,) bool: is each (N, 2) point in the drivable area."""
         return self._drivable_index.covered(points)
 
+    @cached_property
+    def intersection_index(self) -> PolygonIndex:
+        """The intersection polygons, prepared once per map for every caller's point queries."""
+        return PolygonIndex(self.intersections().geometry)
+
+    def in_intersection(self, points: np.ndarray) -> np.ndarray:
+        """(N,) bool: is each (N, 2) point inside (or on) an intersection polygon."""
+        return self.intersection_index.covered(points)
+
     def distance_to_drivable(self, points: np.ndarray) -> np.ndarray:
         """(N,) float64 distance (m) of each point to the drivable area (0 inside; inf if none)."""
         pts = as_points(points)

@@ -39,11 +39,10 @@ class RouteMap:
 
     @staticmethod
     def from_map_api(api: "object") -> "RouteMap":
-        geoms = api.intersections().geometry
         paths = {int(c): api.baseline_path(c) for c in api.lane_connector_ids}
         ids = np.asarray(sorted(c for c, xy in paths.items() if len(xy) >= 2), np.int64)
         lines = [shapely.linestrings(paths[int(c)]) for c in ids]
-        return RouteMap(PolygonIndex(geoms), ids,
+        return RouteMap(api.intersection_index, ids,
                         STRtree(np.asarray(lines, dtype=object)) if lines else None)
 
     def in_intersection(self, xy: np.ndarray) -> np.ndarray:

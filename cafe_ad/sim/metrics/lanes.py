@@ -51,8 +51,6 @@ class LaneIndex:
         self._order = {i: k for k, i in enumerate(ids)}
         self._baselines: dict[str, shapely.LineString] = {}
         self._index = PolygonIndex(geoms)
-        inter = map_api.intersections().geometry
-        self._intersections = PolygonIndex(inter)
 
     def containing(self, points: np.ndarray) -> list[frozenset]:
         """Per (N, 2) point, the ids of every lane and connector whose polygon holds it."""
@@ -72,7 +70,7 @@ class LaneIndex:
 
     def in_intersection(self, points: np.ndarray) -> np.ndarray:
         """(N,) bool: is each point inside an intersection polygon."""
-        return self._intersections.covered(points)
+        return self.map_api.in_intersection(points)
 
     def baseline(self, object_id: str) -> shapely.LineString:
         """The object's baseline path as a LineString (cached)."""

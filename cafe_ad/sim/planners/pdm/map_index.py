@@ -41,7 +41,7 @@ class DrivableIndex:
             [np.nan if l.speed_limit_mps is None else l.speed_limit_mps for l in lanes] + [np.nan] * len(parks))
         self._areas = PolygonIndex([l.polygon for l in lanes] + parks)
         self.geometry = self._areas.geometry
-        self._intersections = PolygonIndex(api.intersections().geometry)
+        self._api = api
 
     def route_mask(self, route_lane_ids: frozenset[str]) -> np.ndarray:
         """(G,) bool, the polygon is a lane / connector of the route."""
@@ -53,4 +53,4 @@ class DrivableIndex:
 
     def in_intersection(self, points: np.ndarray) -> np.ndarray:
         """(Q,) bool, the point lies in an intersection polygon."""
-        return self._intersections.covered(points)
+        return self._api.in_intersection(points)
