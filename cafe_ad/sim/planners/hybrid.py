@@ -25,7 +25,7 @@ from cafe_ad.sim.controller import TwoStageController
 from cafe_ad.sim.planner import Planner, PlannerInitialization, PlannerInput
 from cafe_ad.sim.planners.config import HybridConfig, PlannerConfig
 from cafe_ad.sim.planners.idm import red_route_polygons
-from cafe_ad.sim.planners.learned import SimFeatureBuilder, straight_trajectory, to_global_trajectory
+from cafe_ad.sim.planners.learned import SimFeatureBuilder, to_global_trajectory
 from cafe_ad.sim.planners.path import PathArray
 from cafe_ad.sim.planners.pdm.centerline import pdm_centerline
 from cafe_ad.sim.planners.pdm.emergency import hybrid_brake_mode, hybrid_brake_trajectory
@@ -186,9 +186,9 @@ class HybridPlanner(Planner):
         sample, _ = self._builder.build(inp)
         if sample.reference_lines.position.shape[0] == 0:
             # no reference line: the model's decoder has nothing to decode either, so keep the
-            # current speed straight ahead (counted as a fallback too)
+            # current speed along the lane graph (counted as a fallback too)
             self.fallback_count += 1
-            return straight_trajectory(ego, self.model.cfg.future_steps, dt)
+            return self._builder.fallback(ego, self.model.cfg.future_steps, dt)
         batch = collate_samples([sample]).to(self.cfg.learned.device)
         with torch.no_grad():
             prune = self.model.variant.apt and self.model.cfg.apt.prune_at_inference

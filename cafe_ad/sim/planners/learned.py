@@ -30,6 +30,8 @@ from cafe_ad.nuplan.containers import EgoStates, TrackedObjects
 from cafe_ad.nuplan.map_api import MapAPI
 from cafe_ad.sim.planner import Planner, PlannerInitialization, PlannerInput
 from cafe_ad.sim.planners.config import LearnedConfig
+from cafe_ad.sim.planners.lane_follow import lane_follow_trajectory
+from cafe_ad.sim.planners.route import RouteLanes
 from cafe_ad.sim.state import Trajectory
 
 _POLYLINES: dict[int, tuple[MapAPI, MapContext]] = {}
@@ -75,6 +77,14 @@ class SimFeatureBuilder:
     def __init__(self, api: MapAPI, route_roadblock_ids: tuple[str, ...], cfg: FeatureConfig):
         self.cfg, self.ctx = cfg, map_context(api, cfg.points_per_side)
         self.route = np.array([int(r) for r in route_roadblock_ids], dtype=np.int64)
+        self.route_lane_ids = RouteLanes.build(api, tuple(route_roadblock_ids)).lane_ids
+
+    def fallback(self, ego, n_steps: int, dt_s: float) -> Trajectory:
+        """The plan without a reference line: the current speed along the lane graph
+        (``lane_follow``), with the reference lines' start-lane heading bound and lane cap."""
+        rl = self.cfg.reference_line
+        return lane_follow_trajectory(self.ctx.api, ego, self.route_lane_ids, n_steps, dt_s,
+                                      rl.start_max_heading_error_rad, rl.max_lanes)
 
     def build(self, inp: PlannerInput) -> tuple[FeatureSample, ReferencePaths]:
         cfg = self.cfg
@@ -114,15 +124,6 @@ def to_global_trajectory(local_xyh: np.ndarray, origin: np.ndarray, yaw: float, 
     return Trajectory.from_arrays(t, xy[:, 0], xy[:, 1], heading)
 
 
-def straight_trajectory(ego, n_steps: int, dt_s: float) -> Trajectory:
-    """Constant speed along the current heading (rear axle), n_steps + 1 poses: the output when
-    the model cannot run (no reference line: its decoder needs at least one)."""
-    t = np.arange(n_steps + 1) * dt_s
-    v, h = max(float(ego.vx), 0.0), float(ego.heading)
-    return Trajectory.from_arrays(t, float(ego.x) + v * t * np.cos(h), float(ego.y) + v * t * np.sin(h),
-                                  np.full_like(t, h), np.full_like(t, v))
-
-
 def resolve_model(model: Any, cfg: LearnedConfig) -> Any:
     """The given model, or the one saved at ``cfg.checkpoint`` (a pickled ``CafeModel`` via
     ``torch.save(model)``, or a dict with a 'model' entry holding one)."""
@@ -137,7 +138,7 @@ def resolve_model(model: Any, cfg: LearnedConfig) -> Any:
 
 class LearnedPlanner(Planner):
     """Runs ``model.plan`` on features built from the simulation; outputs the argmax candidate.
-    ``no_reference_line_calls`` counts calls without a reference line (straight constant speed)."""
+    ``no_reference_line_calls`` counts calls without a reference line (the lane-graph fallback)."""
 
     name = "learned"
 
@@ -156,7 +157,7 @@ class LearnedPlanner(Planner):
         sample, _ = self._builder.build(inp)
         if sample.reference_lines.position.shape[0] == 0:
             self.no_reference_line_calls += 1
-            return straight_trajectory(inp.ego_state, self.model.cfg.future_steps, self.cfg.output_dt_s)
+            return self._builder.fallback(inp.ego_state, self.model.cfg.future_steps, self.cfg.output_dt_s)
         batch = collate_samples([sample]).to(self.cfg.device)
         traj, _ = self.model.plan(batch)
         m = sample.meta
