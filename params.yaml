@@ -684,7 +684,7 @@ train:
   train_splits: [train]         # feature-store split values trained on
   val_splits: [val]             # ... and validated on (open-loop metrics)
   limit_train_batches: 35       # batches per epoch; null = the whole split (paper: null)
-  limit_val_batches: 4          # validation batches per epoch; null = all
+  limit_val_batches: null       # validation batches per epoch; null = the whole val split (the reported open-loop metrics cover it all)
   contrastive: true             # PLUTO's [anchor; positive; negative] batches + contrastive loss
   augmentation:                 # PLUTO's contrastive scenario generator
     state_noise: [1.0, 0.75, 0.35, 1.0, 0.5, 0.2, 0.1]  # +- bounds on x, y, yaw, v, a, steer, yaw rate (PLUTO)

@@ -17,7 +17,7 @@ train:                    # every variant trains 2 epochs of 2 batches: warm-up,
   batch_size: 2
   num_workers: 0
   limit_train_batches: 2
-  limit_val_batches: 1
+  limit_val_batches: null  # the whole (small) val split
 mine:                     # 2 scenarios per type mined, the worst 1 kept (and 1 random)
   pool_per_type: 2
   keep_per_type: 1

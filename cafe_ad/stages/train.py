@@ -124,12 +124,23 @@ def train_variant(variant: str, params: Path, split_root: Path, resume: str) -> 
         "resumed_from": str(ckpt) if ckpt else None,
         "parameters": sum(p.numel() for p in module.model.parameters()),
         "wall_s": wall,
-        "val": dict(sorted(module.val_metrics.items())),
+        "val": {k: v for k, v in sorted(module.val_metrics.items()) if "/" not in k},
+        "val_per_type": per_type(module.val_metrics),
     }
     if trainer.is_global_zero:
         export_model(run_dir / MODEL_FILE, module.model, model_cfg, cfg, variant, type_names)
         write_json(reports / f"{variant}.json", result)
     return result
+
+
+def per_type(metrics: dict[str, float]) -> dict[str, dict[str, float]]:
+    """``{type: {metric: value}}`` from the flat ``<metric>/<type>`` entries of the validation metrics."""
+    out: dict[str, dict[str, float]] = {}
+    for key, value in sorted(metrics.items()):
+        if "/" in key:
+            name, scenario_type = key.split("/", 1)
+            out.setdefault(scenario_type, {})[name] = value
+    return out
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

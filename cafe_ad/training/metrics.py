@@ -5,20 +5,36 @@
   step of h (only samples whose step h is valid count).
 - minADE: over every candidate of a present reference line, the smallest 8 s ADE.
 - classifier accuracy overall and per scenario type (CSFI variants).
+- ``samples``: how many validation samples the metrics cover (the whole split unless
+  ``train.limit_val_batches`` caps it), and per scenario type the sample count and the ADE / FDE
+  at the longest horizon (``ade_8s/<type>``, ``fde_8s/<type>``, ``samples/<type>``).
 
 Metric sums and counts accumulate in ``OpenLoopAccumulator`` (tensors, so a DDP all-reduce of
-the sums is exact) and turn into a flat ``{name: float}`` with ``compute()``.
+the sums is exact) and turn into a flat ``{name: float}`` with ``compute_from()``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import IntEnum
 
 import torch
 
 from cafe_ad.model.planner_model import PlannerOutput, TrajectoryChannel
 
 XY = slice(TrajectoryChannel.X, TrajectoryChannel.Y + 1)
+SAMPLES = "samples"  # the sample-count metric (a total, not a mean)
+
+
+class PerType(IntEnum):
+    """Rows of ``OpenLoopAccumulator.type_sums`` (per-type sums at the longest horizon)."""
+
+    SAMPLES = 0
+    ADE_SUM = 1
+    ADE_COUNT = 2
+    FDE_SUM = 3
+    FDE_COUNT = 4
+    SIZE = 5
 
 
 def horizon_steps(horizons_s: tuple[float, ...], dt_s: float, future_steps: int) -> list[int]:
@@ -70,9 +86,11 @@ class OpenLoopAccumulator:
 
     Attributes:
         horizons_s: the ADE / FDE horizons; steps: their step counts.
-        n_types: classifier classes (0 = no classifier).
+        n_types: scenario types (the labels' range; 0 = no per-type metrics).
         sums: name -> 0-dim tensor sum; counts: name -> 0-dim tensor count.
-        type_correct / type_total: (n_types,) per-type classifier counts.
+        type_correct / type_total: (n_types,) per-type classifier counts (classifier variants).
+        type_sums: (PerType.SIZE, n_types) float64 per-type sums of the longest horizon (rows
+            ``PerType``): samples, ADE sum, ADE step count, FDE sum, FDE count.
     """
 
     horizons_s: tuple[float, ...]
@@ -82,6 +100,7 @@ class OpenLoopAccumulator:
     counts: dict[str, torch.Tensor] = field(default_factory=dict)
     type_correct: torch.Tensor | None = None
     type_total: torch.Tensor | None = None
+    type_sums: torch.Tensor | None = None
 
     def _add(self, name: str, total: torch.Tensor, count: torch.Tensor) -> None:
         total, count = total.detach().double().sum(), count.detach().double().sum()
@@ -92,10 +111,17 @@ class OpenLoopAccumulator:
                labels: torch.Tensor | None) -> None:
         """Add one batch: ``target_xy`` (B, T, 2) and ``valid`` (B, T) of the ego's future."""
         err = displacement(selected_trajectory(out)[..., XY], target_xy)
+        self._add(SAMPLES, torch.ones(err.shape[0]), torch.ones(()))
         for h, s in zip(self.horizons_s, self.steps):
             a_sum, a_cnt, fde, f_ok = ade_fde(err, valid, s)
             self._add(f"ade_{h:g}s", a_sum, a_cnt)
             self._add(f"fde_{h:g}s", fde, f_ok)
+        if labels is not None and self.n_types:
+            a_sum, a_cnt, fde, f_ok = ade_fde(err, valid, max(self.steps))  # the longest horizon
+            rows = torch.stack([torch.ones_like(a_sum), a_sum, a_cnt, fde, f_ok.to(fde.dtype)]).double()
+            if self.type_sums is None:
+                self.type_sums = torch.zeros(PerType.SIZE, self.n_types, dtype=torch.float64, device=labels.device)
+            self.type_sums.index_add_(1, labels, rows.detach())
         best, ok = min_ade(out.trajectory, line_present, target_xy, valid)
         self._add("min_ade", best, ok)
         if out.scenario_logits is not None and labels is not None and self.n_types:
@@ -114,18 +140,34 @@ class OpenLoopAccumulator:
         out.update({f"count/{k}": torch.as_tensor(v) for k, v in self.counts.items()})
         if self.type_correct is not None:
             out["type_correct"], out["type_total"] = self.type_correct, self.type_total
+        if self.type_sums is not None:
+            out["type_sums"] = self.type_sums
         return out
 
     @staticmethod
-    def compute_from(state: dict[str, torch.Tensor], type_names: list[str] | None = None) -> dict[str, float]:
-        """``{metric: value}``; per-type accuracy as ``classifier_accuracy/<type>`` (seen types)."""
+    def compute_from(state: dict[str, torch.Tensor], type_names: list[str] | None = None,
+                     horizon_s: float | None = None) -> dict[str, float]:
+        """``{metric: value}``; per type (seen types only): ``classifier_accuracy/<type>``, and with
+        ``horizon_s`` (the longest horizon) ``samples/<type>``, ``ade_<h>s/<type>``, ``fde_<h>s/<type>``.
+        ``samples`` is the sample count itself, not a mean."""
         out = {}
         for key, total in state.items():
             if key.startswith("sum/"):
                 name = key[4:]
                 count = float(state[f"count/{name}"])
-                if count > 0:
+                if name == SAMPLES:
+                    out[name] = float(total)
+                elif count > 0:
                     out[name] = float(total) / count
+        if "type_sums" in state and horizon_s is not None:
+            t = state["type_sums"].double().cpu()
+            names = type_names or [str(i) for i in range(t.shape[1])]
+            for i in torch.nonzero(t[PerType.SAMPLES] > 0).flatten().tolist():
+                out[f"{SAMPLES}/{names[i]}"] = float(t[PerType.SAMPLES, i])
+                if t[PerType.ADE_COUNT, i] > 0:
+                    out[f"ade_{horizon_s:g}s/{names[i]}"] = float(t[PerType.ADE_SUM, i] / t[PerType.ADE_COUNT, i])
+                if t[PerType.FDE_COUNT, i] > 0:
+                    out[f"fde_{horizon_s:g}s/{names[i]}"] = float(t[PerType.FDE_SUM, i] / t[PerType.FDE_COUNT, i])
         if "type_total" in state:
             names = type_names or [str(i) for i in range(len(state["type_total"]))]
             for i, (c, n) in enumerate(zip(state["type_correct"].tolist(), state["type_total"].tolist())):

@@ -155,8 +155,7 @@ class PlannerModule(L.LightningModule):
 
     def on_validation_epoch_start(self) -> None:
         steps = horizon_steps(self.train_cfg.metric_horizons_s, self.dt_s, self.model_cfg.future_steps)
-        n_types = len(self.type_names) if self.model.classifier is not None else 0
-        self._val = OpenLoopAccumulator(self.train_cfg.metric_horizons_s, steps, n_types)
+        self._val = OpenLoopAccumulator(self.train_cfg.metric_horizons_s, steps, len(self.type_names))
 
     def validation_step(self, batch: TrainBatch, batch_idx: int) -> None:
         fb = batch.features
@@ -170,7 +169,8 @@ class PlannerModule(L.LightningModule):
     def on_validation_epoch_end(self) -> None:
         state = {k: self.trainer.strategy.reduce(v.to(self.device), reduce_op="sum")
                  for k, v in sorted(self._val.state().items())}
-        self.val_metrics = OpenLoopAccumulator.compute_from(state, self.type_names)
+        self.val_metrics = OpenLoopAccumulator.compute_from(state, self.type_names,
+                                                            max(self.train_cfg.metric_horizons_s))
         overall = {f"val/{k}": v for k, v in self.val_metrics.items() if "/" not in k}
         if overall:
             self.log_dict(overall, rank_zero_only=True)

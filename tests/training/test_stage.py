@@ -13,7 +13,7 @@ from cafe_ad.features.store import FeatureStore, iter_samples
 from cafe_ad.sim.planners.config import load_planner_config
 from cafe_ad.sim.planners.learned import resolve_model
 from cafe_ad.training.inference import load_planner, plan
-from tests.training.conftest import stage_setup
+from tests.training.conftest import N_TYPES, stage_setup
 
 
 @pytest.fixture(scope="module")
@@ -66,3 +66,16 @@ def test_missing_split_files_are_named(tmp_path):
     (tmp_path / "data" / "split" / "dominant_types.json").unlink()
     with pytest.raises(FileNotFoundError, match="dominant_types.json"):
         main(["train", "--variant", "pluto", "--params", str(params), "--split-root", str(tmp_path)])
+
+
+def test_validation_covers_the_whole_val_split_per_type(tmp_path):
+    n_val = 7  # not a multiple of the batch size: the last, short batch counts too
+    params = stage_setup(tmp_path, n_val=n_val, limit_val_batches=None)
+    assert main(["train", "--variant", "pluto", "--params", str(params), "--split-root", str(tmp_path)]) == 0
+    metrics = json.loads((tmp_path / "reports" / "train" / "pluto.json").read_text())
+    assert metrics["val"]["samples"] == n_val
+    per_type = metrics["val_per_type"]
+    assert sum(t["samples"] for t in per_type.values()) == n_val
+    # write_store labels sample i with type i % N_TYPES; the val rows follow the 12 train rows
+    expected = {f"type_{i % N_TYPES}" for i in range(12, 12 + n_val)}
+    assert set(per_type) == expected and all("ade_8s" in t and t["ade_8s"] >= 0 for t in per_type.values())
