@@ -383,7 +383,9 @@ model:
   num_heads: 2                  # attention heads, encoder and decoder (paper 4)
   encoder_depth: 4              # encoder blocks; APT prunes after blocks 1 and 3 (paper 4)
   decoder_depth: 2              # planning-decoder layers (paper 4)
-  num_modes: 6                  # longitudinal modes M per reference line (paper 12)
+  num_modes: 12                 # longitudinal modes M per reference line: the paper's 12 over 120 m = 10 m bins (6 = 20 m
+                                # bins put 70% of the default root's training targets in mode 0; 12: 66%, the rest
+                                # spread over 10..110 m; reports/train/<variant>.json target_modes)
   reference_line_length_m: 120.0  # reference lines span 120 m; mode interval = this / M
   history_steps: 21             # history frames incl. the current one -> 20 difference steps
   future_steps: 80              # 8 s at 10 Hz

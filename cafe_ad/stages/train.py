@@ -34,6 +34,7 @@ from cafe_ad.training.augmentation import ContrastiveGenerator
 from cafe_ad.training.checkpoint import MODEL_FILE, epoch_checkpoints, export_model, last_checkpoint
 from cafe_ad.training.config import TrainConfig, load_train_config
 from cafe_ad.training.data import FeatureDataModule
+from cafe_ad.training.mode_stats import target_mode_histogram
 from cafe_ad.training.module import PlannerModule
 
 log = logging.getLogger(__name__)
@@ -126,6 +127,9 @@ def train_variant(variant: str, params: Path, split_root: Path, resume: str) -> 
         "wall_s": wall,
         "val": {k: v for k, v in sorted(module.val_metrics.items()) if "/" not in k},
         "val_per_type": per_type(module.val_metrics),
+        # the classification targets' distribution (mode bins vs the data's speeds)
+        "target_modes": {split: target_mode_histogram(data.store, (split,), model_cfg, cfg.batch_size).as_json()
+                         for split in (*cfg.train_splits, *cfg.val_splits)},
     }
     if trainer.is_global_zero:
         export_model(run_dir / MODEL_FILE, module.model, model_cfg, cfg, variant, type_names)

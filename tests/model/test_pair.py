@@ -77,7 +77,8 @@ def test_shared_prefix_equals_two_forward_passes_without_dropout(cfg, name):
     assert (pair[1].encoder.x.shape[1] < pair[0].encoder.x.shape[1]) == variant.apt  # E' really pruned
     assert any(g.abs().sum() > 0 for g in pair_grads)
     for p, s in zip(pair_grads, separate_grads):
-        torch.testing.assert_close(p, s, rtol=1e-4, atol=1e-6)
+        # float32 sums in another order (one shared prefix vs two passes): ~1e-6 absolute at 12 modes
+        torch.testing.assert_close(p, s, rtol=1e-4, atol=1e-5)
 
 
 def _count_calls(module: torch.nn.Module) -> list[int]:
