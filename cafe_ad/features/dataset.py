@@ -58,6 +58,11 @@ class ShardedFeatureDataset(IterableDataset):
         self.rank, self.world_size = rank, world_size
         self.splits = None if splits is None else frozenset(splits)
         self.refs: list[RowGroupRef] = store.row_groups()
+        # row groups holding none of ``splits`` are skipped unread (the cache writes one log per
+        # row group, so most are split-pure); the epoch order is still drawn over every group, so
+        # the samples yielded and their order are those of reading everything and filtering
+        self.wanted = np.array([self.splits is None or not self.splits.isdisjoint(store.row_group_splits(r))
+                                for r in self.refs], dtype=bool)
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -77,6 +82,7 @@ class ShardedFeatureDataset(IterableDataset):
         if info is not None:
             order = order[contiguous_slice(len(order), info.id, info.num_workers)]
         cached_group, cached = -1, []
+        order = order[self.wanted[order[:, 0]]] if len(order) else order
         for g, row in order.tolist():
             if g != cached_group:
                 cached_group, cached = g, self.store.read_row_group(self.refs[g])

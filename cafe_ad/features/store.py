@@ -181,6 +181,11 @@ class FeatureStore:
     def read_row_group(self, ref: RowGroupRef) -> list[FeatureSample]:
         return table_to_samples(pq.ParquetFile(ref.shard).read_row_group(ref.row_group))
 
+    def row_group_splits(self, ref: RowGroupRef) -> frozenset[str]:
+        """The ``split`` values in one row group (its split column only is read)."""
+        col = pq.ParquetFile(ref.shard).read_row_group(ref.row_group, columns=["split"]).column("split")
+        return frozenset(col.unique().to_pylist())
+
     def read_shard(self, path: Path) -> list[FeatureSample]:
         return table_to_samples(pq.read_table(path))
 

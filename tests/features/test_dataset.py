@@ -76,3 +76,30 @@ def test_dataloader_workers_cover_each_sample_once(tmp_path, make_sample):
     dl = DataLoader(ds, batch_size=4, num_workers=2, collate_fn=collate_samples)
     toks = [t for batch in dl for t in batch.meta.token]
     assert sorted(toks) == sorted(s.meta.token for s in samples)
+
+
+def test_split_filter_skips_other_splits_row_groups_unread_and_keeps_the_order(tmp_path, make_sample):
+    import dataclasses
+
+    store = FeatureStore(tmp_path)
+    split_of = ["train"] * 8 + ["val"] * 4 + ["train"] * 4 + ["test"] * 3 + ["val", "train"]  # last group mixed
+    samples = [make_sample(i, 2, 3, 1, 1, 1, seed=i) for i in range(len(split_of))]
+    samples = [dataclasses.replace(s, meta=dataclasses.replace(s.meta, split=sp)) for s, sp in zip(samples, split_of)]
+    write_shard(store.shards_dir / "a-0000.parquet", samples, [], 4)
+    reads = []
+    original = store.read_row_group
+    store.read_row_group = lambda ref: reads.append(ref.row_group) or original(ref)
+    for splits in (("train",), ("val",), ("val", "test")):
+        for rank, world in ((0, 1), (0, 2), (1, 2)):
+            for epoch in (0, 1):
+                every = ShardedFeatureDataset(store, seed=3, shuffle=True, rank=rank, world_size=world)
+                every.set_epoch(epoch)
+                expected = [s.meta.token for s in every if s.meta.split in splits]
+                ds = ShardedFeatureDataset(store, seed=3, shuffle=True, rank=rank, world_size=world, splits=splits)
+                ds.set_epoch(epoch)
+                reads.clear()
+                got = [s.meta.token for s in ds]
+                assert got == expected
+                groups = [set(split_of[4 * g: 4 * g + 4]) for g in range(len(ds.refs))]
+                assert all(not groups[g].isdisjoint(splits) for g in reads)  # no other split's group read
+    assert ShardedFeatureDataset(store, 0, False, splits=("train",)).wanted.tolist() == [True, True, False, True, False, True]
