@@ -3,6 +3,10 @@
 #   make test    set up the virtual environment and run the test suite (what .ci/run calls)
 #   make bench   print the benchmark figures
 #   make bench-seeds  seed-to-seed spread of the headline numbers (after make repro)
+#   make bench-curve  learning curve: val ADE and CLS-NR vs training steps (after dvc repro cache)
+#   make train-gpu VARIANT=pluto  train one variant on a CUDA GPU with the current params.yaml and
+#                record it in dvc.lock; copy data/train/<variant>/, reports/train/<variant>* and
+#                dvc.lock back and `dvc repro` evaluates on CPU (ACCELERATOR=cpu tries it here)
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -10,7 +14,7 @@ STAMP  := $(VENV)/.installed-stamp
 # dvc stages call `python`: it must be the venv's, whatever the caller's PATH holds
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup repro test bench bench-seeds clean
+.PHONY: setup repro test bench bench-seeds bench-curve train-gpu clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +36,20 @@ bench: setup
 # seed-to-seed spread of the headline numbers (after `make repro`; retrains per seed)
 bench-seeds: setup
 	$(PY) benchmarks/seed_spread.py --seeds 0 1 2 --reuse-workspace
+
+# learning curve (trains pluto and cafe at each budget; see benchmarks/learning_curve.py)
+BUDGETS ?= 250 1000 4000 16000
+bench-curve: setup
+	$(PY) benchmarks/learning_curve.py --budgets $(BUDGETS) --variants pluto cafe
+
+# one variant on a GPU: its upstream (synth .. cache) is built or reused by dvc, the training runs
+# outside dvc with train.accelerator overridden, then `dvc commit` records the stage as done
+VARIANT ?= pluto
+ACCELERATOR ?= gpu
+train-gpu: setup
+	$(VENV)/bin/dvc repro cache
+	$(PY) pipeline/train.py --variant $(VARIANT) --accelerator $(ACCELERATOR)
+	$(VENV)/bin/dvc commit -f train@$(VARIANT)
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis

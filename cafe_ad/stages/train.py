@@ -41,6 +41,7 @@ log = logging.getLogger(__name__)
 
 DDP_STRATEGY = "ddp_find_unused_parameters_true"  # the release trains DDP with find_unused=True
 DVCLIVE_DIR = "{reports}/{variant}"
+ACCELERATORS = ("auto", "cpu", "gpu")  # Lightning accelerator names --accelerator accepts
 
 
 def read_types(split_root: Path) -> tuple[list[str], torch.Tensor]:
@@ -89,9 +90,14 @@ def build_trainer(cfg: TrainConfig, run_dir: Path, reports_dir: Path, variant: s
     )  # fmt: skip
 
 
-def train_variant(variant: str, params: Path, split_root: Path, resume: str) -> dict:
-    """The whole stage for one variant; returns the metrics json's content."""
+def train_variant(variant: str, params: Path, split_root: Path, resume: str, accelerator: str | None = None) -> dict:
+    """The whole stage for one variant; returns the metrics json's content.
+
+    ``accelerator`` overrides ``train.accelerator`` for this run (``make train-gpu``: the same
+    params on a CUDA machine); the model and its outputs do not depend on it."""
     model_cfg, cfg = load_model_config(params), load_train_config(params)
+    if accelerator is not None:
+        cfg = dataclasses.replace(cfg, accelerator=accelerator)
     if cfg.torch_threads > 0:
         torch.set_num_threads(cfg.torch_threads)
     feat = load_section(FeatureConfig, "cache", params)
@@ -124,6 +130,7 @@ def train_variant(variant: str, params: Path, split_root: Path, resume: str) -> 
         "steps": module.planner_steps(),
         "resumed_from": str(ckpt) if ckpt else None,
         "parameters": sum(p.numel() for p in module.model.parameters()),
+        "device": str(module.device),
         "wall_s": wall,
         "val": {k: v for k, v in sorted(module.val_metrics.items()) if "/" not in k},
         "val_per_type": per_type(module.val_metrics),
@@ -153,13 +160,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--split-root", type=Path, default=Path("."), help="folder holding data/split/")
     p.add_argument("--resume", default="auto",
                    help="'auto': continue from last.ckpt when the params match; 'never'; or a checkpoint path")
+    p.add_argument("--accelerator", choices=ACCELERATORS, default=None,
+                   help="override train.accelerator for this run (e.g. gpu on a CUDA machine; the outputs "
+                        "land in the same train.out_dir/<variant>/ for the CPU stages)")
 
 
 def run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(message)s")
-    result = train_variant(args.variant, args.params, args.split_root, args.resume)
+    result = train_variant(args.variant, args.params, args.split_root, args.resume, args.accelerator)
     val = result["val"]
     shown = ", ".join(f"{k} {val[k]:.3f}" for k in ("ade_8s", "fde_8s", "min_ade") if k in val)
     print(f"train {args.variant}: {result['epochs']} epochs, {result['steps']} steps in "
-          f"{result['wall_s']:.0f} s; val {shown}")
+          f"{result['wall_s']:.0f} s on {result['device']}; val {shown}")
     return 0

@@ -79,3 +79,18 @@ def test_validation_covers_the_whole_val_split_per_type(tmp_path):
     # write_store labels sample i with type i % N_TYPES; the val rows follow the 12 train rows
     expected = {f"type_{i % N_TYPES}" for i in range(12, 12 + n_val)}
     assert set(per_type) == expected and all("ade_8s" in t and t["ade_8s"] >= 0 for t in per_type.values())
+
+
+def test_accelerator_override_trains_into_the_same_layout_and_plans_on_cpu(tmp_path):
+    # the `make train-gpu` path, run here with --accelerator cpu: same outputs, a CPU-loadable model
+    params = stage_setup(tmp_path)
+    args = ["train", "--variant", "pluto", "--params", str(params), "--split-root", str(tmp_path)]
+    assert main([*args, "--accelerator", "cpu"]) == 0
+    run = tmp_path / "data" / "train" / "pluto"
+    assert (run / "model.pt").exists() and (run / "last.ckpt").exists()
+    metrics = json.loads((tmp_path / "reports" / "train" / "pluto.json").read_text())
+    assert metrics["device"] == "cpu" and metrics["steps"] == 4
+    model, _ = load_planner(run / "model.pt", "cpu")
+    assert all(p.device.type == "cpu" for p in model.parameters())
+    batch = collate_samples(list(iter_samples(FeatureStore(tmp_path / "cache")))[:2])
+    assert torch.isfinite(model.plan(batch)[0]).all()
