@@ -87,10 +87,13 @@ class PlannerModule(L.LightningModule):
         planner_ids = {id(p) for p in self.model.planner_parameters()}
         groups = [{**g, "params": [p for p in g["params"] if id(p) in planner_ids]}
                   for g in parameter_groups(self.model, o.weight_decay)]
-        planner = torch.optim.AdamW(groups, lr=o.lr)
+        # foreach: one multi-tensor kernel per op over the ~320 parameter tensors instead of a Python
+        # loop (torch picks it on CUDA only); the same updates bit for bit (tests/training/test_module.py)
+        planner = torch.optim.AdamW(groups, lr=o.lr, foreach=True)
         optimizers = [planner]
         if self.model.classifier is not None:
-            optimizers.append(torch.optim.AdamW(parameter_groups(self.model.classifier, o.weight_decay), lr=o.lr))
+            optimizers.append(torch.optim.AdamW(parameter_groups(self.model.classifier, o.weight_decay), lr=o.lr,
+                                                foreach=True))
         return optimizers, [lr_scheduler(planner, o)]
 
     def planner_steps(self) -> int:

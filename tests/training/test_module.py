@@ -81,3 +81,28 @@ def test_classifier_loss_never_reaches_the_encoder():
     held = {id(p) for g in planner_opt.param_groups for p in g["params"]}
     assert not held & {id(p) for p in module.model.classifier.parameters()}
     assert len(held) == len(module.model.planner_parameters())
+
+
+@pytest.mark.parametrize("variant", ["pluto", "cafe"])
+def test_foreach_adamw_takes_the_single_tensor_steps_bit_for_bit(variant):
+    """The optimisers run torch's multi-tensor AdamW: the same weights as the per-tensor loop."""
+    torch.manual_seed(0)
+    module = PlannerModule(fast_model_config(), train_config(), variant, TYPES, DOMINANT, None, 0.1)
+    reference = PlannerModule(fast_model_config(), train_config(), variant, TYPES, DOMINANT, None, 0.1)
+    reference.load_state_dict(module.state_dict())
+    opts, _ = module.configure_optimizers()
+    assert all(g["foreach"] for o in opts for g in o.param_groups)
+    names = dict((id(p), n) for n, p in module.named_parameters())
+    ref_params = dict(reference.named_parameters())
+    ref_opts = [torch.optim.AdamW([{**{k: v for k, v in g.items() if k != "params"}, "foreach": False,
+                                    "params": [ref_params[names[id(p)]] for p in g["params"]]}
+                                   for g in o.param_groups], lr=o.defaults["lr"]) for o in opts]
+    gen = torch.Generator().manual_seed(1)
+    for _ in range(3):
+        for p, q in zip(module.parameters(), reference.parameters()):
+            p.grad = torch.randn(p.shape, generator=gen)
+            q.grad = p.grad.clone()
+        for o in (*opts, *ref_opts):
+            o.step()
+    for (n, p), q in zip(module.named_parameters(), reference.parameters()):
+        assert torch.equal(p, q), n
