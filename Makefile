@@ -4,9 +4,9 @@
 #   make bench   print the benchmark figures
 #   make bench-seeds  seed-to-seed spread of the headline numbers (after make repro)
 #   make bench-curve  learning curve: val ADE and CLS-NR vs training steps (after dvc repro cache)
-#   make train-gpu VARIANT=pluto  train one variant on a CUDA GPU with the current params.yaml and
-#                record it in dvc.lock; copy data/train/<variant>/, reports/train/<variant>* and
-#                dvc.lock back and `dvc repro` evaluates on CPU (ACCELERATOR=cpu tries it here)
+#   make train-gpu  train the variants on a CUDA GPU with the current params.yaml and record them
+#                in dvc.lock; copy data/train/, reports/train/ and dvc.lock back and `dvc repro`
+#                evaluates on CPU (VARIANTS="pluto cafe" for some; ACCELERATOR=cpu tries it here)
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -42,14 +42,16 @@ BUDGETS ?= 250 1000 4000 16000
 bench-curve: setup
 	$(PY) benchmarks/learning_curve.py --budgets $(BUDGETS) --variants pluto cafe
 
-# one variant on a GPU: its upstream (synth .. cache) is built or reused by dvc, the training runs
-# outside dvc with train.accelerator overridden, then `dvc commit` records the stage as done
-VARIANT ?= pluto
+# training on a GPU: the upstream (synth .. cache) is built or reused by dvc, each variant trains
+# outside dvc with train.accelerator overridden (same params otherwise, same data/train/<variant>/
+# layout, a CPU-loadable model.pt), then `dvc commit` records its stage as done, so `dvc repro`
+# on a CPU machine goes on with mine / evaluate (evaluate_learned needs all four variants)
+VARIANTS ?= pluto apt csfi cafe
 ACCELERATOR ?= gpu
 train-gpu: setup
 	$(VENV)/bin/dvc repro cache
-	$(PY) pipeline/train.py --variant $(VARIANT) --accelerator $(ACCELERATOR)
-	$(VENV)/bin/dvc commit -f train@$(VARIANT)
+	for v in $(VARIANTS); do $(PY) pipeline/train.py --variant $$v --accelerator $(ACCELERATOR) || exit 1; done
+	for v in $(VARIANTS); do $(VENV)/bin/dvc commit -f train@$$v || exit 1; done
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis
