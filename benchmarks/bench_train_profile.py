@@ -8,6 +8,7 @@ store of random samples in a temp dir, with the params.yaml model and ``train`` 
    per anchor), collation (per step), and per variant forward (+ loss), backward and the
    optimiser steps; ``cafe``/``csfi`` after warm-up, whose second pass with CSFI is the
    difference to ``pluto``/``apt``.
+   Times are this process's CPU seconds (one torch thread), robust to other jobs on the cores.
 2. Anchors/s of a step = batch_size / (forward + backward + optimiser), and with the loader's
    per-anchor cost (load x 1 + augment + collate share) added serially (num_workers = 0) or
    hidden behind the step (workers on the other cores: the step bounds the rate).
@@ -46,6 +47,9 @@ from cafe_ad.training.module import PlannerModule  # noqa: E402
 PARAMS = REPO / "params.yaml"
 N_TYPES = 20  # classifier classes on the synthetic store (the pipeline's come from data/split)
 MATMUL_N = 512
+# this process's CPU seconds: on cores shared with other jobs, wall time counts their work too
+# (one torch thread, so CPU time is the work done); the matmul rate is the best of 20 runs
+CLOCK = time.process_time
 
 
 def matmul_gflops(n: int = MATMUL_N, repeats: int = 20) -> float:
@@ -54,9 +58,9 @@ def matmul_gflops(n: int = MATMUL_N, repeats: int = 20) -> float:
     a @ b
     best = float("inf")
     for _ in range(repeats):
-        t = time.perf_counter()
+        t = CLOCK()
         a @ b
-        best = min(best, time.perf_counter() - t)
+        best = min(best, CLOCK() - t)
     return 2 * n**3 / best / 1e9
 
 
@@ -90,7 +94,7 @@ def module_for(variant: str, names: list[str], dominant: torch.Tensor) -> tuple[
 
 def step_parts(module: PlannerModule, opts: list, batch) -> tuple[float, float, float]:
     """(forward + loss, backward, optimiser) seconds of one training step (as ``training_step``)."""
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     passes = module.planner_passes(batch)
     total = torch.stack([terms.total for _, _, terms in passes]).mean()
     logits = passes[-1][1].scenario_logits
@@ -98,21 +102,22 @@ def step_parts(module: PlannerModule, opts: list, batch) -> tuple[float, float, 
         total = total + torch.nn.functional.cross_entropy(logits, batch.features.meta.type_id)
     if len(passes) > 1:
         module.relevance_step += 1
-    t1 = time.perf_counter()
+    t1 = CLOCK()
     for opt in opts:
         opt.zero_grad()
     total.backward()
-    t2 = time.perf_counter()
+    t2 = CLOCK()
     for opt in opts:
         opt.step()
-    return t1 - t0, t2 - t1, time.perf_counter() - t2
+    return t1 - t0, t2 - t1, CLOCK() - t2
 
 
 def step_flops(module: PlannerModule, batch) -> int:
     """Counted FLOPs of forward + loss + backward of one step.
 
     The counter cannot follow CSFI's inner ``autograd.grad`` (the relevance probe), so a
-    two-pass step counts one plain pass twice (its CSFI interpolation and probe not included)."""
+    two-pass step counts one plain pass twice: an upper bound where ``forward_pair`` shares the
+    encoder prefix (the CSFI interpolation and probe themselves are small)."""
     v = module.variant
     with FlopCounterMode(display=False) as counter:
         out = module.model(batch.features, prune=v.apt and not v.csfi)
@@ -134,17 +139,18 @@ def main() -> None:
         store, names, dominant, source = store_and_types(Path(tmp))
         n_anchor = (args.steps + 2) * b
         base = ShardedFeatureDataset(store, cfg.seed, True, splits=cfg.train_splits)
-        t = time.perf_counter()
-        anchors = [s for _, s in zip(range(n_anchor), base)]
-        load = (time.perf_counter() - t) / len(anchors)
+        t = CLOCK()
+        epoch = list(base)  # a whole epoch: row-group reads amortised as in training
+        load = (CLOCK() - t) / len(epoch)
+        anchors = epoch[:n_anchor]
         gen = ContrastiveGenerator(cfg.augmentation, cfg.seed, feat.history_steps, feat.dt_s, None)
-        t = time.perf_counter()
+        t = CLOCK()
         triplets = [(a, *gen(a, 0)) for a in anchors] if cfg.contrastive else anchors
-        augment = (time.perf_counter() - t) / len(anchors) if cfg.contrastive else 0.0
+        augment = (CLOCK() - t) / len(anchors) if cfg.contrastive else 0.0
         collate = collate_triplets if cfg.contrastive else collate_plain
-        t = time.perf_counter()
+        t = CLOCK()
         batches = [collate(triplets[i:i + b]) for i in range(0, len(triplets) - b + 1, b)]
-        coll = (time.perf_counter() - t) / len(batches)
+        coll = (CLOCK() - t) / len(batches)
     rate = matmul_gflops()
     print(f"{source}; torch {torch.__version__}, {torch.get_num_threads()} thread(s); batch {b} anchors"
           f"{' x3 (triplet)' if cfg.contrastive else ''}; model D={load_model_config(PARAMS).dim}, "
@@ -168,7 +174,8 @@ def main() -> None:
         print(f"{variant:6s}: forward {fwd * 1e3:6.1f} ms, backward {bwd * 1e3:6.1f} ms, optimiser {opt * 1e3:5.1f} ms"
               f" (median of {len(parts)} steps) -> {model_rate:5.1f} anchors/s (step only), "
               f"{serial_rate:5.1f} anchors/s with the loader in-line; "
-              f"{flops / b / 1e6:7.1f} MFLOP/anchor (fwd+bwd), {used:5.2f} GFLOP/s used, headroom {rate / used:5.1f}x")
+              f"{flops / b / 1e6:7.1f} MFLOP/anchor (fwd+bwd){' (upper bound)' if module.variant.csfi else ''}, "
+              f"{used:5.2f} GFLOP/s used, headroom {rate / used:5.1f}x")
 
 
 if __name__ == "__main__":
