@@ -3,6 +3,10 @@
 #   make test    set up the virtual environment and run the test suite (what .ci/run calls)
 #   make bench   print the benchmark figures
 #   make bench-seeds  seed-to-seed spread of the headline numbers (after make repro)
+#   make bench-curve  learning curve: val ADE and CLS-NR vs training steps (after dvc repro cache)
+#   make train-gpu  train the variants on a CUDA GPU with the current params.yaml and record them
+#                in dvc.lock; copy data/train/, reports/train/ and dvc.lock back and `dvc repro`
+#                evaluates on CPU (VARIANTS="pluto cafe" for some; ACCELERATOR=cpu tries it here)
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -10,7 +14,7 @@ STAMP  := $(VENV)/.installed-stamp
 # dvc stages call `python`: it must be the venv's, whatever the caller's PATH holds
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup repro test bench bench-seeds clean
+.PHONY: setup repro test bench bench-seeds bench-curve train-gpu clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +36,22 @@ bench: setup
 # seed-to-seed spread of the headline numbers (after `make repro`; retrains per seed)
 bench-seeds: setup
 	$(PY) benchmarks/seed_spread.py --seeds 0 1 2 --reuse-workspace
+
+# learning curve (trains pluto and cafe at each budget; see benchmarks/learning_curve.py)
+BUDGETS ?= 250 1000 4000 16000
+bench-curve: setup
+	$(PY) benchmarks/learning_curve.py --budgets $(BUDGETS) --variants pluto cafe
+
+# training on a GPU: the upstream (synth .. cache) is built or reused by dvc, each variant trains
+# outside dvc with train.accelerator overridden (same params otherwise, same data/train/<variant>/
+# layout, a CPU-loadable model.pt), then `dvc commit` records its stage as done, so `dvc repro`
+# on a CPU machine goes on with mine / evaluate (evaluate_learned needs all four variants)
+VARIANTS ?= pluto apt csfi cafe
+ACCELERATOR ?= gpu
+train-gpu: setup
+	$(VENV)/bin/dvc repro cache
+	for v in $(VARIANTS); do $(PY) pipeline/train.py --variant $$v --accelerator $(ACCELERATOR) || exit 1; done
+	for v in $(VARIANTS); do $(VENV)/bin/dvc commit -f train@$$v || exit 1; done
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis

@@ -87,10 +87,13 @@ class PlannerModule(L.LightningModule):
         planner_ids = {id(p) for p in self.model.planner_parameters()}
         groups = [{**g, "params": [p for p in g["params"] if id(p) in planner_ids]}
                   for g in parameter_groups(self.model, o.weight_decay)]
-        planner = torch.optim.AdamW(groups, lr=o.lr)
+        # foreach: one multi-tensor kernel per op over the ~320 parameter tensors instead of a Python
+        # loop (torch picks it on CUDA only); the same updates bit for bit (tests/training/test_module.py)
+        planner = torch.optim.AdamW(groups, lr=o.lr, foreach=True)
         optimizers = [planner]
         if self.model.classifier is not None:
-            optimizers.append(torch.optim.AdamW(parameter_groups(self.model.classifier, o.weight_decay), lr=o.lr))
+            optimizers.append(torch.optim.AdamW(parameter_groups(self.model.classifier, o.weight_decay), lr=o.lr,
+                                                foreach=True))
         return optimizers, [lr_scheduler(planner, o)]
 
     def planner_steps(self) -> int:
@@ -155,8 +158,7 @@ class PlannerModule(L.LightningModule):
 
     def on_validation_epoch_start(self) -> None:
         steps = horizon_steps(self.train_cfg.metric_horizons_s, self.dt_s, self.model_cfg.future_steps)
-        n_types = len(self.type_names) if self.model.classifier is not None else 0
-        self._val = OpenLoopAccumulator(self.train_cfg.metric_horizons_s, steps, n_types)
+        self._val = OpenLoopAccumulator(self.train_cfg.metric_horizons_s, steps, len(self.type_names))
 
     def validation_step(self, batch: TrainBatch, batch_idx: int) -> None:
         fb = batch.features
@@ -170,7 +172,8 @@ class PlannerModule(L.LightningModule):
     def on_validation_epoch_end(self) -> None:
         state = {k: self.trainer.strategy.reduce(v.to(self.device), reduce_op="sum")
                  for k, v in sorted(self._val.state().items())}
-        self.val_metrics = OpenLoopAccumulator.compute_from(state, self.type_names)
+        self.val_metrics = OpenLoopAccumulator.compute_from(state, self.type_names,
+                                                            max(self.train_cfg.metric_horizons_s))
         overall = {f"val/{k}": v for k, v in self.val_metrics.items() if "/" not in k}
         if overall:
             self.log_dict(overall, rank_zero_only=True)
