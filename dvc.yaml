@@ -145,8 +145,9 @@ stages:
       - data/mine/test14_random.parquet
       - data/mine/stationary_moving.parquet
       - data/nuplan
-    params: [evaluate, metrics, sim, planners, scenario, data]
+    params: [evaluate, metrics, sim, planners, scenario, data, history]
     outs:
+      - data/histories/${item.planner}  # compact simulation histories (the browse stage's input)
       - data/eval/${item.planner}_nonreactive_hard.parquet
       - data/eval/${item.planner}_reactive_hard.parquet
       - data/eval/${item.planner}_nonreactive_random.parquet
@@ -181,8 +182,9 @@ stages:
       - data/mine/stationary_moving.parquet
       - data/nuplan
       - data/train
-    params: [evaluate, metrics, sim, planners, scenario, data, cache, train.out_dir]
+    params: [evaluate, metrics, sim, planners, scenario, data, cache, train.out_dir, history]
     outs:
+      - data/histories/${item.planner}
       - data/eval/${item.planner}_nonreactive_hard.parquet
       - data/eval/${item.planner}_reactive_hard.parquet
       - data/eval/${item.planner}_nonreactive_random.parquet

@@ -664,6 +664,13 @@ evaluate:
   workers: 2                  # simulation processes (--workers overrides)
   stationary_observations: [nonreactive]  # the stationary set's runs (what analyze.stationary reads); Test14 splits: both
 
+
+# --- history: compact simulation histories the evaluate stage keeps (cafe_ad/sim/history_store.py) ---
+# One compressed .npz per (planner, observation, scenario), what the browse stage replays.
+history:
+  out_dir: data/histories       # <out_dir>/<planner>/<observation>/<token>_<type>.npz
+  trajectory_stride: 5          # keep every 5th pose of the planner's trajectory at each step (0.5 s)
+
 # --- train: one planner variant per run (cafe_ad/training; `cafe-ad train --variant V`) ---
 # `small` default: the synthetic default trains each of the 4 variants in about a minute and a
 # half on 2 CPU cores (few batches per epoch). Paper values: profiles/paper.yaml. Try a change with e.g.
@@ -755,3 +762,26 @@ report:
     - [CAFE-AD (APT + CSFI), cafe]
   table2_split: hard              # the ablation's split
   metrics_observation: reactive   # the run whose per-metric columns (Collisions ... Speed) the tables show
+
+# --- notebooks: the report stage executes these and renders them to HTML (cafe_ad/report_notebooks) ---
+notebooks:
+  names: [relevance_quantiles, pruning_statistics, long_tail]  # notebooks/<name>.ipynb
+  out_dir: reports/notebooks    # <out_dir>/<name>.html, committed for the default run
+  cell_timeout_s: 600           # per cell, while executing
+  kernel: python3               # the Jupyter kernel that runs them (ipykernel)
+
+# --- browse: the static site of simulated scenarios (cafe_ad/browse; `cafe-ad browse`) ---
+# Opened from the file system (no server): <out_dir>/index.html, one page per (observation,
+# scenario) showing two planners side by side; the pages are capped by max_pages.
+browse:
+  out_dir: reports/browser
+  max_pages: 20                 # scenario pages written (worst-scored first, one type at a time)
+  frame_stride: 1               # draw every n-th simulated frame (1: all, 10 Hz)
+  fail_below: 1.0               # a metric is listed as failing when its score is below this
+  expert_planner: log_replay    # whose metrics are "the expert's" in the breakdown
+  second_planner: pdm_closed    # the right-hand planner a page opens with (the left: the index row's)
+  map_margin_m: 30.0            # map drawn around the ego and expert paths' bounding box
+  map_simplify_m: 0.2           # polyline simplification tolerance of the drawn map
+  xy_decimals: 1                # coordinates are written with 0.1 m resolution
+  heading_decimals: 2           # headings with 0.01 rad resolution
+  canvas_px: 480                # side of each planner's square BEV canvas

@@ -115,9 +115,12 @@ def build_planner_factory(name: str, params: Path, out_root: Path = Path(".")):
 
 
 def simulate_table(table: pd.DataFrame, planner: str, observation: str, split: str, workers: int,
-                   params: Path, progress: bool = True, out_root: Path = Path(".")) -> pd.DataFrame:
+                   params: Path, progress: bool = True, out_root: Path = Path("."),
+                   keep_histories: bool = False) -> pd.DataFrame:
     """Simulate and score every (token, log_name, scenario_type) row; the results table
-    (``cafe_ad.sim.results.results_table``, one row per input row, failures included)."""
+    (``cafe_ad.sim.results.results_table``, one row per input row, failures included).
+    ``keep_histories``: also write each compact history (``cafe_ad.sim.history_store``)."""
+    from cafe_ad.sim.history_store import HistoryRecorder, load_history_config
     from cafe_ad.sim.runner import ScenarioRef, run_scenarios
 
     factory = build_planner_factory(planner, params, out_root)
@@ -127,12 +130,16 @@ def simulate_table(table: pd.DataFrame, planner: str, observation: str, split: s
     missing = sorted(set(table["log_name"]) - set(dbs))
     if missing:
         raise FileNotFoundError(f"{len(missing)} log(s) of the split are not under {data.data_root}: {missing[:5]}")
+    on_history = MetricsEvaluator(load_section(MetricsConfig, "metrics", params))
+    if keep_histories:
+        hcfg = load_history_config(params)
+        on_history = HistoryRecorder(on_history, out_root / hcfg.out_dir, planner, hcfg)
     refs = [ScenarioRef(dbs[log], tok, typ)
             for tok, log, typ in zip(table["token"], table["log_name"], table["scenario_type"])]
     results = run_scenarios(refs, factory, observation, workers, progress,
                             config=load_sim_config(params), scenario_cfg=load_scenario_config(params),
                             maps_root=data.maps_root, maps_version=data_cfg.maps_version,
-                            on_history=MetricsEvaluator(load_section(MetricsConfig, "metrics", params)),
+                            on_history=on_history,
                             keep_history=False)
     return results_table(results, list(table["log_name"]), planner, observation, split)
 
@@ -169,7 +176,7 @@ def run(args: argparse.Namespace) -> int:
         union = pd.concat(list(runs.values()), ignore_index=True).drop_duplicates(SPLIT_COLUMNS, ignore_index=True)
         try:
             full = simulate_table(union, args.planner, observation, "+".join(runs), workers,
-                                  args.params, not args.no_progress, args.out_root)
+                                  args.params, not args.no_progress, args.out_root, keep_histories=True)
         except (CheckpointMissing, FileNotFoundError) as err:
             print(f"cafe-ad evaluate: {err}", file=sys.stderr)
             return 1
