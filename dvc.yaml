@@ -265,3 +265,24 @@ stages:
     outs:
       - reports/README.md:
           cache: false
+
+  browse:
+    # reports/browser/: a static site of the simulated scenarios (open index.html, no server):
+    # every evaluated run in a filterable, sortable index; up to browse.max_pages scenario pages
+    # replaying two planners side by side from the evaluate stage's compact histories.
+    cmd: python pipeline/browse.py
+    deps:
+      - pipeline/browse.py
+      - cafe_ad/browse
+      - cafe_ad/stages/browse.py
+      - cafe_ad/sim/history_store.py
+      - data/eval
+      - data/histories
+      - data/nuplan
+    params:
+      - browse
+      - history.out_dir
+      - data
+    outs:
+      - reports/browser:
+          cache: false

@@ -775,6 +775,7 @@ notebooks:
 # scenario) showing two planners side by side; the pages are capped by max_pages.
 browse:
   out_dir: reports/browser
+  eval_dir: data/eval           # the evaluate stage's results tables (its EVAL_DIR), one per run
   max_pages: 20                 # scenario pages written (worst-scored first, one type at a time)
   frame_stride: 1               # draw every n-th simulated frame (1: all, 10 Hz)
   fail_below: 1.0               # a metric is listed as failing when its score is below this

@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("cafe_ad.stages.train", "train one planner variant (pluto, apt, csfi, cafe)"),
     "analyze": ("cafe_ad.stages.analyze", "relevance, pruning, stationary-progress and long-tail analyses"),
     "report": ("cafe_ad.stages.report", "write reports/README.md: the paper-style tables and figures"),
+    "browse": ("cafe_ad.stages.browse", "write reports/browser/: a static site replaying the simulated scenarios"),
 }
 
 
