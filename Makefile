@@ -10,7 +10,7 @@ STAMP  := $(VENV)/.installed-stamp
 # dvc stages call `python`: it must be the venv's, whatever the caller's PATH holds
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup repro test bench bench-seeds clean
+.PHONY: setup browser repro test bench bench-seeds clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -23,7 +23,17 @@ setup: $(STAMP)
 repro: setup
 	$(VENV)/bin/dvc repro
 
-test: setup
+# The scenario-browser tests drive Debian's headless chromium (selenium is in the dev extra):
+# installed here when missing, where apt-get can; elsewhere those tests skip and say why.
+browser:
+	@if ! command -v chromium >/dev/null 2>&1 || ! command -v chromedriver >/dev/null 2>&1; then \
+	  if command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver) \
+	      || echo "make: installing chromium failed: the browser tests will skip"; \
+	  else echo "make: no apt-get (or not root): chromium not installed, the browser tests will skip"; fi; \
+	fi
+
+test: setup browser
 	$(PY) -m pytest -n 2 --durations=15
 
 bench: setup
