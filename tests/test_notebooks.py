@@ -7,11 +7,13 @@ them through ``cafe_ad.db.connect()``; the end-to-end test runs the real pipelin
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pytest
 
 from tests.analysis.test_stages import INPUTS, small_config
+from tests.notebook_checks import counts, problems
 
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
@@ -28,6 +30,7 @@ def stage_outputs(tmp_path_factory) -> Path:
 
     root = tmp_path_factory.mktemp("nb")
     write_world(root, variants=("pluto", "cafe"))
+    shutil.copy(REPO / "params.yaml", root / "params.yaml")  # a run's root holds its params (the intervals' bootstrap)
     run_analyze(small_config(), INPUTS, root)
     return root
 
@@ -44,6 +47,7 @@ def test_notebook_runs_on_stage_outputs(name, stage_outputs, monkeypatch):
     from jupyter_client.kernelspec import NoSuchKernel
 
     monkeypatch.setenv("CAFE_AD_ROOT", str(stage_outputs))
+    monkeypatch.delenv("MPLBACKEND", raising=False)  # figures must show with Jupyter's own backend
     nb = nbformat.read(REPO / "notebooks" / f"{name}.ipynb", as_version=4)
     client = nbclient.NotebookClient(nb, timeout=TIMEOUT_S, kernel_name="python3",
                                      resources={"metadata": {"path": str(stage_outputs)}})
@@ -51,6 +55,6 @@ def test_notebook_runs_on_stage_outputs(name, stage_outputs, monkeypatch):
         client.execute()
     except NoSuchKernel:
         pytest.skip("no python3 Jupyter kernel is installed")
-    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"]
-    assert not errors
-    assert any(o.output_type in ("execute_result", "display_data") for c in nb.cells for o in c.get("outputs", []))
+    assert not problems(nb), problems(nb)
+    figures, tables = counts(nb)
+    assert figures >= 1 and tables >= 1

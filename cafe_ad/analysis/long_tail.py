@@ -19,15 +19,20 @@ from cafe_ad.sim.metrics.aggregate import SCORE
 COLUMNS = ["variant", "scenario_type", "score", "num_scenarios", "train_count", "train_share", "dominant"]
 
 
-def per_type_scores(table: pd.DataFrame, failed_as_zero: bool) -> pd.DataFrame:
-    """scenario_type, score (mean), num_scenarios of one evaluation table."""
+def counted_scores(table: pd.DataFrame, failed_as_zero: bool) -> pd.DataFrame:
+    """The evaluation table's rows as the score counts them: failed ones scored 0 or left out."""
     t = table.copy()
     failed = t["status"] != "ok"
     if failed_as_zero:
         t.loc[failed, SCORE] = 0.0
     else:
         t = t[~failed]
-    g = t.groupby("scenario_type", sort=True)[SCORE]
+    return t
+
+
+def per_type_scores(table: pd.DataFrame, failed_as_zero: bool) -> pd.DataFrame:
+    """scenario_type, score (mean), num_scenarios of one evaluation table."""
+    g = counted_scores(table, failed_as_zero).groupby("scenario_type", sort=True)[SCORE]
     return pd.DataFrame({"score": g.mean(), "num_scenarios": g.size()}).reset_index()
 
 
