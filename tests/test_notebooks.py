@@ -58,3 +58,16 @@ def test_notebook_runs_on_stage_outputs(name, stage_outputs, monkeypatch):
     assert not problems(nb), problems(nb)
     figures, tables = counts(nb)
     assert figures >= 1 and tables >= 1
+
+
+def test_report_renders_executed_notebooks_to_html(stage_outputs, monkeypatch):
+    from cafe_ad.analysis.notebooks import NotebooksConfig, render_notebooks
+
+    monkeypatch.delenv("MPLBACKEND", raising=False)
+    cfg = NotebooksConfig(names=("long_tail",), out_dir="reports/notebooks", cell_timeout_s=TIMEOUT_S,
+                          kernel="python3")
+    (done,) = render_notebooks(stage_outputs, cfg, REPO / "notebooks")
+    assert done.path == stage_outputs / "reports/notebooks/long_tail.html"
+    page = done.path.read_text()
+    assert page.count("data:image/png") == 1 and "<td" in page  # its figure and its tables
+    assert done.bytes == len(page.encode("utf-8"))

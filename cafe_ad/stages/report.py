@@ -1,4 +1,5 @@
-"""``cafe-ad report``: write ``reports/README.md`` from the evaluation and analysis outputs.
+"""``cafe-ad report``: write ``reports/README.md`` from the evaluation and analysis outputs, and
+execute the analysis notebooks on the run's outputs, rendered to ``reports/notebooks/<name>.html``.
 
 Table I (per mine split) and Table II (the ablation) come from ``data/eval/*.parquet`` through
 the evaluate stage's own aggregation; figures and numbers of the analyses from
@@ -15,6 +16,7 @@ import pandas as pd
 
 from cafe_ad.analysis import outputs
 from cafe_ad.analysis.config import AnalyzeConfig, ReportConfig
+from cafe_ad.analysis.notebooks import load_notebooks_config, render_notebooks
 from cafe_ad.analysis.readme import ReportInputs, build_readme, data_line, figures_relative_to
 from cafe_ad.config import DEFAULT_PARAMS, load_section, read_yaml
 from cafe_ad.io import write_text
@@ -66,4 +68,6 @@ def run(args: argparse.Namespace) -> int:
     text = build_readme(cfg, collect_inputs(args.out_root, args.params))
     write_text(args.out_root / outputs.README, text)
     print(f"report: wrote {outputs.README} ({len(text.splitlines())} lines)")
+    for nb in render_notebooks(args.out_root, load_notebooks_config(args.params)):
+        print(f"report: executed and rendered {nb.path} ({nb.bytes / 1e3:.0f} kB, {nb.seconds:.1f} s)")
     return 0
