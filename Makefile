@@ -1,4 +1,5 @@
-# One entry point for people and CI. A fresh machine needs only python3 (3.10+) and make.
+# One entry point for people and CI. A fresh machine needs only python3 (3.10+) and make
+# (and, for the scenario-browser tests, Debian's chromium: `make test` installs it with apt-get).
 #   make repro   set up the virtual environment and run the whole pipeline (dvc repro)
 #   make test    set up the virtual environment and run the test suite (what .ci/run calls)
 #   make bench   print the benchmark figures

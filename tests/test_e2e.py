@@ -15,6 +15,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from tests.notebook_checks import problems
+
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 pytestmark = pytest.mark.e2e
@@ -84,10 +86,34 @@ def test_notebooks_run_on_the_pipeline_outputs(tiny_repo, name):
     nbclient = pytest.importorskip("nbclient")
     nb = nbformat.read(tiny_repo / "notebooks" / f"{name}.ipynb", as_version=4)
     os.environ["CAFE_AD_ROOT"] = str(tiny_repo)
+    os.environ.pop("MPLBACKEND", None)  # figures must show with Jupyter's own backend
     try:
         nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
                                 resources={"metadata": {"path": str(tiny_repo)}}).execute()
     finally:
         os.environ.pop("CAFE_AD_ROOT", None)
-    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"]
-    assert not errors, errors
+    assert not problems(nb), problems(nb)
+
+
+def test_report_rendered_the_notebooks_with_their_figures(tiny_repo):
+    for name in ("relevance_quantiles", "pruning_statistics", "long_tail"):
+        page = (tiny_repo / "reports/notebooks" / f"{name}.html").read_text()
+        assert "data:image/png" in page and "<td" in page, name
+
+
+def test_scenario_browser_in_chromium(tiny_repo, tmp_path):
+    import pandas as pd
+
+    from tests.browse import browser_checks
+    from tests.browse.chromium import chromium_driver
+
+    runs = sum(len(pd.read_parquet(p)) for p in (tiny_repo / "data/eval").glob("*.parquet"))
+    driver = chromium_driver()
+    try:
+        assert browser_checks.index_row_count(driver, tiny_repo / "reports/browser") == runs
+        before, after = browser_checks.ego_positions(driver, browser_checks.first_page_link(driver))
+        assert before != after, "the slider did not move the drawn ego"
+        assert browser_checks.canvas_colours(driver, tmp_path / "page.png") >= browser_checks.MIN_COLOURS
+        assert not browser_checks.browser_errors(driver)
+    finally:
+        driver.quit()
