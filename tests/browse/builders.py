@@ -29,6 +29,7 @@ PLANNERS = ("log_replay", "idm")
 SPLITS = ("hard", "random")  # the same runs under two split names: two index rows, one page
 OBSERVATION = "nonreactive"
 EVAL_DIR, HISTORIES = "data/eval", "data/histories"
+LIGHT_CONNECTOR = 10  # the world's connector with a traffic light (red throughout)
 
 
 def write_site(root: Path, max_pages: int = 5):
@@ -41,6 +42,7 @@ def write_site(root: Path, max_pages: int = 5):
     spec.tracks += [world.moving(N_FRAMES, 40.0, 0.5 * world.W, 5.0), world.moving(N_FRAMES, 80.0, 1.5 * world.W, 0.0,
                                                                                   category="pedestrian",
                                                                                   length=0.6, width=0.6)]
+    spec.lights = {LIGHT_CONNECTOR: "red"}
     tokens = world.write_log(root / "curvy.db", spec)
     refs = [ScenarioRef(root / "curvy.db", tokens[ANCHOR], "changing_lane"),
             ScenarioRef(root / "curvy.db", tokens[ANCHOR + 20], "following_lane")]

@@ -62,6 +62,9 @@ def test_page_replays_the_stored_history(site):
     assert len(run["plan"]) == run["n"] and all(len(p) >= 4 for p in run["plan"])
     assert scene["tracks"], "the moving vehicle and the pedestrian are drawn"
     assert scene["map"]["lanes"] and scene["metrics"]["names"]
+    assert len(scene["map"]["light_lanes"]) == 1  # connector 10 carries the light
+    lights = scene["light_sets"][run["lights"]]
+    assert set(lights) == {"0"} and set(lights["0"]) == {"R"} and len(lights["0"]) == run["n"]
     assert scene["metrics"]["by_planner"]["idm"]["score"] == pytest.approx(
         results.query("planner == 'idm' and token == @row['token'] and split == 'hard'")["score"].iloc[0], abs=1e-4)
 
