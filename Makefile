@@ -1,4 +1,5 @@
-# One entry point for people and CI. A fresh machine needs only python3 (3.10+) and make.
+# One entry point for people and CI. A fresh machine needs only python3 (3.10+) and make
+# (and, for the scenario-browser tests, Debian's chromium: `make test` installs it with apt-get).
 #   make repro   set up the virtual environment and run the whole pipeline (dvc repro)
 #   make test    set up the virtual environment and run the test suite (what .ci/run calls)
 #   make bench   print the benchmark figures
@@ -14,7 +15,7 @@ STAMP  := $(VENV)/.installed-stamp
 # dvc stages call `python`: it must be the venv's, whatever the caller's PATH holds
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup repro test bench bench-seeds bench-curve train-gpu clean
+.PHONY: setup browser repro test bench bench-seeds bench-curve train-gpu clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -27,7 +28,17 @@ setup: $(STAMP)
 repro: setup
 	$(VENV)/bin/dvc repro
 
-test: setup
+# The scenario-browser tests drive Debian's headless chromium (selenium is in the dev extra):
+# installed here when missing, where apt-get can; elsewhere those tests skip and say why.
+browser:
+	@if ! command -v chromium >/dev/null 2>&1 || ! command -v chromedriver >/dev/null 2>&1; then \
+	  if command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver) \
+	      || echo "make: installing chromium failed: the browser tests will skip"; \
+	  else echo "make: no apt-get (or not root): chromium not installed, the browser tests will skip"; fi; \
+	fi
+
+test: setup browser
 	$(PY) -m pytest -n 2 --durations=15
 
 bench: setup
