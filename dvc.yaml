@@ -10,6 +10,7 @@ stages:
     deps:
       - pipeline/synth.py
       - cafe_ad/synth
+      - cafe_ad/idm.py
       - cafe_ad/nuplan
       - cafe_ad/stages/synth.py
     params:
@@ -115,6 +116,7 @@ stages:
     deps:
       - pipeline/mine.py
       - cafe_ad/sim
+      - cafe_ad/idm.py
       - cafe_ad/stages/mine.py
       - cafe_ad/stages/evaluate.py
       - data/split/split.parquet
@@ -140,6 +142,7 @@ stages:
     deps:
       - pipeline/evaluate.py
       - cafe_ad/sim
+      - cafe_ad/idm.py
       - cafe_ad/stages/evaluate.py
       - data/mine/test14_hard.parquet
       - data/mine/test14_random.parquet
@@ -173,6 +176,7 @@ stages:
     deps:
       - pipeline/evaluate.py
       - cafe_ad/sim
+      - cafe_ad/idm.py
       - cafe_ad/stages/evaluate.py
       - cafe_ad/model
       - cafe_ad/features

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from cafe_ad.config import DEFAULT_PARAMS, load_section
+from cafe_ad.idm import IdmLaw, devkit_law
 from cafe_ad.nuplan.schema import CATEGORY_TYPES
 
 
@@ -87,6 +88,11 @@ class IDMAgentsConfig:
     max_route_len: int
     radius_m: float
     open_loop_types: tuple[str, ...]
+
+    def law(self) -> IdmLaw:
+        """The agents' IDM law (the devkit's IDMPolicy form; speeds never negative)."""
+        return devkit_law(self.min_gap_m, self.headway_time_s, self.accel_max_mps2, self.decel_max_mps2,
+                          self.acceleration_exponent, True)
 
     def validate(self) -> None:
         unknown = sorted(set(self.open_loop_types) - set(CATEGORY_TYPES))

@@ -9,6 +9,7 @@ from typing import Callable
 import numpy as np
 import shapely
 
+from cafe_ad.idm import idm_step
 from cafe_ad.nuplan.map_api import MapAPI
 from cafe_ad.sim.config import IDMAgentsConfig
 from cafe_ad.sim.planners.boxes import box_polygon
@@ -106,6 +107,7 @@ class IDMAgent:
         self.length, self.width, self.height = length, width, height
         self._pose_key: tuple | None = None  # (path, progress) of the cached pose
         self._pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._law = cfg.law()
 
     # -- geometry ------------------------------------------------------------------------------
     def pose(self) -> tuple[float, float, float]:
@@ -154,10 +156,8 @@ class IDMAgent:
             self.target_velocity = limit
 
     def step(self, gap: float, lead_velocity: float, length_rear: float, dt_s: float) -> None:
-        """One forward-Euler IDM step (devkit IDMPolicy.solve_forward_euler_idm_policy)."""
-        c, v = self.cfg, self.velocity
-        s_star = c.min_gap_m + v * c.headway_time_s + v * (v - lead_velocity) / (2.0 * np.sqrt(c.accel_max_mps2 * c.decel_max_mps2))
-        s = max(gap - length_rear, c.min_gap_m)
-        accel = c.accel_max_mps2 * (1.0 - (v / self.target_velocity) ** c.acceleration_exponent - (s_star / s) ** 2)
-        self.progress += v * dt_s
-        self.velocity = max(v + dt_s * min(max(-c.decel_max_mps2, accel), c.accel_max_mps2), 0.0)
+        """One forward-Euler IDM step (devkit IDMPolicy.solve_forward_euler_idm_policy) on the
+        gap ``gap - length_rear`` (the devkit's IDMAgent takes the rear half-length off a path end)."""
+        progress, velocity, _ = idm_step(self.progress, self.velocity, self.target_velocity, gap - length_rear,
+                                         lead_velocity, dt_s, self._law)
+        self.progress, self.velocity = float(progress), float(velocity)

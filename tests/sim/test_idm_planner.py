@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
 
 from cafe_ad.nuplan.vehicle import PACIFICA
 from cafe_ad.sim.config import load_sim_config
 from cafe_ad.sim.planners import planner_factory
 from cafe_ad.sim.planners.idm import IdmPlanner
-from cafe_ad.sim.planners.idm_law import idm_acceleration, idm_step
 from cafe_ad.sim.planners.route import RouteLanes, bfs_route_plan, start_lane_devkit
 from tests.features.conftest import OX, OY, PARAMS
 from tests.sim.planner_world import ROUTE, closed_loop, ego_at, lights, objects, planner_cfg, world_api
@@ -19,24 +17,6 @@ from tests.sim.planner_world import ROUTE, closed_loop, ego_at, lights, objects,
 @pytest.fixture(scope="module")
 def api():
     return world_api()
-
-
-def test_idm_law_free_road_and_close_gap():
-    p = planner_cfg().idm.idm
-    assert idm_acceleration(0.0, 10.0, 1e6, 0.0, p) == pytest.approx(p.accel_max_mps2)
-    assert idm_acceleration(10.0, 10.0, 1e6, 0.0, p) == pytest.approx(0.0, abs=1e-6)
-    assert idm_acceleration(10.0, 10.0, 5.0, 0.0, p) < -p.decel_max_mps2  # too close: brakes beyond b
-    _, v, a = idm_step(0.0, 10.0, 10.0, 5.0, 0.0, 0.5, p)
-    assert a == pytest.approx(-p.decel_max_mps2) and v == pytest.approx(10.0 - 0.5 * p.decel_max_mps2)
-    _, v, _ = idm_step(0.0, 0.5, 10.0, 1.0, 0.0, 0.5, p)
-    assert v == 0.0  # clip_negative_speed
-
-
-@settings(max_examples=50, deadline=None)
-@given(v=st.floats(0.0, 20.0), gap=st.floats(0.5, 200.0), lead=st.floats(0.0, 20.0))
-def test_idm_law_monotone_in_gap(v, gap, lead):
-    p = planner_cfg().idm.idm
-    assert idm_acceleration(v, 10.0, gap + 1.0, lead, p) >= idm_acceleration(v, 10.0, gap, lead, p) - 1e-12
 
 
 def test_bfs_route_plan_reaches_last_roadblock(api):

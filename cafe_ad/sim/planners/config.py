@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from cafe_ad.config import DEFAULT_PARAMS, load_section
+from cafe_ad.idm import IdmLaw, devkit_law
 
 
 @dataclass(frozen=True)
@@ -32,6 +33,11 @@ class IdmParams:
     def validate(self) -> None:
         if self.accel_max_mps2 <= 0 or self.decel_max_mps2 <= 0 or self.min_gap_m <= 0:
             raise ValueError("accel_max_mps2, decel_max_mps2 and min_gap_m must be > 0")
+
+    def law(self) -> IdmLaw:
+        """These parameters as the project's IDM law (the devkit's form)."""
+        return devkit_law(self.min_gap_m, self.headway_s, self.accel_max_mps2, self.decel_max_mps2,
+                          self.exponent, self.clip_negative_speed)
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from cafe_ad.nuplan.vehicle import PACIFICA
 from cafe_ad.sim.planner import Planner, PlannerInitialization, PlannerInput
 from cafe_ad.sim.planners.boxes import box_polygon
 from cafe_ad.sim.planners.config import IdmPlannerConfig
-from cafe_ad.sim.planners.idm_law import idm_step
+from cafe_ad.idm import idm_step
 from cafe_ad.sim.planners.path import PathArray, concat_baselines
 from cafe_ad.sim.planners.route import RouteLanes, bfs_route_plan, start_lane_devkit
 from cafe_ad.sim.state import Observation, TrafficLightFrame, Trajectory
@@ -131,9 +131,10 @@ class IdmPlanner(Planner):
         vel = np.empty(n + 1)
         prog[0], vel[0] = progress, v
         pose_heading = ch
+        law = cfg.idm.law()
         for k in range(n):
             gap, lead_v = self._lead(path, occ, cand, prog[k], pose_heading, footprint, look)
-            prog[k + 1], vel[k + 1], _ = idm_step(prog[k], vel[k], self._v0, gap, lead_v, dt, cfg.idm)
+            prog[k + 1], vel[k + 1], _ = idm_step(prog[k], vel[k], self._v0, gap, lead_v, dt, law)
             x, y, pose_heading = (float(a) for a in path.interpolate(np.array(prog[k + 1])))
             footprint = box_polygon(x, y, pose_heading, 0.5 * PACIFICA.length, PACIFICA.half_width)
         x, y, h = path.interpolate(prog[1:])

@@ -19,7 +19,7 @@ import shapely
 
 from cafe_ad.nuplan.vehicle import PACIFICA
 from cafe_ad.sim.planners.config import PdmConfig
-from cafe_ad.sim.planners.idm_law import idm_step
+from cafe_ad.idm import idm_step
 from cafe_ad.sim.planners.path import PathArray
 from cafe_ad.sim.planners.pdm.forecast import Forecast
 from cafe_ad.sim.state import box_corners, corner_polygons
@@ -171,6 +171,7 @@ def unroll(props_paths: tuple[PathArray, ...], path_index: np.ndarray, target: n
     steps = start_step + np.arange(n_steps)
     maps = forecast.map_index(steps, cfg.dt_s)  # every step's map at once (same values as per step)
     refresh = (steps - 1) % cfg.lead_refresh_steps == 0 if quirk else steps % cfg.lead_refresh_steps == 0
+    law = cfg.idm.law()
     for i in range(n_steps):
         if quirk and steps[i] == 0:
             gap, lead_v = np.full(P, cfg.idm.min_gap_m), np.zeros(P)
@@ -179,7 +180,7 @@ def unroll(props_paths: tuple[PathArray, ...], path_index: np.ndarray, target: n
             free = free_gap0 - (prog[:, i] - progress0)
             gap, lead_v = find_leads(index, path_index, prog[:, i], x, y, h, int(maps[i]), free, hits)
         prog[:, i + 1], vel[:, i + 1], acc[:, i] = idm_step(prog[:, i], vel[:, i], target, gap, lead_v,
-                                                            cfg.dt_s, cfg.idm)
+                                                            cfg.dt_s, law)
     acc[:, -1] = acc[:, -2] if n_steps else 0.0
     return prog, vel, acc
 
