@@ -30,13 +30,20 @@ def _run(api, cfg, ego, rows):
     return ctx.collisions, compute_metrics(ctx.trace, api, cfg)
 
 
+def test_collision_type_numbers_are_the_devkits():
+    """devkit collision_utils.CollisionType: STOPPED_EGO 0, STOPPED_TRACK 1, ACTIVE_FRONT 2,
+    ACTIVE_REAR 3, ACTIVE_LATERAL 4."""
+    assert {t.name: int(t) for t in CollisionType} == {
+        "STOPPED_EGO": 0, "STOPPED_TRACK": 1, "ACTIVE_FRONT": 2, "ACTIVE_REAR": 3, "ACTIVE_LATERAL": 4}
+
+
 def test_rear_end_by_other_car_is_not_at_fault(api, cfg):
     ego = straight_ego(10.0, 5.0, 10)
     # a faster car whose front overlaps the ego's rear bumper at frame 3
     x_ego3 = 10.0 + 5.0 * 0.3
     rows = [(3, "a", VEHICLE, x_ego3 - EGO_HALF - CAR_LEN / 2 + 0.3, LANE1_Y, 0.0, 10.0)]
     col, m = _run(api, cfg, ego, rows)
-    assert col.kind.tolist() == [CollisionType.ACTIVE_REAR]
+    assert col.kind.tolist() == [CollisionType.ACTIVE_REAR] == [3]
     assert not col.at_fault.any()
     assert m["no_ego_at_fault_collisions"].score == 1.0
     assert m["ego_collisions"].details["n_active_rear"] == 1.0

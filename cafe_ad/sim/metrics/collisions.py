@@ -27,12 +27,16 @@ from cafe_ad.sim.metrics.registry import MetricValue, register
 
 
 class CollisionType(enum.IntEnum):
-    """The devkit's CollisionType, in its classification order."""
+    """The devkit's CollisionType (``metrics/utils/collision_utils.py``), its names and numbers.
+
+    The numbers are not the classification order: ``classify`` tests stopped ego, stopped track,
+    rear (ACTIVE_REAR = 3) before front (ACTIVE_FRONT = 2), as the devkit's ``_get_collision_type``.
+    """
 
     STOPPED_EGO = 0
     STOPPED_TRACK = 1
-    ACTIVE_REAR = 2
-    ACTIVE_FRONT = 3
+    ACTIVE_FRONT = 2
+    ACTIVE_REAR = 3
     ACTIVE_LATERAL = 4
 
 
