@@ -17,6 +17,7 @@ from cafe_ad.synth.lights import SignalTable
 from cafe_ad.synth.recording import DT_S, NO_LANE, AgentTracks, Category, EgoTrack, Pacifica, Recording, \
     Scenes, TrafficLights
 from cafe_ad.synth.roadnet import RoadNetwork
+from cafe_ad.synth.scene_routes import extend_route
 from cafe_ad.synth.traffic.idm import idm_accel
 from cafe_ad.synth.traffic.lanegeom import NONE, LaneTable, arterial_lanes, nearest_lane_path
 from cafe_ad.synth.traffic.pedestrians import Crosswalks, Pedestrians, PedState, crosswalk_clear, \
@@ -495,7 +496,8 @@ def pudo_stops_inside(world: "World") -> tuple[int, int]:
 
 def make_scenes(n_frames: int, scene_duration_s: float, ego: EgoTrack, table: LaneTable) -> Scenes:
     """Contiguous scenes of ``scene_duration_s`` (the remainder joins the last); each scene's route
-    is the roadblocks the ego drives through from its start to the end of the next scene."""
+    is the roadblocks the ego drives through from its start to the end of the next scene, at least
+    two (``extend_route``: the devkit's planners refuse fewer)."""
     per = max(int(round(scene_duration_s / DT_S)), 1)
     n = max(n_frames // per, 1)
     start = np.arange(n, dtype=np.int64) * per
@@ -503,7 +505,8 @@ def make_scenes(n_frames: int, scene_duration_s: float, ego: EgoTrack, table: La
     rb_of = dict(zip(table.ids.tolist(), table.roadblock.tolist()))
     blocks = []
     for s0, s1 in zip(start, np.append(stop[1:], n_frames)):
-        seq = [rb_of.get(int(l)) for l in ego.lane_id[s0:s1] if int(l) != NO_LANE]
-        out = [b for j, b in enumerate(seq) if b is not None and (j == 0 or b != seq[j - 1])]
-        blocks.append(tuple(dict.fromkeys(out)))
+        lanes = [int(l) for l in ego.lane_id[s0:s1] if int(l) != NO_LANE and int(l) in rb_of]
+        seq = [rb_of[l] for l in lanes]
+        out = [b for j, b in enumerate(seq) if j == 0 or b != seq[j - 1]]
+        blocks.append(extend_route(tuple(dict.fromkeys(out)), lanes[-1] if lanes else None, ego.route_lane_ids, table))
     return Scenes(start, stop, stop - 1, tuple(blocks))

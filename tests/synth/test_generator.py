@@ -67,6 +67,21 @@ def test_root_opens_with_log_reader(root):
         assert len(poses.x) == 1200
 
 
+def test_every_scene_route_has_two_roadblocks(root):
+    """The devkit's IDM planner asserts a route of >= 2 roadblocks; every synthetic scene has one,
+    made of roadblocks of the log's map."""
+    from cafe_ad.nuplan.log_reader import LogDB
+    from cafe_ad.nuplan.map_io import load_map
+
+    for db in sorted(root.rglob("*.db")):
+        with LogDB(db) as log:
+            api = load_map(root / "maps", log.map_name)
+            routes = [list(s.roadblock_ids) for s in log.scenes()]
+        assert routes and all(len(r) >= 2 for r in routes), routes
+        known = set(api.roadblock_ids) | set(api.roadblock_connector_ids)
+        assert all(set(r) <= known for r in routes), routes
+
+
 def test_reader_heading_matches_simulation():
     from cafe_ad.nuplan.log_reader import LogDB
     from cafe_ad.synth.generator import simulate, write_recording
