@@ -660,7 +660,7 @@ mine:
 
 # --- evaluate: closed-loop evaluation per planner x observation x split (cafe_ad/stages/evaluate.py) ---
 evaluate:
-  failed_as_zero: true        # a failed simulation scores 0 in CLS (true) or is left out (false; the devkit writes no metrics for it)
+  failed_scenarios: excluded  # a failed simulation (planner or simulation raised): left out of the aggregate (excluded: the devkit's, it writes no metrics) or scored 0 (zero); always a row with its error
   workers: 2                  # simulation processes (--workers overrides)
   stationary_observations: [nonreactive]  # the stationary set's runs (what analyze.stationary reads); Test14 splits: both
 

@@ -9,8 +9,9 @@ trained variant V (pluto, apt, csfi, cafe) ``V`` = the learned planner without p
 and ``V_hybrid`` = with PLUTO's post-processing. Both load ``<train.out_dir>/V/model.pt``; a
 missing checkpoint fails the stage before any simulation, naming the file.
 
-A scenario whose simulation or scoring raises is recorded with its traceback (status 'failed')
-and, with ``evaluate.failed_as_zero``, scored 0 as nuPlan does; it never stops the run.
+A scenario whose planner, simulation or scoring raises is recorded with its traceback (status
+'failed') and counted as ``evaluate.failed_scenarios`` says: 'excluded' from the aggregate (the
+devkit's, which writes no metrics for a failed simulation) or scored 'zero'; it never stops the run.
 """
 
 from __future__ import annotations

@@ -73,5 +73,19 @@ def test_report_tables_and_figures(world):
     assert "## Table I: Test14-hard" in text and "## Table II" in text and "**Data:** test" in text
     assert "not run: pdm_closed_reactive_hard.parquet" in text  # no PDM run in the world
     assert "analysis/example_pruning.png" in text
+    assert "## Failed simulations\n\nNone" in text
     evals["cafe_reactive_hard"] = evals["cafe_reactive_hard"].assign(score=0.0)
     assert build_readme(cfg, dataclasses.replace(inputs, eval_tables=evals)) != text
+
+
+def test_report_lists_each_failed_simulation_with_its_error(world):
+    root, doc = world
+    cfg = load_section(ReportConfig, "report", PARAMS)
+    evals = {p.stem: pd.read_parquet(p) for p in sorted((root / "data/eval").glob("*.parquet"))}
+    t = evals["cafe_reactive_hard"].copy()
+    t.loc[t.index[0], ["status", "traceback"]] = ["failed", "Traceback (most recent call last):\nRuntimeError: boom at 5"]
+    evals["cafe_reactive_hard"] = t
+    inputs = ReportInputs(evals, doc, {}, {}, "**Data:** test", load_section(MetricsConfig, "metrics", PARAMS), False)
+    text = build_readme(cfg, inputs)
+    assert "1 simulations failed; they are left out of the scores" in text
+    assert f"| cafe_reactive_hard | {t['scenario_type'].iloc[0]} | {t['token'].iloc[0]} | RuntimeError: boom at 5 |" in text

@@ -151,6 +151,10 @@ def test_failed_scenario_is_recorded_and_scored_zero(root, mined):
     doc = metrics_document(table, load_section(MetricsConfig, "metrics", root[1]), failed_as_zero=True)
     assert doc["num_failed"] == 1 and doc["per_type"]["stopping_with_lead"]["score"] == 0.0
     assert doc["score"] == pytest.approx(table["score"].fillna(0.0).mean())
+    # the devkit's aggregate (the default): a failed simulation has no metrics and is left out
+    doc = metrics_document(table, load_section(MetricsConfig, "metrics", root[1]), failed_as_zero=False)
+    assert doc["num_failed"] == 1 and doc["failed_tokens"] == ["00000000deadbeef"]
+    assert doc["score"] == pytest.approx(table.loc[table["status"] == "ok", "score"].mean())
 
 
 def test_missing_checkpoint_names_the_file(root, mined, capsys):

@@ -90,12 +90,31 @@ class MetricsConfig:
             raise ValueError("weights must be non-empty with a positive sum")
 
 
+FAILED_EXCLUDED, FAILED_ZERO = "excluded", "zero"
+FAILED_POLICIES = (FAILED_EXCLUDED, FAILED_ZERO)
+
+
 @dataclass(frozen=True)
 class EvaluateConfig:
-    """``evaluate`` section: failed_as_zero (CLS counts a failed simulation as 0, else leaves it
-    out), workers (simulation processes), stationary_observations (the observation models the
-    mine stage's stationary set is run with; the Test14 splits get every one)."""
+    """``evaluate`` section.
 
-    failed_as_zero: bool
+    Attributes:
+        failed_scenarios: how a failed simulation (its planner or simulation raised) counts in the
+            aggregate: 'excluded' (left out, as the devkit, which writes no metrics for it) or
+            'zero' (scored 0). Either way it is a row of the results with its error.
+        workers: simulation processes.
+        stationary_observations: the observation models the mine stage's stationary set is run
+            with (the Test14 splits get every one).
+    """
+
+    failed_scenarios: str
     workers: int
     stationary_observations: tuple[str, ...]
+
+    @property
+    def failed_as_zero(self) -> bool:
+        return self.failed_scenarios == FAILED_ZERO
+
+    def validate(self) -> None:
+        if self.failed_scenarios not in FAILED_POLICIES:
+            raise ValueError(f"failed_scenarios must be one of {FAILED_POLICIES}, got {self.failed_scenarios!r}")
