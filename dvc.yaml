@@ -121,6 +121,7 @@ stages:
       - cafe_ad/stages/evaluate.py
       - data/split/split.parquet
       - data/scenarios/scenarios.parquet
+      - data/scenarios/logs.parquet
       - data/nuplan
     params: [mine, metrics, sim, planners, scenario, data, extract.static_types]
     outs:

@@ -83,35 +83,52 @@ def _read_json(path: Path) -> dict:
     return doc
 
 
+def _location_gpkg(map_root: Path, jpath: Path, doc: dict, location: str) -> Path:
+    """Validate one location of a map root's json ``doc``; its ``map.gpkg`` path."""
+    if location not in doc:
+        raise NuPlanFormatError(jpath, f"location {location} is missing")
+    entry = doc[location]
+    version = entry.get("version") if isinstance(entry, dict) else None
+    if not isinstance(version, str) or not version:
+        raise NuPlanFormatError(jpath, f"location {location} has no 'version' string")
+    gpkg = map_gpkg_path(map_root, location, version)
+    if not gpkg.is_file():
+        raise NuPlanFormatError(gpkg, f"location {location}: map.gpkg not found")
+    present = set(list_layers(gpkg))
+    if META_TABLE not in present:
+        raise NuPlanFormatError(gpkg, f"location {location}: missing the '{META_TABLE}' table")
+    for layer in REQUIRED_LAYERS:
+        if layer.value not in present:
+            raise NuPlanFormatError(gpkg, f"location {location}: missing layer '{layer.value}'")
+    read_projected_epsg(gpkg)  # meta must name a usable projected CRS
+    return gpkg
+
+
+def open_location(map_root: Path, location: str, version_name: str = DEFAULT_MAPS_VERSION) -> Path:
+    """Validate one location of a map root and return its ``map.gpkg`` path.
+
+    Only that location is checked, so a root with another location missing or broken still
+    serves this one (users often have some of the four maps). Raises NuPlanFormatError (naming
+    the file, location and layer) where the json is missing or malformed, the location is not in
+    it, its ``map.gpkg`` is missing or is not a GeoPackage, or lacks ``meta`` or a needed layer.
+    """
+    jpath = json_path(map_root, version_name)
+    return _location_gpkg(map_root, jpath, _read_json(jpath), location)
+
+
 def open_map_root(map_root: Path, version_name: str = DEFAULT_MAPS_VERSION) -> dict[str, Path]:
-    """Validate a map root and return location -> ``map.gpkg`` path for every location in it.
+    """Validate a whole map root and return location -> ``map.gpkg`` path for every location in it.
 
     Raises NuPlanFormatError (naming the file, location and layer) where the json is missing or
-    malformed, one of the four devkit locations is missing from it, a ``map.gpkg`` is missing
-    or is not a GeoPackage, or a GeoPackage lacks ``meta`` or a layer the map API needs.
+    malformed, one of the four devkit locations is missing from it, or any location fails
+    ``open_location``'s checks. The stages load maps per location (``load_map``), not with this.
     """
     jpath = json_path(map_root, version_name)
     doc = _read_json(jpath)
     for location in LOCATIONS:
         if location not in doc:
             raise NuPlanFormatError(jpath, f"location {location} is missing (the devkit loads all four)")
-    paths: dict[str, Path] = {}
-    for location, entry in sorted(doc.items()):
-        version = entry.get("version") if isinstance(entry, dict) else None
-        if not isinstance(version, str) or not version:
-            raise NuPlanFormatError(jpath, f"location {location} has no 'version' string")
-        gpkg = map_gpkg_path(map_root, location, version)
-        if not gpkg.is_file():
-            raise NuPlanFormatError(gpkg, f"location {location}: map.gpkg not found")
-        present = set(list_layers(gpkg))
-        if META_TABLE not in present:
-            raise NuPlanFormatError(gpkg, f"location {location}: missing the '{META_TABLE}' table")
-        for layer in REQUIRED_LAYERS:
-            if layer.value not in present:
-                raise NuPlanFormatError(gpkg, f"location {location}: missing layer '{layer.value}'")
-        read_projected_epsg(gpkg)  # meta must name a usable projected CRS
-        paths[location] = gpkg
-    return paths
+    return {location: _location_gpkg(map_root, jpath, doc, location) for location in sorted(doc)}
 
 
 def read_map_data(gpkg: Path, location: str, version: str) -> MapData:
@@ -123,13 +140,8 @@ def read_map_data(gpkg: Path, location: str, version: str) -> MapData:
 
 
 def load_map_data(map_root: Path, location: str, version_name: str = DEFAULT_MAPS_VERSION) -> MapData:
-    """Validate the root, then read one location's map."""
-    paths = open_map_root(map_root, version_name)
-    if location not in paths:
-        raise NuPlanFormatError(
-            json_path(map_root, version_name), f"location {location} is not in the map root"
-        )
-    gpkg = paths[location]
+    """Validate one location of the root (``open_location``), then read its map."""
+    gpkg = open_location(map_root, location, version_name)
     return read_map_data(gpkg, location, gpkg.parent.name)
 
 
@@ -145,6 +157,7 @@ __all__ = [
     "map_gpkg_path",
     "write_map_root",
     "open_map_root",
+    "open_location",
     "read_map_data",
     "load_map_data",
     "load_map",

@@ -38,22 +38,34 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
-def _read_inputs(root: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """The split table and the extract stage's (token, scenario_type, expert_moves) rows."""
-    split_file, tags_file = root / paths.SPLIT, root / paths.SCENARIOS
-    for f, stage in ((split_file, "split"), (tags_file, "extract")):
+def _read_inputs(root: Path) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    """The split table, the extract stage's (token, scenario_type, expert_moves) rows and its
+    (log_name, location, map_available) log rows."""
+    split_file, tags_file, logs_file = root / paths.SPLIT, root / paths.SCENARIOS, root / paths.LOGS
+    for f, stage in ((split_file, "split"), (tags_file, "extract"), (logs_file, "extract")):
         if not f.exists():
             raise FileNotFoundError(f"{f}: not found (run the {stage} stage)")
     split = pd.read_parquet(split_file, columns=[*MINED_COLUMNS, "split"])
     tags = pd.read_parquet(tags_file, columns=["token", "scenario_type", "expert_moves"])
-    return split, tags
+    logs = pd.read_parquet(logs_file, columns=["log_name", "location", "map_available"])
+    return split, tags, logs
+
+
+def _without_map(split: pd.DataFrame, logs: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, int]]:
+    """The split rows whose log's location has a map that loads (extract's ``map_available``),
+    and {location: logs left out} for the others: a scenario cannot be simulated without its map,
+    so it is neither mined nor put in a split."""
+    ok = logs["map_available"].fillna(False).astype(bool)
+    bad = logs[~ok]
+    return split[~split["log_name"].isin(bad["log_name"])], bad.groupby("location").size().astype(int).to_dict()
 
 
 def mine(root: Path, params: Path, workers: int | None = None, progress: bool = True) -> dict:
     """Run the stage under ``root``; returns the report (also written to reports/mine.json)."""
     cfg = load_section(MineConfig, "mine", params)
     static_types = tuple(load_section(ExtractConfig, "extract", params).static_types)
-    split, tags = _read_inputs(root)
+    split, tags, logs = _read_inputs(root)
+    split, no_map = _without_map(split, logs)
     cands = candidates(split, tags[["token", "scenario_type"]] if cfg.all_tags else None, cfg)
     pool = sample_pool(cands, cfg)
     scored = simulate_table(pool[SPLIT_COLUMNS], cfg.planner, cfg.observation, "pool",
@@ -70,7 +82,7 @@ def mine(root: Path, params: Path, workers: int | None = None, progress: bool = 
         "planner": cfg.planner, "observation": cfg.observation, "pool_split": cfg.pool_split,
         "pool_per_type": cfg.pool_per_type, "keep_per_type": cfg.keep_per_type,
         "num_candidates": int(len(cands)), "num_pool": int(len(pool)), "num_hard": int(len(hard)),
-        "num_random": int(len(rnd)), "num_stationary": int(len(still)),
+        "num_random": int(len(rnd)), "num_stationary": int(len(still)), "logs_without_map": no_map,
         "stationary_per_type": type_counts(still, static_types), "pool_failed": int((scored["status"] != "ok").sum()),
         "candidates_per_type": type_counts(cands, cfg.types),
         "absent_types": sorted(t for t, n in type_counts(cands, cfg.types).items() if n == 0),
@@ -91,6 +103,9 @@ def run(args: argparse.Namespace) -> int:
     except FileNotFoundError as err:
         print(f"cafe-ad mine: {err}", file=sys.stderr)
         return 1
+    if report["logs_without_map"]:
+        print(f"mine: logs left out, their location's map does not load (see the extract stage's messages): "
+              f"{report['logs_without_map']}", file=sys.stderr)
     if report["absent_types"]:
         print(f"mine: {len(report['absent_types'])} challenge type(s) absent from the "
               f"{report['pool_split']} split: {', '.join(report['absent_types'])}", file=sys.stderr)

@@ -85,9 +85,38 @@ def test_missing_json(tmp_path):
 
 
 def test_missing_location(tmp_path):
+    """A root with three of the four maps: open_map_root (the whole root) refuses it, each of the
+    three loads on its own, the fourth fails with its own error."""
     write_map_root(tmp_path, [small_map(loc) for loc in LOCATIONS if loc != "us-ma-boston"])
     with pytest.raises(NuPlanFormatError, match="us-ma-boston is missing"):
-        load_map(tmp_path, "sg-one-north")
+        open_map_root(tmp_path)
+    assert load_map(tmp_path, "sg-one-north").location == "sg-one-north"
+    with pytest.raises(NuPlanFormatError, match="us-ma-boston is missing"):
+        load_map(tmp_path, "us-ma-boston")
+
+
+def _same_map(a, b):
+    assert set(a.data.layers) == set(b.data.layers)
+    for name, layer in a.data.layers.items():
+        np.testing.assert_array_equal(layer.fid, b.data.layers[name].fid)
+        assert shapely.equals_exact(layer.geometry, b.data.layers[name].geometry, tolerance=0).all()
+
+
+def test_one_location_broken_leaves_the_others_loading(tmp_path):
+    full, gone, dropped = tmp_path / "full", tmp_path / "gone", tmp_path / "dropped"
+    for root in (full, gone):
+        write_map_root(root, [small_map(loc) for loc in LOCATIONS])
+    map_gpkg_path(gone, "us-ma-boston", LOCATIONS["us-ma-boston"].version).unlink()
+    write_map_root(dropped, [small_map(loc, drop=(Layer.LANES.value,) if loc == "us-ma-boston" else ())
+                             for loc in LOCATIONS])
+    with pytest.raises(NuPlanFormatError, match="us-ma-boston: map.gpkg not found"):
+        load_map(gone, "us-ma-boston")
+    with pytest.raises(NuPlanFormatError, match="us-ma-boston: missing layer 'lanes_polygons'"):
+        load_map(dropped, "us-ma-boston")
+    for location in LOCATIONS:
+        if location != "us-ma-boston":
+            _same_map(load_map(gone, location), load_map(full, location))
+            _same_map(load_map(dropped, location), load_map(full, location))
 
 
 def test_missing_gpkg(root):

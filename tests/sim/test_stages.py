@@ -57,7 +57,9 @@ def root(tmp_path_factory) -> tuple[Path, Path, dict]:
                       pd.DataFrame({"token": [logs["straight"][ANCHOR]] * 2,
                                     "scenario_type": ["following_lane_with_lead", "stationary"]})])
     tags["expert_moves"] = True  # the straight expert drives on: its stationary tag is a stuck-ego case
-    for rel, table in ((paths.SPLIT, split), (paths.SCENARIOS, tags)):
+    log_rows = pd.DataFrame({"log_name": ["straight", "curvy"], "location": [world.MAP_NAME] * 2,
+                             "map_available": [True, True]})
+    for rel, table in ((paths.SPLIT, split), (paths.SCENARIOS, tags), (paths.LOGS, log_rows)):
         (out / rel).parent.mkdir(parents=True, exist_ok=True)
         table.to_parquet(out / rel)
     params = read_yaml(PARAMS)
@@ -110,6 +112,17 @@ def test_mine_writes_splits_and_reports_absent_types(root, mined):
     still = pd.read_parquet(out / split_path("stationary"))
     assert list(zip(still.scenario_type, still.token)) == [("stationary", logs["straight"][ANCHOR])]
     assert mined["num_stationary"] == 1 and mined["stationary_per_type"]["stationary"] == 1
+    assert mined["logs_without_map"] == {}
+
+
+def test_mine_leaves_out_the_logs_whose_map_does_not_load():
+    from cafe_ad.stages.mine import _without_map
+
+    split = pd.DataFrame({"token": ["a", "b", "c"], "log_name": ["pit", "bos", "bos"]})
+    logs = pd.DataFrame({"log_name": ["pit", "bos"], "location": ["us-pa-pittsburgh-hazelwood", "us-ma-boston"],
+                         "map_available": [True, False]})
+    kept, no_map = _without_map(split, logs)
+    assert kept["token"].tolist() == ["a"] and no_map == {"us-ma-boston": 1}
 
 
 def test_evaluate_log_replay_writes_every_metric_and_type(root, mined):
