@@ -136,7 +136,8 @@ stages:
   evaluate:
     # Rule-based planners in closed loop with nuPlan's scoring, on the mined splits (the two
     # Test14 splits and the stationary set):
-    # CLS-NR (nonreactive agents) and CLS-R (reactive). One process per planner.
+    # CLS-NR (nonreactive agents), CLS-R (reactive) and nuPlan's open-loop score OLS (the ego
+    # replays the log; the Test14 splits). One process per planner.
     matrix:
       planner: [log_replay, idm, pdm_closed]
     cmd: python pipeline/evaluate.py --planner ${item.planner}
@@ -156,6 +157,8 @@ stages:
       - data/eval/${item.planner}_nonreactive_random.parquet
       - data/eval/${item.planner}_reactive_random.parquet
       - data/eval/${item.planner}_nonreactive_stationary.parquet
+      - data/eval/${item.planner}_open_loop_hard.parquet
+      - data/eval/${item.planner}_open_loop_random.parquet
     metrics:
       - reports/eval/${item.planner}_nonreactive_hard.json:
           cache: false
@@ -166,6 +169,10 @@ stages:
       - reports/eval/${item.planner}_reactive_random.json:
           cache: false
       - reports/eval/${item.planner}_nonreactive_stationary.json:
+          cache: false
+      - reports/eval/${item.planner}_open_loop_hard.json:
+          cache: false
+      - reports/eval/${item.planner}_open_loop_random.json:
           cache: false
 
   evaluate_learned:
@@ -193,6 +200,8 @@ stages:
       - data/eval/${item.planner}_nonreactive_random.parquet
       - data/eval/${item.planner}_reactive_random.parquet
       - data/eval/${item.planner}_nonreactive_stationary.parquet
+      - data/eval/${item.planner}_open_loop_hard.parquet
+      - data/eval/${item.planner}_open_loop_random.parquet
     metrics:
       - reports/eval/${item.planner}_nonreactive_hard.json:
           cache: false
@@ -203,6 +212,10 @@ stages:
       - reports/eval/${item.planner}_reactive_random.json:
           cache: false
       - reports/eval/${item.planner}_nonreactive_stationary.json:
+          cache: false
+      - reports/eval/${item.planner}_open_loop_hard.json:
+          cache: false
+      - reports/eval/${item.planner}_open_loop_random.json:
           cache: false
 
   analyze:

@@ -458,6 +458,22 @@ metrics:
     yaw_accel_poly: 3             # ego_yaw_acceleration: 2nd derivative, poly_order 3
     decimals: 8                   # state_extractors round to 8 decimals
   route_proximal_connector_m: 5.0 # route_extractor.get_route: keep the previous connector within 5 m
+  expert_l2_heading_weight: 2.5   # ego_expert_l2_error_with_yaw heading_diff_weight (the devkit's test of the metric)
+  open_loop:                      # nuPlan's open-loop score, OLS (simulation_metric/open_loop_boxes + its aggregator)
+    comparison_horizons_s: [3, 5, 8]    # planner_expert_*_within_bound comparison_horizon
+    comparison_frequency_hz: 1          # ... comparison_frequency (1 Hz: every 10th frame, poses 1 s apart)
+    max_average_l2_error_m: 8.0         # planner_expert_average_l2_error_within_bound max_average_l2_error_threshold
+    max_final_l2_error_m: 8.0           # planner_expert_final_l2_error_within_bound max_final_l2_error_threshold
+    max_average_heading_error_rad: 0.8  # planner_expert_average_heading_error_within_bound threshold
+    max_final_heading_error_rad: 0.8    # planner_expert_final_heading_error_within_bound threshold
+    max_displacement_m: [6.0, 8.0, 16.0]  # planner_miss_rate_within_bound max_displacement_threshold per horizon
+    max_miss_rate: 0.3                  # ... max_miss_rate_threshold
+    multipliers: [planner_miss_rate_within_bound]  # open_loop_boxes_weighted_average multiple_metrics
+    weights:                            # ... metric_weights (denominator 6)
+      planner_expert_average_l2_error_within_bound: 1.0
+      planner_expert_final_l2_error_within_bound: 1.0
+      planner_expert_average_heading_error_within_bound: 2.0
+      planner_expert_final_heading_error_within_bound: 2.0
   multipliers:                    # closed_loop_*_weighted_average.yaml multiple_metrics
     - no_ego_at_fault_collisions
     - drivable_area_compliance

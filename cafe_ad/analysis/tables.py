@@ -30,6 +30,7 @@ class Source(enum.Enum):
 
     REACTIVE = "reactive"  # CLS-R score
     NONREACTIVE = "nonreactive"  # CLS-NR score
+    OPEN_LOOP = "open_loop"  # OLS score (the ego replays the log)
     METRICS = "metrics"  # the report's metrics_observation run
 
 
@@ -52,6 +53,7 @@ TABLE1_COLUMNS = (
     Column("Progress", Source.METRICS, "ego_progress_along_expert_route"),
     Column("Speed", Source.METRICS, "speed_limit_compliance"),
     Column("NR-Score", Source.NONREACTIVE, SCORE_KEY),
+    Column("OLS", Source.OPEN_LOOP, SCORE_KEY),
 )
 TABLE2_COLUMNS = (
     Column("R-Score", Source.REACTIVE, SCORE_KEY),

@@ -87,6 +87,8 @@ class SimulationHistory:
         expert: (N,) EgoStateArray, the logged ego over the whole scenario window (N iterations).
         map_api: the scenario's map. route_roadblock_ids: the scene's route.
         mission_goal: (x, y, heading) or None.
+        expert_future: (F,) the logged ego after the window at the iteration spacing, to the
+            log's end (the open-loop metrics compare plans with it); None when not attached.
     """
 
     meta: ScenarioMeta
@@ -100,6 +102,7 @@ class SimulationHistory:
     map_api: MapAPI
     route_roadblock_ids: tuple[str, ...]
     mission_goal: Optional[tuple[float, float, float]]
+    expert_future: Optional[EgoStateArray] = None
 
     def __post_init__(self) -> None:
         n = len(self.ego)

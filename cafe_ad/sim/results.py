@@ -27,8 +27,10 @@ class MetricsEvaluator:
     Runs inside the simulation worker, so only the small dict travels back.
     """
 
-    def __init__(self, cfg: MetricsConfig, vehicle: VehicleParameters = PACIFICA):
+    def __init__(self, cfg: MetricsConfig, vehicle: VehicleParameters = PACIFICA, open_loop: bool = False):
+        """``open_loop``: the score is the OLS (``cfg.open_loop``'s aggregation), else the CLS."""
         self.cfg, self.vehicle = cfg, vehicle
+        self.aggregation = cfg.open_loop if open_loop else cfg
 
     def __call__(self, history: SimulationHistory) -> dict[str, float]:
         values = compute_metrics(trace_from_history(history, self.vehicle), history.map_api, self.cfg)
@@ -37,7 +39,7 @@ class MetricsEvaluator:
             row[name] = np.nan if v.score is None else float(v.score)
             row[f"{name}_valid"] = bool(v.valid)
             row.update({f"{name}.{k}": float(x) for k, x in sorted(v.details.items())})
-        row[SCORE] = scenario_score({n: row[n] for n in values if values[n].score is not None}, self.cfg)
+        row[SCORE] = scenario_score({n: row[n] for n in values if values[n].score is not None}, self.aggregation)
         return row
 
 

@@ -26,6 +26,7 @@ from cafe_ad.nuplan.scenario import ScenarioConfig
 from cafe_ad.sim.config import SimConfig
 from cafe_ad.sim.controller import TwoStageController
 from cafe_ad.sim.history import SimulationHistory
+from cafe_ad.sim.log_playback import OPEN_LOOP, OPEN_LOOP_OBSERVATION, LogPlaybackController
 from cafe_ad.sim.observations import make_observation_model
 from cafe_ad.sim.planner import Planner
 from cafe_ad.sim.scenario import SimScenario
@@ -96,9 +97,13 @@ def run_one(ref: ScenarioRef, job: _Job) -> SimulationResult:
         scenario = SimScenario.from_log(ref.db_path, ref.token, map_api, job.scenario_cfg,
                                         job.config.history_buffer_duration_s, ref.scenario_type)
         planner = job.planner_factory(scenario)
-        controller = TwoStageController(job.config.lqr, job.config.bicycle)
-        obs = make_observation_model(job.observation, scenario, job.config.idm_agents)
-        history = simulate(scenario, planner, obs, controller)
+        if job.observation == OPEN_LOOP:  # the ego replays the log; the plans are only recorded
+            controller = LogPlaybackController(scenario.expert)
+            obs = make_observation_model(OPEN_LOOP_OBSERVATION, scenario, job.config.idm_agents)
+        else:
+            controller = TwoStageController(job.config.lqr, job.config.bicycle)
+            obs = make_observation_model(job.observation, scenario, job.config.idm_agents)
+        history = replace(simulate(scenario, planner, obs, controller), expert_future=scenario.expert_after())
         output = job.on_history(history) if job.on_history is not None else None
         return SimulationResult(ref, STATUS_OK, history if job.keep_history else None, output, None,
                                 time.perf_counter() - start)
@@ -129,7 +134,8 @@ def run_scenarios(scenarios: Sequence[ScenarioRef], planner_factory: PlannerFact
     """Simulate ``scenarios`` with planners from ``planner_factory(scenario)``.
 
     Args:
-        observation: 'nonreactive' (CLS-NR) or 'reactive' (CLS-R).
+        observation: 'nonreactive' (CLS-NR), 'reactive' (CLS-R) or 'open_loop' (OLS: the ego
+            replays the log among the logged objects).
         workers: processes; <= 1 runs in this process.
         on_history: run on each history inside the worker (e.g. the metrics); its return value
             is ``SimulationResult.output`` (must be picklable).

@@ -98,6 +98,13 @@ class SimScenario:
     def time_us(self) -> np.ndarray:
         return np.asarray(self.expert.time_us)
 
+    def expert_after(self) -> EgoStateArray:
+        """(F,) the logged ego after the window's last iteration, at the iteration spacing, to the
+        log's end (the expert future of the open-loop metrics)."""
+        rows = self.iteration_rows
+        step = int(rows[1] - rows[0]) if len(rows) > 1 else 1
+        return self.log_ego[np.arange(int(rows[-1]) + step, len(self.log_ego), step)]
+
     @classmethod
     def from_log(cls, db_path: Path, token: str, map_api: MapAPI, scenario_cfg: ScenarioConfig,
                  buffer_duration_s: float, scenario_type: Optional[str] = None) -> "SimScenario":

@@ -1,8 +1,9 @@
 """``cafe-ad evaluate``: closed-loop simulation + nuPlan scoring of one planner on one split.
 
 Writes ``data/eval/<planner>_<observation>_<split>.parquet`` (one row per scenario, see
-``cafe_ad/sim/results.py``) and ``reports/eval/<planner>_<observation>_<split>.json`` (CLS-NR or
-CLS-R, every metric, every type). The split is a mine-stage output (``hard`` / ``random``).
+``cafe_ad/sim/results.py``) and ``reports/eval/<planner>_<observation>_<split>.json`` (CLS-NR,
+CLS-R or, for the observation ``open_loop``, nuPlan's open-loop score OLS: the ego replays the log
+and the plans are compared with the expert's future; every metric, every type). The split is a mine-stage output (``hard`` / ``random``).
 
 Planner names (``EVAL_PLANNERS``): the rule-based ``log_replay``, ``idm``, ``pdm_closed``; per
 trained variant V (pluto, apt, csfi, cafe) ``V`` = the learned planner without post-processing
@@ -30,11 +31,12 @@ from cafe_ad.model.variants import VARIANTS
 from cafe_ad.nuplan.roots import DataConfig, resolve_roots
 from cafe_ad.nuplan.scenario import load_scenario_config
 from cafe_ad.sim.config import load_sim_config
+from cafe_ad.sim.log_playback import OPEN_LOOP
 from cafe_ad.sim.metrics.config import EvaluateConfig, MetricsConfig
 from cafe_ad.sim.results import MetricsEvaluator, json_safe, metrics_document, results_table
 
-OBSERVATIONS = ("nonreactive", "reactive")
-BENCHMARK = {"nonreactive": "CLS-NR", "reactive": "CLS-R"}
+OBSERVATIONS = ("nonreactive", "reactive", OPEN_LOOP)  # open_loop: the ego replays the log (OLS)
+BENCHMARK = {"nonreactive": "CLS-NR", "reactive": "CLS-R", OPEN_LOOP: "OLS"}
 MINE_DIR = Path("data/mine")
 EVAL_DIR, REPORT_DIR = Path("data/eval"), Path("reports/eval")
 # the mine stage's splits -> file stems under MINE_DIR ("stationary": static-type scenarios whose
@@ -133,7 +135,8 @@ def simulate_table(table: pd.DataFrame, planner: str, observation: str, split: s
     results = run_scenarios(refs, factory, observation, workers, progress,
                             config=load_sim_config(params), scenario_cfg=load_scenario_config(params),
                             maps_root=data.maps_root, maps_version=data_cfg.maps_version,
-                            on_history=MetricsEvaluator(load_section(MetricsConfig, "metrics", params)),
+                            on_history=MetricsEvaluator(load_section(MetricsConfig, "metrics", params),
+                                                        open_loop=observation == OPEN_LOOP),
                             keep_history=False)
     return results_table(results, list(table["log_name"]), planner, observation, split)
 

@@ -29,7 +29,10 @@ TRAIN_COUNTS = {"following_lane_with_lead": 300, "stationary": 200, "stationary_
                 "starting_left_turn": 10}
 METRIC_COLUMNS = ("no_ego_at_fault_collisions", "drivable_area_compliance", "driving_direction_compliance",
                   "ego_is_making_progress", "ego_progress_along_expert_route", "time_to_collision_within_bound",
-                  "speed_limit_compliance", "ego_is_comfortable")
+                  "speed_limit_compliance", "ego_is_comfortable",
+                  "planner_expert_average_l2_error_within_bound", "planner_expert_final_l2_error_within_bound",
+                  "planner_expert_average_heading_error_within_bound",
+                  "planner_expert_final_heading_error_within_bound", "planner_miss_rate_within_bound")
 
 
 def make_sample(token: str, scenario_type: str, type_id: int, seed: int, agents: int = 6, polygons: int = 8,

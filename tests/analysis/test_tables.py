@@ -29,7 +29,8 @@ def _tables():
 def test_table_values_and_change_of_one_row(mcfg):
     tables = _tables()
     lines = build_table(ROWS, TABLE1_COLUMNS, "hard", tables, mcfg, True, "reactive")
-    assert lines[0].cells[0] == pytest.approx(70.0) and lines[0].cells[-1] == pytest.approx(80.0)
+    assert lines[0].cells[0] == pytest.approx(70.0) and lines[0].cells[-2] == pytest.approx(80.0)
+    assert lines[0].cells[-1] is None and "open_loop_hard.parquet missing" in lines[0].notes  # no OLS run
     assert lines[1].cells[1] == pytest.approx(100.0)  # collisions all 1
     t = tables["cafe_reactive_hard"].copy()
     t.loc[0, "no_ego_at_fault_collisions"] = 0.0
@@ -50,3 +51,13 @@ def test_missing_runs_are_not_run_with_the_reason(mcfg):
     assert NOT_RUN in md.splitlines()[-1]
     none = build_table(ROWS, TABLE2_COLUMNS, "random", tables, mcfg, True, "reactive")
     assert all(c is None for line in none for c in line.cells)
+
+
+def test_table1_ols_column_reads_the_open_loop_run(mcfg):
+    tables = _tables()
+    tables["pdm_closed_open_loop_hard"] = eval_table("pdm_closed", {token(i): 0.4 for i in range(4)},
+                                                     observation="open_loop")
+    assert TABLE1_COLUMNS[-1].header == "OLS"
+    lines = build_table(ROWS, TABLE1_COLUMNS, "hard", tables, mcfg, True, "reactive")
+    assert lines[0].cells[-1] == pytest.approx(40.0) and "open_loop: 4 scenarios" in lines[0].notes
+    assert lines[1].cells[-1] is None  # cafe has no open-loop run

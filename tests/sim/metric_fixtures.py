@@ -59,9 +59,11 @@ def tracks(rows: list[tuple]) -> TrackFrames:
                              v * np.cos(h), v * np.sin(h))
 
 
-def scenario(ego: EgoTrace, trks: TrackFrames = None, expert_xy=None) -> ScenarioTrace:
+def scenario(ego: EgoTrace, trks: TrackFrames = None, expert_xy=None, expert_heading=None) -> ScenarioTrace:
     expert = ego.center_xy if expert_xy is None else np.asarray(expert_xy) + [OX, OY]
-    return ScenarioTrace(ego, TrackFrames.empty() if trks is None else trks, expert)
+    if expert_heading is None:  # the ego's own headings where the expert is the ego, else straight along +x
+        expert_heading = ego.heading if expert_xy is None else np.zeros(len(expert))
+    return ScenarioTrace(ego, TrackFrames.empty() if trks is None else trks, expert, np.asarray(expert_heading, float))
 
 
 VEHICLE, PED, CONE = int(TrackedObjectType.VEHICLE), int(TrackedObjectType.PEDESTRIAN), int(TrackedObjectType.TRAFFIC_CONE)

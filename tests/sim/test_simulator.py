@@ -80,3 +80,29 @@ def test_failing_planner_is_recorded_and_others_run(curvy, sim_cfg, scenario_cfg
         assert "planner blew up at iteration 5" in res[0].error and "Traceback" in res[0].error
         assert "no MergedPointCloud lidar_pc with token" in res[2].error
         assert res[1].history is not None and len(res[1].history) == 150
+
+
+def test_open_loop_run_replays_the_log_and_scores_the_plans(curvy, sim_cfg, scenario_cfg, maps_root):
+    """'open_loop': the ego is the logged one whatever the planner plans (devkit
+    log_play_back_controller); the log after the window comes with the history; the
+    expert's own future as the plan scores OLS 1. The window ends at row 340 of 400: rows 342 .. 398 follow."""
+    from cafe_ad.sim.metrics.config import MetricsConfig
+    from cafe_ad.config import load_section
+    from cafe_ad.sim.planners import planner_factory
+    from cafe_ad.sim.planners.config import load_planner_config
+    from cafe_ad.sim.results import MetricsEvaluator
+    from tests.features.conftest import PARAMS
+
+    idm = planner_factory("idm", load_planner_config(PARAMS), sim_cfg)
+    (res,) = _run([curvy], idm, sim_cfg, scenario_cfg, maps_root, kind="open_loop")
+    assert res.status == STATUS_OK, res.error
+    h = res.history
+    np.testing.assert_array_equal(h.ego.x, h.expert.x[: len(h)])
+    np.testing.assert_array_equal(h.ego.heading, h.expert.heading[: len(h)])
+    assert len(h.expert_future) == 29 and h.expert_future.time_us[0] == h.expert.time_us[-1] + 100_000
+    cfg = load_section(MetricsConfig, "metrics", PARAMS)
+    (replay,) = _run([curvy], log_replay_factory(sim_cfg.log_replay), sim_cfg, scenario_cfg, maps_root,
+                     kind="open_loop")
+    row = MetricsEvaluator(cfg, open_loop=True)(replay.history)
+    assert row["score"] == pytest.approx(1.0, abs=1e-3)
+    assert row["planner_expert_average_l2_error_within_bound.value"] < 0.05

@@ -137,6 +137,18 @@ def test_evaluate_log_replay_writes_every_metric_and_type(root, mined):
     assert doc["score"] > 0.85  # the expert on a clean world
 
 
+def test_evaluate_open_loop_scores_ols(root, mined):
+    """The 'open_loop' observation: the ego replays the log, the score is nuPlan's OLS; the
+    expert's own plans (log replay) score about 1, IDM's are scored beside."""
+    rc, table, doc = _evaluate(root, "log_replay", obs="open_loop")
+    assert rc == 0 and doc["benchmark"] == "OLS" and (table["status"] == "ok").all()
+    assert doc["score"] == pytest.approx(1.0, abs=1e-2)
+    assert doc["metrics"]["planner_miss_rate_within_bound"] == 1.0
+    rc, table, doc = _evaluate(root, "idm", obs="open_loop")
+    assert rc == 0 and doc["benchmark"] == "OLS" and 0.0 <= doc["score"] <= 1.0
+    assert table["ego_expert_l2_error.max"].max() == pytest.approx(0.0, abs=1e-9)  # the ego is the log
+
+
 def test_evaluate_is_deterministic_across_worker_counts(root, mined):
     _, one, doc1 = _evaluate(root, "idm", obs="reactive", workers=1)
     _, two, doc2 = _evaluate(root, "idm", obs="reactive", workers=2)

@@ -8,7 +8,7 @@ registers its metrics by name (``registry.register``), and an unknown or duplica
 from __future__ import annotations
 
 from cafe_ad.nuplan.map_api import MapAPI
-from cafe_ad.sim.metrics import collisions, comfort, direction, drivable, lane_change, progress, speed_limit, ttc  # noqa: F401  (registration)
+from cafe_ad.sim.metrics import collisions, comfort, direction, drivable, ego_stats, lane_change, open_loop, progress, speed_limit, ttc  # noqa: F401  (registration)
 from cafe_ad.sim.metrics.config import MetricsConfig
 from cafe_ad.sim.metrics.context import MetricContext
 from cafe_ad.sim.metrics.inputs import EgoTrace, ScenarioTrace, TrackFrames

@@ -6,7 +6,8 @@ import numpy as np
 
 from cafe_ad.nuplan.vehicle import PACIFICA, VehicleParameters
 from cafe_ad.sim.history import SimulationHistory
-from cafe_ad.sim.metrics.inputs import EgoTrace, ScenarioTrace, TrackFrames
+from cafe_ad.sim.metrics.inputs import EgoTrace, OpenLoopSource, ScenarioTrace, TrackFrames
+from cafe_ad.sim.state import EgoStateArray
 
 
 def trace_from_history(history: SimulationHistory, vehicle: VehicleParameters = PACIFICA) -> ScenarioTrace:
@@ -30,5 +31,19 @@ def trace_from_history(history: SimulationHistory, vehicle: VehicleParameters = 
                                    cat("vx"), cat("vy"))
     else:
         tracks = TrackFrames.empty()
-    ex, ey, _ = history.expert.center(vehicle)
-    return ScenarioTrace(ego, tracks, np.stack([ex, ey], axis=-1))
+    ex, ey, eh = history.expert.center(vehicle)
+    return ScenarioTrace(ego, tracks, np.stack([ex, ey], axis=-1), np.asarray(eh, np.float64),
+                         _open_loop_source(history, vehicle))
+
+
+def _open_loop_source(history: SimulationHistory, vehicle: VehicleParameters) -> OpenLoopSource:
+    """Every frame's plan and the expert over the window and after it (``expert_future``)."""
+    expert = history.expert if history.expert_future is None or not len(history.expert_future) \
+        else EgoStateArray.concat([history.expert, history.expert_future])
+    ex, ey, eh = expert.center(vehicle)
+    plans = history.trajectories
+    return OpenLoopSource(
+        plan_time_s=tuple(p.time_s for p in plans), plan_x=tuple(p.x for p in plans),
+        plan_y=tuple(p.y for p in plans), plan_heading=tuple(p.heading for p in plans),
+        expert_xy=np.stack([ex, ey], axis=-1), expert_heading=np.asarray(eh, np.float64),
+        rear_axle_to_center=vehicle.rear_axle_to_center)

@@ -61,6 +61,13 @@ def comfort_signals(ego: EgoTrace, cfg: ComfortConfig) -> ComfortSignals:
     )
 
 
+def lateral_jerk(ego: EgoTrace, cfg: ComfortConfig) -> np.ndarray:
+    """(T,) m/s³, devkit ``extract_ego_jerk(acceleration_coordinate='y')``: the savgol 1st
+    derivative (jerk window / poly) of the filtered lateral centre acceleration (``ego_lat_jerk``)."""
+    lat = _smooth(ego.center_ay, cfg.accel_window, cfg.accel_poly, cfg.decimals)
+    return _derivative(lat, ego.mean_dt_s, cfg.jerk_window, cfg.jerk_poly, 1, cfg.decimals)
+
+
 def within_bounds(s: ComfortSignals, cfg: ComfortConfig) -> dict[str, bool]:
     """Per bound, is every frame strictly inside it."""
     return {

@@ -67,8 +67,48 @@ class ComfortConfig:
 
 
 @dataclass(frozen=True)
+class OpenLoopConfig:
+    """nuPlan's open-loop score (OLS): the devkit's ``open_loop_boxes`` metrics and aggregator.
+
+    Attributes:
+        comparison_horizons_s: (H,) whole seconds the plan is compared over (devkit 3, 5, 8).
+        comparison_frequency_hz: samples per second of plan and expert, and sampled frames per
+            second of the run (devkit 1).
+        max_average_l2_error_m, max_final_l2_error_m: ADE / FDE thresholds (m).
+        max_average_heading_error_rad, max_final_heading_error_rad: AHE / FHE thresholds (rad).
+        max_displacement_m: (H,) a frame misses at a horizon when its largest displacement
+            within it exceeds this (m). max_miss_rate: the largest miss rate at any horizon.
+        multipliers, weights: the OLS aggregation, as ``MetricsConfig``'s.
+    """
+
+    comparison_horizons_s: tuple[int, ...]
+    comparison_frequency_hz: int
+    max_average_l2_error_m: float
+    max_final_l2_error_m: float
+    max_average_heading_error_rad: float
+    max_final_heading_error_rad: float
+    max_displacement_m: tuple[float, ...]
+    max_miss_rate: float
+    multipliers: tuple[str, ...]
+    weights: dict[str, float]
+
+    @property
+    def samples(self) -> int:
+        """K: plan / expert samples after the current frame (the longest horizon)."""
+        return max(self.comparison_horizons_s) * self.comparison_frequency_hz
+
+    def validate(self) -> None:
+        if len(self.max_displacement_m) != len(self.comparison_horizons_s):
+            raise ValueError("max_displacement_m needs one threshold per comparison horizon")
+        if self.comparison_frequency_hz <= 0 or min(self.comparison_horizons_s) <= 0:
+            raise ValueError("comparison_frequency_hz and the horizons must be > 0")
+        if not self.weights or sum(self.weights.values()) <= 0:
+            raise ValueError("open_loop weights must be non-empty with a positive sum")
+
+
+@dataclass(frozen=True)
 class MetricsConfig:
-    """Every metric knob plus the CLS aggregation (multipliers and weights)."""
+    """Every metric knob plus the CLS aggregation (multipliers and weights); ``open_loop``: OLS."""
 
     collisions: CollisionConfig
     ttc: TTCConfig
@@ -79,6 +119,8 @@ class MetricsConfig:
     max_overspeed_mps: float
     comfort: ComfortConfig
     route_proximal_connector_m: float
+    expert_l2_heading_weight: float
+    open_loop: OpenLoopConfig
     multipliers: tuple[str, ...]
     weights: dict[str, float]
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Optional
 
 import numpy as np
 
@@ -137,6 +138,27 @@ class TrackFrames:
 
 
 @dataclass(frozen=True)
+class OpenLoopSource:
+    """What the open-loop metrics read from a run.
+
+    Attributes:
+        plan_time_s: T arrays (K_t,) float64, each frame's plan times relative to the frame, s.
+        plan_x, plan_y, plan_heading: T arrays (K_t,) float64, the plans' rear-axle poses, global.
+        expert_xy: (E, 2) float64 box-centre positions of the logged ego at the iteration spacing,
+            from the run's first frame on (the window, then the log after it). expert_heading: (E,).
+        rear_axle_to_center: m, box centre ahead of the rear axle.
+    """
+
+    plan_time_s: tuple[np.ndarray, ...]
+    plan_x: tuple[np.ndarray, ...]
+    plan_y: tuple[np.ndarray, ...]
+    plan_heading: tuple[np.ndarray, ...]
+    expert_xy: np.ndarray
+    expert_heading: np.ndarray
+    rear_axle_to_center: float
+
+
+@dataclass(frozen=True)
 class ScenarioTrace:
     """Everything one scenario's metrics need besides the map.
 
@@ -144,8 +166,12 @@ class ScenarioTrace:
         ego: the simulated ego. tracks: the observation at each ego frame.
         expert_center_xy: (E, 2) float64, the logged expert's box-centre positions over the whole
             scenario (the devkit's ``get_expert_ego_trajectory``).
+        expert_heading: (E,) float64, the expert's heading, rad.
+        open_loop: the plans and the expert's future for the open-loop metrics (None: not kept).
     """
 
     ego: EgoTrace
     tracks: TrackFrames
     expert_center_xy: np.ndarray
+    expert_heading: np.ndarray
+    open_loop: Optional[OpenLoopSource] = None
