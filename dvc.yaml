@@ -10,6 +10,7 @@ stages:
     deps:
       - pipeline/synth.py
       - cafe_ad/synth
+      - cafe_ad/idm.py
       - cafe_ad/nuplan
       - cafe_ad/stages/synth.py
     params:
@@ -115,10 +116,12 @@ stages:
     deps:
       - pipeline/mine.py
       - cafe_ad/sim
+      - cafe_ad/idm.py
       - cafe_ad/stages/mine.py
       - cafe_ad/stages/evaluate.py
       - data/split/split.parquet
       - data/scenarios/scenarios.parquet
+      - data/scenarios/logs.parquet
       - data/nuplan
     params: [mine, metrics, sim, planners, scenario, data, extract.static_types]
     outs:
@@ -133,13 +136,15 @@ stages:
   evaluate:
     # Rule-based planners in closed loop with nuPlan's scoring, on the mined splits (the two
     # Test14 splits and the stationary set):
-    # CLS-NR (nonreactive agents) and CLS-R (reactive). One process per planner.
+    # CLS-NR (nonreactive agents), CLS-R (reactive) and nuPlan's open-loop score OLS (the ego
+    # replays the log; the Test14 splits). One process per planner.
     matrix:
       planner: [log_replay, idm, pdm_closed]
     cmd: python pipeline/evaluate.py --planner ${item.planner}
     deps:
       - pipeline/evaluate.py
       - cafe_ad/sim
+      - cafe_ad/idm.py
       - cafe_ad/stages/evaluate.py
       - data/mine/test14_hard.parquet
       - data/mine/test14_random.parquet
@@ -153,6 +158,8 @@ stages:
       - data/eval/${item.planner}_nonreactive_random.parquet
       - data/eval/${item.planner}_reactive_random.parquet
       - data/eval/${item.planner}_nonreactive_stationary.parquet
+      - data/eval/${item.planner}_open_loop_hard.parquet
+      - data/eval/${item.planner}_open_loop_random.parquet
     metrics:
       - reports/eval/${item.planner}_nonreactive_hard.json:
           cache: false
@@ -164,6 +171,10 @@ stages:
           cache: false
       - reports/eval/${item.planner}_nonreactive_stationary.json:
           cache: false
+      - reports/eval/${item.planner}_open_loop_hard.json:
+          cache: false
+      - reports/eval/${item.planner}_open_loop_random.json:
+          cache: false
 
   evaluate_learned:
     # The learned planners: without post-processing (pluto, apt, csfi, cafe; Tables I and II),
@@ -174,6 +185,7 @@ stages:
     deps:
       - pipeline/evaluate.py
       - cafe_ad/sim
+      - cafe_ad/idm.py
       - cafe_ad/stages/evaluate.py
       - cafe_ad/model
       - cafe_ad/features
@@ -190,6 +202,8 @@ stages:
       - data/eval/${item.planner}_nonreactive_random.parquet
       - data/eval/${item.planner}_reactive_random.parquet
       - data/eval/${item.planner}_nonreactive_stationary.parquet
+      - data/eval/${item.planner}_open_loop_hard.parquet
+      - data/eval/${item.planner}_open_loop_random.parquet
     metrics:
       - reports/eval/${item.planner}_nonreactive_hard.json:
           cache: false
@@ -200,6 +214,10 @@ stages:
       - reports/eval/${item.planner}_reactive_random.json:
           cache: false
       - reports/eval/${item.planner}_nonreactive_stationary.json:
+          cache: false
+      - reports/eval/${item.planner}_open_loop_hard.json:
+          cache: false
+      - reports/eval/${item.planner}_open_loop_random.json:
           cache: false
 
   analyze:

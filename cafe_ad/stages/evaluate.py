@@ -1,16 +1,18 @@
 """``cafe-ad evaluate``: closed-loop simulation + nuPlan scoring of one planner on one split.
 
 Writes ``data/eval/<planner>_<observation>_<split>.parquet`` (one row per scenario, see
-``cafe_ad/sim/results.py``) and ``reports/eval/<planner>_<observation>_<split>.json`` (CLS-NR or
-CLS-R, every metric, every type). The split is a mine-stage output (``hard`` / ``random``).
+``cafe_ad/sim/results.py``) and ``reports/eval/<planner>_<observation>_<split>.json`` (CLS-NR,
+CLS-R or, for the observation ``open_loop``, nuPlan's open-loop score OLS: the ego replays the log
+and the plans are compared with the expert's future; every metric, every type). The split is a mine-stage output (``hard`` / ``random``).
 
 Planner names (``EVAL_PLANNERS``): the rule-based ``log_replay``, ``idm``, ``pdm_closed``; per
 trained variant V (pluto, apt, csfi, cafe) ``V`` = the learned planner without post-processing
 and ``V_hybrid`` = with PLUTO's post-processing. Both load ``<train.out_dir>/V/model.pt``; a
 missing checkpoint fails the stage before any simulation, naming the file.
 
-A scenario whose simulation or scoring raises is recorded with its traceback (status 'failed')
-and, with ``evaluate.failed_as_zero``, scored 0 as nuPlan does; it never stops the run.
+A scenario whose planner, simulation or scoring raises is recorded with its traceback (status
+'failed') and counted as ``evaluate.failed_scenarios`` says: 'excluded' from the aggregate (the
+devkit's, which writes no metrics for a failed simulation) or scored 'zero'; it never stops the run.
 """
 
 from __future__ import annotations
@@ -29,11 +31,12 @@ from cafe_ad.model.variants import VARIANTS
 from cafe_ad.nuplan.roots import DataConfig, resolve_roots
 from cafe_ad.nuplan.scenario import load_scenario_config
 from cafe_ad.sim.config import load_sim_config
+from cafe_ad.sim.log_playback import OPEN_LOOP
 from cafe_ad.sim.metrics.config import EvaluateConfig, MetricsConfig
 from cafe_ad.sim.results import MetricsEvaluator, json_safe, metrics_document, results_table
 
-OBSERVATIONS = ("nonreactive", "reactive")
-BENCHMARK = {"nonreactive": "CLS-NR", "reactive": "CLS-R"}
+OBSERVATIONS = ("nonreactive", "reactive", OPEN_LOOP)  # open_loop: the ego replays the log (OLS)
+BENCHMARK = {"nonreactive": "CLS-NR", "reactive": "CLS-R", OPEN_LOOP: "OLS"}
 MINE_DIR = Path("data/mine")
 EVAL_DIR, REPORT_DIR = Path("data/eval"), Path("reports/eval")
 # the mine stage's splits -> file stems under MINE_DIR ("stationary": static-type scenarios whose
@@ -130,7 +133,8 @@ def simulate_table(table: pd.DataFrame, planner: str, observation: str, split: s
     missing = sorted(set(table["log_name"]) - set(dbs))
     if missing:
         raise FileNotFoundError(f"{len(missing)} log(s) of the split are not under {data.data_root}: {missing[:5]}")
-    on_history = MetricsEvaluator(load_section(MetricsConfig, "metrics", params))
+    on_history = MetricsEvaluator(load_section(MetricsConfig, "metrics", params),
+                                  open_loop=observation == OPEN_LOOP)
     if keep_histories:
         hcfg = load_history_config(params)
         on_history = HistoryRecorder(on_history, out_root / hcfg.out_dir, planner, hcfg)

@@ -57,7 +57,9 @@ def root(tmp_path_factory) -> tuple[Path, Path, dict]:
                       pd.DataFrame({"token": [logs["straight"][ANCHOR]] * 2,
                                     "scenario_type": ["following_lane_with_lead", "stationary"]})])
     tags["expert_moves"] = True  # the straight expert drives on: its stationary tag is a stuck-ego case
-    for rel, table in ((paths.SPLIT, split), (paths.SCENARIOS, tags)):
+    log_rows = pd.DataFrame({"log_name": ["straight", "curvy"], "location": [world.MAP_NAME] * 2,
+                             "map_available": [True, True]})
+    for rel, table in ((paths.SPLIT, split), (paths.SCENARIOS, tags), (paths.LOGS, log_rows)):
         (out / rel).parent.mkdir(parents=True, exist_ok=True)
         table.to_parquet(out / rel)
     params = read_yaml(PARAMS)
@@ -110,6 +112,17 @@ def test_mine_writes_splits_and_reports_absent_types(root, mined):
     still = pd.read_parquet(out / split_path("stationary"))
     assert list(zip(still.scenario_type, still.token)) == [("stationary", logs["straight"][ANCHOR])]
     assert mined["num_stationary"] == 1 and mined["stationary_per_type"]["stationary"] == 1
+    assert mined["logs_without_map"] == {}
+
+
+def test_mine_leaves_out_the_logs_whose_map_does_not_load():
+    from cafe_ad.stages.mine import _without_map
+
+    split = pd.DataFrame({"token": ["a", "b", "c"], "log_name": ["pit", "bos", "bos"]})
+    logs = pd.DataFrame({"log_name": ["pit", "bos"], "location": ["us-pa-pittsburgh-hazelwood", "us-ma-boston"],
+                         "map_available": [True, False]})
+    kept, no_map = _without_map(split, logs)
+    assert kept["token"].tolist() == ["a"] and no_map == {"us-ma-boston": 1}
 
 
 def test_evaluate_log_replay_writes_every_metric_and_type(root, mined):
@@ -122,6 +135,18 @@ def test_evaluate_log_replay_writes_every_metric_and_type(root, mined):
                                    "ego_progress_along_expert_route", "time_to_collision_within_bound"}
     assert doc["score"] == pytest.approx(table["score"].mean())
     assert doc["score"] > 0.85  # the expert on a clean world
+
+
+def test_evaluate_open_loop_scores_ols(root, mined):
+    """The 'open_loop' observation: the ego replays the log, the score is nuPlan's OLS; the
+    expert's own plans (log replay) score about 1, IDM's are scored beside."""
+    rc, table, doc = _evaluate(root, "log_replay", obs="open_loop")
+    assert rc == 0 and doc["benchmark"] == "OLS" and (table["status"] == "ok").all()
+    assert doc["score"] == pytest.approx(1.0, abs=1e-2)
+    assert doc["metrics"]["planner_miss_rate_within_bound"] == 1.0
+    rc, table, doc = _evaluate(root, "idm", obs="open_loop")
+    assert rc == 0 and doc["benchmark"] == "OLS" and 0.0 <= doc["score"] <= 1.0
+    assert table["ego_expert_l2_error.max"].max() == pytest.approx(0.0, abs=1e-9)  # the ego is the log
 
 
 def test_evaluate_is_deterministic_across_worker_counts(root, mined):
@@ -151,6 +176,10 @@ def test_failed_scenario_is_recorded_and_scored_zero(root, mined):
     doc = metrics_document(table, load_section(MetricsConfig, "metrics", root[1]), failed_as_zero=True)
     assert doc["num_failed"] == 1 and doc["per_type"]["stopping_with_lead"]["score"] == 0.0
     assert doc["score"] == pytest.approx(table["score"].fillna(0.0).mean())
+    # the devkit's aggregate (the default): a failed simulation has no metrics and is left out
+    doc = metrics_document(table, load_section(MetricsConfig, "metrics", root[1]), failed_as_zero=False)
+    assert doc["num_failed"] == 1 and doc["failed_tokens"] == ["00000000deadbeef"]
+    assert doc["score"] == pytest.approx(table.loc[table["status"] == "ok", "score"].mean())
 
 
 def test_missing_checkpoint_names_the_file(root, mined, capsys):
