@@ -114,10 +114,28 @@ def future_displacement(timestamp_us: np.ndarray, x: np.ndarray, y: np.ndarray,
     ``timestamp_us``, ``x``, ``y``: (T,) the log's whole ego track, sorted by time; ``frame_index``:
     (F,) rows of the tagged frames. Near the end of a log the last pose is used (a shorter horizon).
     """
+    later = _pose_after(timestamp_us, frame_index, horizon_s)
+    return np.hypot(x[later] - x[frame_index], y[later] - y[frame_index])
+
+
+def future_lateral(timestamp_us: np.ndarray, x: np.ndarray, y: np.ndarray, heading: np.ndarray,
+                   frame_index: np.ndarray, horizon_s: float) -> np.ndarray:
+    """Signed lateral offset (m, + left) of the pose ``horizon_s`` later, in each frame's ego frame.
+
+    How far the expert's future ends to the side: turns and lane changes give large values, lane
+    following small ones. Arguments as ``future_displacement``, plus ``heading`` (T,) rad.
+    """
+    later = _pose_after(timestamp_us, frame_index, horizon_s)
+    h = np.asarray(heading, np.float64)[frame_index]
+    dx, dy = x[later] - x[frame_index], y[later] - y[frame_index]
+    return -np.sin(h) * dx + np.cos(h) * dy
+
+
+def _pose_after(timestamp_us: np.ndarray, frame_index: np.ndarray, horizon_s: float) -> np.ndarray:
+    """(F,) row of the last pose at most ``horizon_s`` after each frame (the log's last near its end)."""
     ts = np.asarray(timestamp_us, np.int64)
     target = ts[frame_index] + int(round(horizon_s * 1e6))
-    later = np.clip(np.searchsorted(ts, target, side="right") - 1, 0, len(ts) - 1)
-    return np.hypot(x[later] - x[frame_index], y[later] - y[frame_index])
+    return np.clip(np.searchsorted(ts, target, side="right") - 1, 0, len(ts) - 1)
 
 
 def arc_length(x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -24,7 +24,7 @@ from cafe_ad.nuplan.log_reader import LogDB
 from cafe_ad.nuplan.schema import TrafficLightStatusType
 from cafe_ad.scenarios.config import DescriptorConfig
 from cafe_ad.scenarios.descriptors import (
-    arc_length, future_displacement, object_descriptors, route_descriptors,
+    arc_length, future_displacement, future_lateral, object_descriptors, route_descriptors,
 )
 from cafe_ad.scenarios.route_map import RouteMap, traversal_connectors
 
@@ -52,6 +52,7 @@ SCENARIO_SCHEMA = pa.schema([
     ("light_connector_id", pa.int64()),     # its lane_connectors fid, -1 none
     ("intersection_distance_m", pa.float64()),  # NULL when none within the horizon
     ("future_displacement_m", pa.float64()),    # over descriptors.future_horizon_s
+    ("future_lateral_m", pa.float64()),        # ego-frame lateral offset (+ left) at the horizon
     ("expert_moves", pa.bool_()),
 ])
 
@@ -134,6 +135,7 @@ def extract_log(path: Path, cfg: DescriptorConfig, route_map: Optional[RouteMap]
                               lights.frame, lights.lane_connector_id, lights.status, cfg,
                               int(TrafficLightStatusType.UNKNOWN))
     disp = future_displacement(ego.timestamp_us, ego.x, ego.y, frame, cfg.future_horizon_s)
+    lateral = future_lateral(ego.timestamp_us, ego.x, ego.y, ego.heading, frame, cfg.future_horizon_s)
     per_frame = {
         "scene_token": ego.scene_token[frame],
         "ego_speed_mps": np.hypot(ego.vx[frame], ego.vy[frame]),
@@ -144,7 +146,7 @@ def extract_log(path: Path, cfg: DescriptorConfig, route_map: Optional[RouteMap]
         "light_status": _STATUS_NAMES[route.light_status.astype(np.int64)],
         "light_connector_id": route.light_connector_id,
         "intersection_distance_m": route.intersection_distance_m,
-        "future_displacement_m": disp, "expert_moves": disp > cfg.moving_threshold_m,
+        "future_displacement_m": disp, "future_lateral_m": lateral, "expert_moves": disp > cfg.moving_threshold_m,
     }
     n_at_token = np.bincount(inverse, minlength=len(tokens)).astype(np.int16)
     columns = {

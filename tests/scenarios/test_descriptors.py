@@ -11,7 +11,7 @@ from cafe_ad.nuplan.polygon_index import PolygonIndex
 from cafe_ad.nuplan.schema import TrackedObjectType as T
 from cafe_ad.scenarios.config import DescriptorConfig
 from cafe_ad.scenarios.descriptors import (
-    EGO_LENGTH_M, EGO_REAR_AXLE_TO_CENTER_M, future_displacement, next_true_index, object_descriptors,
+    EGO_LENGTH_M, EGO_REAR_AXLE_TO_CENTER_M, future_displacement, future_lateral, next_true_index, object_descriptors,
     route_descriptors,
 )
 from cafe_ad.scenarios.route_map import RouteMap, traversal_connectors
@@ -67,6 +67,19 @@ def test_future_displacement() -> None:
     disp = future_displacement(ts, x, np.zeros(200), np.array([0, 150, 199]), 8.0)
     # frame 0: t=8 s is frame 160 -> x = 15; frame 150 and 199: horizon clipped at the log end
     assert disp.tolist() == pytest.approx([15.0, (199 - 150) * 0.25, 0.0])
+
+
+def test_future_lateral_is_in_the_ego_frame() -> None:
+    # a quarter circle of radius 10 m turning left, heading north at the start
+    theta = np.linspace(0.0, np.pi / 2, 161)
+    ts = np.arange(161, dtype=np.int64) * 50_000
+    x, y = -10.0 + 10.0 * np.cos(theta), 10.0 * np.sin(theta)
+    heading = np.pi / 2 + theta
+    lat = future_lateral(ts, x, y, heading, np.array([0, 160]), 8.0)
+    # frame 0 heads +y: the end point (-10, 10) lies 10 m to its left; the last frame has no future
+    assert lat.tolist() == pytest.approx([10.0, 0.0], abs=1e-9)
+    right = future_lateral(ts, -x, y, np.pi - heading, np.array([0]), 8.0)  # the mirror: a right turn
+    assert right[0] == pytest.approx(-10.0)
 
 
 def test_next_true_index() -> None:
