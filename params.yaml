@@ -326,6 +326,8 @@ split:
   max_per_type: null    # cap of training scenarios per type; null = no cap
   test_log_fraction: 0.2  # share of logs assigned whole to test (chosen first)
   val_log_fraction: 0.1   # share of logs assigned whole to val (from the rest); train/val/test are log-disjoint
+  test_covers_types: true # test logs = a greedy cover of the scenario types (Test14 needs all 14 there); false = seeded random logs
+  test_log_fraction_max: 0.4  # ... test may grow to this share of logs (default: 2 -> 3 of 8) while each extra log adds a missing type
   test_size: null       # cap of test scenarios (uniform sample of the test logs); null = all
   val_size: null        # cap of val scenarios; null = all
   filter:               # nuPlan ScenarioFilter semantics (cafe_ad/scenarios/filter.py); null = no restriction

@@ -106,7 +106,7 @@ def _bench_split(rows: int) -> float:
         "scenario_type": rng.choice(types, rows, p=p / p.sum()),
     })
     cfg = SplitConfig(seed=0, train_size=100_000, token_list=None, max_per_type=4000, test_log_fraction=0.1,
-                      val_log_fraction=0.05, test_size=None, val_size=None,
+                      val_log_fraction=0.05, test_covers_types=True, test_log_fraction_max=0.1, test_size=None, val_size=None,
                       filter=FilterConfig(None, None, None, None, None))
     t0 = time.perf_counter()
     make_split(md, cfg)

@@ -81,6 +81,10 @@ class SplitConfig:
         token_list: path of a file of training tokens (one 16-hex token per line) or None.
         max_per_type: cap of training scenarios per type, None = no cap.
         test_log_fraction / val_log_fraction: share of the logs assigned whole to test / val.
+        test_covers_types: choose the test logs as a greedy cover of the scenario types (every
+            type reaches test when the logs allow), not at random.
+        test_log_fraction_max: with test_covers_types, the share of logs test may grow to while
+            each extra log brings a type test lacks (>= test_log_fraction).
         test_size / val_size: cap of test / val scenarios (uniform sample), None = all of their logs.
         filter: the scenario filter applied before splitting.
     """
@@ -91,6 +95,8 @@ class SplitConfig:
     max_per_type: Optional[int]
     test_log_fraction: float
     val_log_fraction: float
+    test_covers_types: bool
+    test_log_fraction_max: float
     test_size: Optional[int]
     val_size: Optional[int]
     filter: FilterConfig
@@ -101,6 +107,8 @@ class SplitConfig:
         for name in ("test_log_fraction", "val_log_fraction"):
             if not 0.0 <= getattr(self, name) < 1.0:
                 raise ValueError(f"{name} must be in [0, 1)")
+        if not self.test_log_fraction <= self.test_log_fraction_max < 1.0:
+            raise ValueError("test_log_fraction_max must be in [test_log_fraction, 1)")
         if self.test_log_fraction + self.val_log_fraction >= 1.0:
             raise ValueError("test_log_fraction + val_log_fraction must be < 1 (train needs logs)")
         for name in ("max_per_type", "test_size", "val_size"):

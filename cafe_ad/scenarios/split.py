@@ -7,7 +7,9 @@ Rules (all random choices seeded by ``split.seed``, each from its own sub-stream
   scenario builder returns with a type filter: its SQL groups by token). A token is one sample.
 - Logs: whole logs go to test first, then to val from the logs left, so test, val and train are
   log-disjoint. ``n = round(fraction * logs)``, at least one log when the fraction is > 0, and at
-  least one log is always left for train. With a token list, only logs holding no listed token
+  least one log is always left for train. With ``test_covers_types`` the test logs are a greedy
+  cover of the scenario types (labels after the filter): every type the logs hold reaches test
+  when ``test_log_fraction_max`` of the logs can hold them all (``cover.py``). With a token list, only logs holding no listed token
   are eligible for test/val, so the list can be honoured exactly.
 - Train: with ``token_list``, exactly the listed tokens (unknown ones are reported, never silently
   dropped; ``train_size`` and ``max_per_type`` do not apply). Otherwise ``max_per_type`` caps each
@@ -27,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from cafe_ad.scenarios.config import SplitConfig
+from cafe_ad.scenarios.cover import LogTypeIncidence, greedy_cover
 from cafe_ad.scenarios.filter import ScenarioFilter, apply_filter, sample_per_group
 from cafe_ad.scenarios.stats import count_types
 from cafe_ad.scenarios.type_ids import encode, type_ids
@@ -92,13 +95,28 @@ def _num_logs(fraction: float, total: int) -> int:
     return max(n, 1) if fraction > 0 and total >= 2 else n
 
 
-def assign_logs(logs: np.ndarray, eligible: np.ndarray, cfg: SplitConfig) -> dict[str, Split]:
-    """{log: TEST|VAL} for the held-out logs (the rest is train), seeded."""
+def assign_logs(logs: np.ndarray, eligible: np.ndarray, cfg: SplitConfig,
+                incidence: Optional[LogTypeIncidence] = None) -> dict[str, Split]:
+    """{log: TEST|VAL} for the held-out logs (the rest is train), seeded.
+
+    With ``cfg.test_covers_types`` and an ``incidence`` table, the test logs are a greedy type
+    cover of the eligible logs (``cover.greedy_cover``): at least the ``test_log_fraction`` share,
+    more (up to ``test_log_fraction_max``) only while each extra log brings a type test lacks.
+    Otherwise they are the first of a seeded permutation. Val takes the next logs of that order.
+    """
     rng = np.random.default_rng([cfg.seed, _Stream.LOGS])
     pool = rng.permutation(np.sort(eligible))
     n_test = _num_logs(cfg.test_log_fraction, len(logs))
     n_val = _num_logs(cfg.val_log_fraction, len(logs))
     n_test = min(n_test, len(pool), max(len(logs) - 1, 0))
+    if cfg.test_covers_types and incidence is not None and len(pool):
+        room = max(min(len(pool), len(logs) - 1 - min(n_val, len(pool) - n_test)), n_test)
+        n_max = min(max(_num_logs(cfg.test_log_fraction_max, len(logs)), n_test), room)
+        rows = pd.Index(incidence.logs).get_indexer(pool)
+        picked = greedy_cover(incidence.present[rows], np.arange(len(pool)), n_test, n_max)
+        rest = np.setdiff1d(np.arange(len(pool)), picked, assume_unique=True)  # keeps the seeded order
+        pool = np.concatenate([pool[picked], pool[rest]])
+        n_test = len(picked)
     n_val = min(n_val, len(pool) - n_test, max(len(logs) - 1 - n_test, 0))
     out = {str(log): Split.TEST for log in pool[:n_test]}
     out.update({str(log): Split.VAL for log in pool[n_test:n_test + n_val]})
@@ -127,7 +145,8 @@ def make_split(metadata: pd.DataFrame, cfg: SplitConfig, token_list: Optional[Se
         eligible = np.setdiff1d(logs, table.loc[in_list, "log_name"].to_numpy().astype(str))
     else:
         eligible = logs
-    held = assign_logs(logs, eligible, cfg)
+    incidence = LogTypeIncidence.from_rows(table["log_name"].to_numpy(), table["scenario_type"].to_numpy())
+    held = assign_logs(logs, eligible, cfg, incidence)
     split = np.full(len(table), Split.TRAIN.value, dtype=object)
     for part in (Split.TEST, Split.VAL):
         split[table["log_name"].isin([k for k, v in held.items() if v is part]).to_numpy()] = part.value

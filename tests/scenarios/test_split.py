@@ -14,7 +14,9 @@ from cafe_ad.scenarios.split import make_split, read_token_list
 
 NO_FILTER = FilterConfig(None, None, None, None, None)
 CFG = SplitConfig(seed=3, train_size=150, token_list=None, max_per_type=None, test_log_fraction=0.2,
-                  val_log_fraction=0.2, test_size=None, val_size=None, filter=NO_FILTER)
+                  val_log_fraction=0.2, test_covers_types=False, test_log_fraction_max=0.2, test_size=None,
+                  val_size=None, filter=NO_FILTER)
+COVER = dataclasses.replace(CFG, test_covers_types=True, test_log_fraction_max=0.4)
 TYPES = ["stationary", "high_magnitude_speed", "changing_lane", "starting_left_turn"]
 
 
@@ -106,3 +108,56 @@ def test_filter_fields() -> None:
     pd.testing.assert_frame_equal(f, apply_filter(md, ScenarioFilter(num_per_type=5), 7))
     f = apply_filter(md, ScenarioFilter(scenario_tokens=tuple(md["token"][:3])), 0)
     assert f["token"].tolist() == md["token"][:3].tolist()
+
+
+def _rare_type_metadata(n_logs: int = 10, per_log: int = 30) -> pd.DataFrame:
+    """Common types in every log; each rare type in exactly one log (logs 1, 4 and 7)."""
+    md = _metadata(n_logs, per_log, seed=5)
+    md["scenario_type"] = np.where(np.arange(len(md)) % 2, "stationary", "high_magnitude_speed")
+    rare = {1: "changing_lane", 4: "starting_left_turn", 7: "behind_long_vehicle"}
+    for log, name in rare.items():
+        md.loc[log * per_log, "scenario_type"] = name
+    return md
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_type_cover_brings_every_type_to_test(seed: int) -> None:
+    md = _rare_type_metadata()
+    cfg = dataclasses.replace(COVER, seed=seed)
+    res = make_split(md, cfg)
+    test = res.table[res.table["split"] == "test"]
+    assert set(test["scenario_type"]) == set(md["scenario_type"])
+    # three rare types in three logs: test grows from 2 to 3 logs (0.4 x 10 allows 4), no further
+    assert res.report["test_logs"] == ["log01", "log04", "log07"]
+    logs = res.table.groupby("split")["log_name"].apply(set)
+    assert not (logs["train"] & logs["test"]) and not (logs["val"] & logs["test"]) and not (logs["train"] & logs["val"])
+    assert len(res.report["val_logs"]) == 2
+    # deterministic: the same params give the same split, whatever the row order
+    again = make_split(md.sample(frac=1.0, random_state=seed), cfg)
+    pd.testing.assert_frame_equal(res.table, again.table)
+
+
+def test_type_cover_is_capped_when_the_logs_do_not_allow() -> None:
+    md = _rare_type_metadata()
+    cfg = dataclasses.replace(COVER, test_log_fraction_max=0.2)  # 2 test logs for 3 rare types
+    res = make_split(md, cfg)
+    test_types = set(res.table.loc[res.table["split"] == "test", "scenario_type"])
+    assert len(res.report["test_logs"]) == 2 and len(test_types) == 4  # 2 common + 2 of the 3 rare
+
+
+def test_random_test_logs_miss_rare_types() -> None:
+    # the reason for the cover: seeded random test logs leave single-log types out of test
+    md = _rare_type_metadata()
+    missed = [len(set(md["scenario_type"]) - set(make_split(md, dataclasses.replace(CFG, seed=s)).table.query(
+        "split == 'test'")["scenario_type"])) for s in range(4)]
+    assert max(missed) > 0
+
+
+def test_greedy_cover_prefers_new_types_then_the_seeded_order() -> None:
+    from cafe_ad.scenarios.cover import greedy_cover
+
+    present = np.array([[1, 1, 0, 0], [1, 0, 0, 0], [0, 0, 1, 1], [1, 1, 1, 0]], bool)
+    assert greedy_cover(present, np.arange(4), 1, 4).tolist() == [3, 2]  # 3 new, then the last one
+    assert greedy_cover(present, np.arange(4), 3, 4).tolist() == [3, 2, 0]  # n_min filled in order
+    assert greedy_cover(present, np.array([1, 0, 2, 3]), 3, 4).tolist() == [3, 2, 1]
+    assert greedy_cover(present, np.arange(4), 1, 1).tolist() == [3]
