@@ -8,7 +8,8 @@ Rules (all random choices seeded by ``split.seed``, each from its own sub-stream
 - Logs: whole logs go to test first, then to val from the logs left, so test, val and train are
   log-disjoint. ``n = round(fraction * logs)``, at least one log when the fraction is > 0, and at
   least one log is always left for train. With ``test_covers_types`` the test logs are a greedy
-  cover of the scenario types (labels after the filter): every type the logs hold reaches test
+  cover of the scenario types (every tag of the kept tokens, within the type filter, as the mine
+  stage counts Test14 candidates): every type the logs hold reaches test
   when ``test_log_fraction_max`` of the logs can hold them all (``cover.py``). With a token list, only logs holding no listed token
   are eligible for test/val, so the list can be honoured exactly.
 - Train: with ``token_list``, exactly the listed tokens (unknown ones are reported, never silently
@@ -145,7 +146,11 @@ def make_split(metadata: pd.DataFrame, cfg: SplitConfig, token_list: Optional[Se
         eligible = np.setdiff1d(logs, table.loc[in_list, "log_name"].to_numpy().astype(str))
     else:
         eligible = logs
-    incidence = LogTypeIncidence.from_rows(table["log_name"].to_numpy(), table["scenario_type"].to_numpy())
+    # every tag of a kept token counts (the mine stage draws Test14 from all tags of the test tokens)
+    tagged = metadata[metadata["token"].isin(table["token"])]
+    if cfg.filter.scenario_types is not None:
+        tagged = tagged[tagged["scenario_type"].isin(cfg.filter.scenario_types)]
+    incidence = LogTypeIncidence.from_rows(tagged["log_name"].to_numpy(), tagged["scenario_type"].to_numpy())
     held = assign_logs(logs, eligible, cfg, incidence)
     split = np.full(len(table), Split.TRAIN.value, dtype=object)
     for part in (Split.TEST, Split.VAL):

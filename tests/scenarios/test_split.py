@@ -137,6 +137,14 @@ def test_type_cover_brings_every_type_to_test(seed: int) -> None:
     pd.testing.assert_frame_equal(res.table, again.table)
 
 
+def test_type_cover_counts_every_tag_of_a_token() -> None:
+    # the rare type is a second tag of a token labelled by MAX(type) as another type
+    md = _rare_type_metadata()
+    extra = md.iloc[[5 * 30]].assign(scenario_type="near_multiple_vehicles")  # a token of log05
+    res = make_split(pd.concat([md, extra], ignore_index=True), COVER)
+    assert "log05" in res.report["test_logs"]
+
+
 def test_type_cover_is_capped_when_the_logs_do_not_allow() -> None:
     md = _rare_type_metadata()
     cfg = dataclasses.replace(COVER, test_log_fraction_max=0.2)  # 2 test logs for 3 rare types
