@@ -166,6 +166,19 @@ def test_greedy_cover_prefers_new_types_then_the_seeded_order() -> None:
 
     present = np.array([[1, 1, 0, 0], [1, 0, 0, 0], [0, 0, 1, 1], [1, 1, 1, 0]], bool)
     assert greedy_cover(present, np.arange(4), 1, 4).tolist() == [3, 2]  # 3 new, then the last one
-    assert greedy_cover(present, np.arange(4), 3, 4).tolist() == [3, 2, 0]  # n_min filled in order
+    # n_min filled in order, but log 0 holds the last copy of type 1 outside test: log 1 instead
+    assert greedy_cover(present, np.arange(4), 3, 4).tolist() == [3, 2, 1]
     assert greedy_cover(present, np.array([1, 0, 2, 3]), 3, 4).tolist() == [3, 2, 1]
     assert greedy_cover(present, np.arange(4), 1, 1).tolist() == [3]
+
+
+def test_greedy_cover_leaves_every_shared_type_outside_test() -> None:
+    from cafe_ad.scenarios.cover import greedy_cover
+
+    # types 0 and 1 are in two logs each, type 2 in log 2 alone: log 0 (two new types) goes to test,
+    # then logs 3 and 4 hold the last other copies of types 1 and 0 and stay out; log 2 goes in
+    present = np.array([[1, 1, 0], [0, 0, 0], [0, 0, 1], [0, 1, 0], [1, 0, 0]], bool)
+    picked = greedy_cover(present, np.arange(5), 1, 4).tolist()
+    assert picked == [0, 2]
+    outside = np.setdiff1d(np.arange(5), picked)
+    assert present[outside][:, [0, 1]].any(axis=0).all()
