@@ -54,6 +54,8 @@ synth:
       long_length_m: [9.0, 13.0]   # > 8 m: "long vehicle" (behind_long_vehicle, [C])
       long_width_m: 2.55
       long_height_m: 3.2
+      scripted_long_speed_factor: 0.45  # the long_vehicle episode's bus/truck ahead crawls (a bus between stops): the
+                                   # ego follows it 3-10 m behind (behind_long_vehicle [C]) only below ~5 m/s
       speed_factor: [0.8, 1.05]    # desired speed / speed limit, per vehicle
       turn_weights: [0.6, 0.2, 0.2, 0.02]  # STRAIGHT, LEFT, RIGHT, UTURN at each junction
       lane_change_rate_per_s: 0.01 # discretionary lane changes per vehicle-second
@@ -111,31 +113,44 @@ synth:
     accel_noise_std: 0.15          # m/s^2, correlated noise on the acceleration command
     accel_noise_tau_s: 2.0
     reaction_s: [0.4, 1.2]         # delay before pulling away from a stop
-    lookahead_s: 1.0               # pure pursuit lookahead = max(min, lookahead_s * v)
-    lookahead_min_m: 4.0
+    track_settle_s: 0.4            # path tracking (synth/tracking.py): curvature feedforward, the offset error
+    track_settle_min_m: 2.0        # closes critically damped over d = max(min, track_settle_s * v) of path
+    max_lat_accel: 2.5             # m/s^2: slow for curves (turn connectors) to stay below this (comfortable urban
+                                   # turning; nuPlan's comfort bound is 4.89, high_lateral_acceleration starts at 1.5)
+    curve_horizon_m: 40.0          # ... looking this far ahead on the route
     max_steer_rad: 0.6
     max_steer_rate: 0.8            # rad/s
     max_jerk: 3.0                  # m/s^3 on the acceleration command
     lane_change_duration_s: 4.0
+    lane_change_rate_per_s: 0.04   # discretionary lane changes (gap accepted as the background's) per second on a
+                                   # lane with a neighbour: about one per 25 s on multi-lane roads (arterials)
+    lane_change_cooldown_s: 12.0   # ... at least this long apart
+    lane_change_min_speed_mps: 3.0 # ... only while moving (no lane changes out of a standing queue)
+    turn_weights: [0.4, 0.29, 0.29, 0.02]  # the ego's route choice at junctions: STRAIGHT, LEFT, RIGHT, UTURN
+                                   # (3 junctions in 5 turn where all are offered, as a drive to an address through
+                                   # a grid does; most of a drive is still between junctions)
     pudo_dwell_s: [15.0, 40.0]     # time standing at a pick-up / drop-off stop
     pudo_search_m: 400.0           # pickup_dropoff: drive to the nearest PUDO zone within this route length
     pudo_retry_s: 2.0              # ... searching again this often (route prefers arterials) while none is in reach
     pudo_min_ahead_m: 25.0         # ... and stop in it no closer than this (room to brake)
-    waiting_dwell_s: [30.0, 60.0]  # waiting: deliberate long stand at the curb (stationary)
+    waiting_dwell_s: [20.0, 40.0]  # waiting: deliberate long stand at the curb (stationary)
     cruise_arterial_bonus: 8.0     # cruise: arterial lanes are this much more likely at each junction
     pudo_offset_m: 0.6             # shift towards the curb when pulling over
     route_horizon_m: 250.0
-  episodes:                        # the mix; weight = relative frequency, duration_s = (lo, hi)
-    cruise:               {weight: 3.0, duration_s: [20.0, 40.0], traffic_factor: 0.6, parked_factor: 0.5, pedestrian_factor: 0.5, traffic_speed_factor: 1.0}
-    urban:                {weight: 3.0, duration_s: [20.0, 40.0], traffic_factor: 1.0, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 1.0}
-    congestion:           {weight: 3.0, duration_s: [20.0, 40.0], traffic_factor: 4.0, parked_factor: 2.0, pedestrian_factor: 1.0, traffic_speed_factor: 0.4}
-    red_light_queue:      {weight: 2.5, duration_s: [20.0, 40.0], traffic_factor: 2.0, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 0.9}
-    pickup_dropoff:       {weight: 1.5, duration_s: [30.0, 50.0], traffic_factor: 1.0, parked_factor: 1.0, pedestrian_factor: 1.5, traffic_speed_factor: 1.0}
-    crossing_pedestrians: {weight: 0.6, duration_s: [15.0, 25.0], traffic_factor: 1.0, parked_factor: 1.0, pedestrian_factor: 2.0, traffic_speed_factor: 1.0}
-    long_vehicle:         {weight: 0.6, duration_s: [15.0, 30.0], traffic_factor: 0.8, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 1.0}
-    construction:         {weight: 0.5, duration_s: [15.0, 30.0], traffic_factor: 1.0, parked_factor: 0.5, pedestrian_factor: 0.5, traffic_speed_factor: 1.0}
-    lane_change:          {weight: 0.2, duration_s: [10.0, 20.0], traffic_factor: 0.8, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 1.0}
-    waiting:              {weight: 1.5, duration_s: [30.0, 60.0], traffic_factor: 0.7, parked_factor: 1.5, pedestrian_factor: 1.0, traffic_speed_factor: 1.0}
+  episodes:                        # the mix; weight = relative frequency, duration_s = (lo, hi); min_per_log: each
+                                   # log holds at least that many (a random non-first episode is replaced), so the
+                                   # rare situations (behind_long_vehicle, waiting_for_pedestrian_to_cross,
+                                   # changing_lane) reach every log and the type-covering split can put them in test
+    cruise:               {weight: 3.0, duration_s: [20.0, 40.0], traffic_factor: 0.6, parked_factor: 0.5, pedestrian_factor: 0.5, traffic_speed_factor: 1.0, min_per_log: 0}
+    urban:                {weight: 3.0, duration_s: [20.0, 40.0], traffic_factor: 1.0, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 1.0, min_per_log: 0}
+    congestion:           {weight: 3.0, duration_s: [20.0, 40.0], traffic_factor: 4.0, parked_factor: 2.0, pedestrian_factor: 1.0, traffic_speed_factor: 0.4, min_per_log: 0}
+    red_light_queue:      {weight: 2.5, duration_s: [20.0, 40.0], traffic_factor: 2.0, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 0.9, min_per_log: 0}
+    pickup_dropoff:       {weight: 1.5, duration_s: [30.0, 50.0], traffic_factor: 1.0, parked_factor: 1.0, pedestrian_factor: 1.5, traffic_speed_factor: 1.0, min_per_log: 0}
+    crossing_pedestrians: {weight: 0.6, duration_s: [15.0, 25.0], traffic_factor: 1.0, parked_factor: 1.0, pedestrian_factor: 2.0, traffic_speed_factor: 1.0, min_per_log: 1}
+    long_vehicle:         {weight: 0.6, duration_s: [15.0, 30.0], traffic_factor: 0.8, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 1.0, min_per_log: 1}
+    construction:         {weight: 0.5, duration_s: [15.0, 30.0], traffic_factor: 1.0, parked_factor: 0.5, pedestrian_factor: 0.5, traffic_speed_factor: 1.0, min_per_log: 0}
+    lane_change:          {weight: 0.2, duration_s: [10.0, 20.0], traffic_factor: 0.8, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 1.0, min_per_log: 1}
+    waiting:              {weight: 1.5, duration_s: [30.0, 60.0], traffic_factor: 0.7, parked_factor: 1.5, pedestrian_factor: 1.0, traffic_speed_factor: 1.0, min_per_log: 0}
   # Scenario taggers (cafe_ad/synth/taggers): thresholds per type and the labelling frequency.
   # [C] = nuplan-devkit docs/competition.md (official); INF = the project's own choice (nuPlan
   # publishes no value). Speeds m/s, accel m/s^2, jerk m/s^3, yaw rate rad/s, distances m, times s.
@@ -260,7 +275,8 @@ synth:
     # Road grid (cafe_ad/synth/town): nodes_x * nodes_y junctions, the perimeter a ring road.
     nodes_x: 5                       # junctions along the grid's x axis
     nodes_y: 5                       # junctions along the grid's y axis
-    block_length_m: [150.0, 250.0]   # spacing of adjacent junctions, drawn per grid gap
+    block_length_m: [100.0, 180.0]   # spacing of adjacent junctions, drawn per grid gap (city blocks: Boston,
+                                     # Pittsburgh ~100 m, Las Vegas ~200 m; shorter blocks, more junctions)
     max_rotation_deg: 20.0           # the grid is rotated by a uniform angle in [-max, max]
     lane_width_m: 3.5                # every lane and connector
     arterial_period: 2               # grid line i is an arterial when i % period == period // 2

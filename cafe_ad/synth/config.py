@@ -38,6 +38,7 @@ class VehicleConfig:
     long_length_m: tuple[float, float]
     long_width_m: float
     long_height_m: float
+    scripted_long_speed_factor: float  # the long_vehicle episode's bus/truck: desired speed / speed limit
     speed_factor: tuple[float, float]
     turn_weights: tuple[float, float, float, float]  # STRAIGHT, LEFT, RIGHT, UTURN
     lane_change_rate_per_s: float
@@ -124,12 +125,18 @@ class ExpertConfig:
     accel_noise_std: float  # m/s², low-pass filtered noise on the commanded acceleration
     accel_noise_tau_s: float
     reaction_s: tuple[float, float]  # delay before pulling away when the obstacle clears
-    lookahead_s: float  # pure-pursuit lookahead = max(min, lookahead_s * speed)
-    lookahead_min_m: float
+    track_settle_s: float  # lateral error closes over d = max(min, track_settle_s * speed) (synth.tracking)
+    track_settle_min_m: float
+    max_lat_accel: float  # m/s², the ego slows for curves ahead to stay below this
+    curve_horizon_m: float  # ... looking this far along its route
     max_steer_rad: float
     max_steer_rate: float  # rad/s
     max_jerk: float  # m/s³, limit on the commanded acceleration's rate
     lane_change_duration_s: float
+    lane_change_rate_per_s: float  # discretionary lane changes per second on lanes with a neighbour
+    lane_change_cooldown_s: float  # ... at least this long apart
+    lane_change_min_speed_mps: float  # ... and only while driving at least this fast
+    turn_weights: tuple[float, float, float, float]  # the ego's route choice: STRAIGHT, LEFT, RIGHT, UTURN
     pudo_dwell_s: tuple[float, float]
     pudo_search_m: float  # pickup_dropoff: the ego drives to the nearest PUDO zone within this route length
     pudo_retry_s: float  # ... searching again this often while none is in reach
@@ -150,6 +157,7 @@ class EpisodeKindConfig:
     parked_factor: float  # x parked_per_100m
     pedestrian_factor: float  # x walkway pedestrians
     traffic_speed_factor: float  # x the background vehicles' desired speed (congestion < 1)
+    min_per_log: int  # every log holds at least this many episodes of the kind (rare kinds reach every log)
 
 
 @dataclass(frozen=True)

@@ -56,13 +56,35 @@ def kind_configs(mix: EpisodeMixConfig) -> list[EpisodeKindConfig]:
 
 
 def schedule(mix: EpisodeMixConfig, duration_s: float, rng: np.random.Generator) -> list[Episode]:
-    """Episodes covering [0, duration_s), kinds drawn by weight, durations uniform in their range."""
+    """Episodes covering [0, duration_s), kinds drawn by weight, durations uniform in their range;
+    then ``required_kinds`` puts each kind's ``min_per_log`` into the sequence."""
     cfgs = kind_configs(mix)
     w = np.array([c.weight for c in cfgs], dtype=np.float64)
-    out, t = [], 0.0
+    kinds, t = [], 0.0
     while t < duration_s:
-        k = EpisodeKind(int(rng.choice(len(cfgs), p=w / w.sum())))
+        kinds.append(EpisodeKind(int(rng.choice(len(cfgs), p=w / w.sum()))))
+        t += float(rng.uniform(*cfgs[kinds[-1]].duration_s))
+    kinds = required_kinds(kinds, np.array([c.min_per_log for c in cfgs], np.int64), rng)
+    out, t = [], 0.0
+    while t < duration_s:  # the replaced kinds may be shorter: draw on by weight to the end
+        k = kinds[len(out)] if len(out) < len(kinds) else EpisodeKind(int(rng.choice(len(cfgs), p=w / w.sum())))
         d = float(rng.uniform(*cfgs[k].duration_s))
         out.append(Episode(k, t, min(t + d, duration_s), cfgs[k]))
         t += d
+    return out
+
+
+def required_kinds(kinds: list[EpisodeKind], min_count: np.ndarray, rng: np.random.Generator) -> list[EpisodeKind]:
+    """``kinds`` with each kind k present at least ``min_count[k]`` times: a missing one replaces a
+    random episode other than the first and the last (the devkit drops a log's first and last
+    scenes) of a kind that has more than its minimum. Kinds that do not fit (too short a log) stay
+    missing."""
+    out = list(kinds)
+    for k in np.flatnonzero(min_count):
+        while sum(int(x) == k for x in out) < min_count[k]:
+            have = np.bincount(np.asarray(out, np.int64), minlength=len(min_count))
+            spare = [i for i in range(1, len(out) - 1) if have[out[i]] > min_count[out[i]]]
+            if not spare:
+                break
+            out[spare[int(rng.integers(len(spare)))]] = EpisodeKind(int(k))
     return out

@@ -1,4 +1,4 @@
-"""The expert ego: IDM longitudinal control, pure pursuit on the route with a kinematic bicycle.
+"""The expert ego: IDM longitudinal control, path tracking on the route with a kinematic bicycle.
 
 The obstacle the IDM reacts to (lead vehicle, red light, stop line, crossing pedestrian, a
 pick-up stop) is found by the fleet logic (the ego is row 0 of ``Fleet``); this module turns the
@@ -15,6 +15,8 @@ import numpy as np
 
 from cafe_ad.synth.config import ExpertConfig
 from cafe_ad.synth.recording import Pacifica
+from cafe_ad.synth.roadnet import wrap_angle
+from cafe_ad.synth.tracking import curvature_command, vertex_curvature, vertex_headings
 from cafe_ad.synth.traffic.lanegeom import NONE, LaneTable, turn_choice
 from cafe_ad.synth.traffic.vehicles import PATH_DEPTH, quintic
 
@@ -33,6 +35,7 @@ class Route:
     pts: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     cum: np.ndarray = field(default_factory=lambda: np.zeros(0))
     vlane: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    _shape: tuple[np.ndarray, np.ndarray] | None = None  # (heading, curvature) per vertex, built on demand
 
     @property
     def length(self) -> float:
@@ -52,6 +55,27 @@ class Route:
         self.pts = np.vstack([self.pts, cl])
         self.cum = np.concatenate([self.cum, new_cum])
         self.vlane = np.concatenate([self.vlane, np.full(len(cl), lane, np.int64)])
+        self._shape = None
+
+    def curve_speed(self, s: float, max_lat_accel: float, decel: float, horizon_m: float) -> float:
+        """The highest speed at ``s`` from which every curve of the next ``horizon_m`` is reached at
+        a lateral acceleration of at most ``max_lat_accel`` (braking at ``decel`` before it)."""
+        self.shape_at(s)
+        _, k = self._shape
+        ahead = (self.cum >= s) & (self.cum <= s + horizon_m)
+        if not ahead.any():
+            return float("inf")
+        v_curve = np.sqrt(max_lat_accel / np.maximum(np.abs(k[ahead]), 1e-6))
+        return float(np.sqrt(v_curve**2 + 2.0 * decel * (self.cum[ahead] - s)).min())
+
+    def shape_at(self, s: float) -> tuple[float, float]:
+        """(heading rad, curvature 1/m) of the route at arclength ``s``."""
+        if self._shape is None:
+            h = vertex_headings(self.pts)
+            self._shape = (h, vertex_curvature(h, self.cum))
+        h, k = self._shape
+        s = float(np.clip(s, 0.0, self.length))
+        return float(np.interp(s, self.cum, h)), float(np.interp(s, self.cum, k))
 
     def point(self, s: float) -> np.ndarray:
         s = float(np.clip(s, 0.0, self.length))
@@ -111,6 +135,9 @@ class Expert:
         self.state = ExpertState(x=float(x), y=float(y), heading=float(np.arctan2(d[1], d[0])), v=0.0)
         self.reaction = float(rng.uniform(*cfg.reaction_s))
         self.lane_pos = 0
+        self.lc_origin = NONE  # lane left by the lane change in progress (the fleet's aux_lane)
+        self.lc_left = 0.0  # s of that lane change still to go
+        self.lc_cooldown = 0.0  # s until the next discretionary lane change may start
 
     # -- route -------------------------------------------------------------------------------
     def extend(self) -> None:
@@ -169,6 +196,8 @@ class Expert:
 
     def change_lane(self, target: int) -> None:
         """Re-route from the neighbour lane ``target``; the lateral offset decays over the lane-change time."""
+        self.lc_origin, self.lc_left = self.lane(), self.cfg.lane_change_duration_s
+        self.lc_cooldown = self.cfg.lane_change_cooldown_s
         keep = self.route.lanes[: self.lane_pos]
         old = self.route
         self.route = Route()
@@ -213,24 +242,17 @@ class Expert:
         return float(np.clip(a, -cfg.idm.max_decel, cfg.idm.max_accel))
 
     def step(self, a: float, dt: float) -> None:
-        """Integrate speed and the kinematic bicycle (rear axle) under pure pursuit."""
+        """Integrate speed and the kinematic bicycle (rear axle) under the path-tracking law
+        (``tracking``: curvature feedforward, critically damped feedback on the offset line)."""
         cfg, st = self.cfg, self.state
         v_new = max(st.v + a * dt, 0.0)
         st.a = (v_new - st.v) / dt
         v_mid = 0.5 * (st.v + v_new)
-        ld = max(cfg.lookahead_min_m, cfg.lookahead_s * v_mid)
-        s_t = st.s + ld
-        p = self.route.point(s_t)
-        p2 = self.route.point(s_t + 0.5)
-        tx, ty = p2 - p
-        n = np.hypot(tx, ty) or 1.0
-        off = self.offset()
-        target = p + off * np.array([-ty / n, tx / n])
-        dx, dy = target[0] - st.x, target[1] - st.y
-        alpha = np.arctan2(dy, dx) - st.heading
-        dist = max(np.hypot(dx, dy), 1e-3)
-        steer = np.arctan(2.0 * Pacifica.WHEEL_BASE * np.sin(alpha) / dist)
-        steer = float(np.clip(steer, -cfg.max_steer_rad, cfg.max_steer_rad))
+        _, lat, _ = self.route.project(np.array([st.x, st.y]), st.s)
+        path_heading, kappa_ref = self.route.shape_at(st.s)
+        settle = max(cfg.track_settle_min_m, cfg.track_settle_s * v_mid)
+        kappa = curvature_command(lat - self.offset(), wrap_angle(st.heading - path_heading), kappa_ref, settle)
+        steer = float(np.clip(np.arctan(Pacifica.WHEEL_BASE * kappa), -cfg.max_steer_rad, cfg.max_steer_rad))
         st.steer += float(np.clip(steer - st.steer, -cfg.max_steer_rate * dt, cfg.max_steer_rate * dt))
         st.yaw_rate = v_mid * np.tan(st.steer) / Pacifica.WHEEL_BASE
         h_mid = st.heading + 0.5 * st.yaw_rate * dt
@@ -239,5 +261,8 @@ class Expert:
         st.heading = float(np.angle(np.exp(1j * (st.heading + st.yaw_rate * dt))))
         st.v = v_new
         st.offset_t = min(st.offset_t + dt, st.offset_total)
+        self.lc_left, self.lc_cooldown = max(self.lc_left - dt, 0.0), max(self.lc_cooldown - dt, 0.0)
+        if self.lc_left <= 0.0:
+            self.lc_origin = NONE
         st.s, _, self.lane_pos = self.route.project(np.array([st.x, st.y]), st.s)
         self.extend()

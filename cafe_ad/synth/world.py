@@ -23,7 +23,7 @@ from cafe_ad.synth.traffic.pedestrians import Crosswalks, Pedestrians, PedState,
     crosswalk_obstacles, step_pedestrians
 from cafe_ad.synth.traffic.statics import StaticStore, construction_zone, curb_objects
 from cafe_ad.synth.traffic.vehicles import EGO, Fleet, RightOfWay, desired_speed, fill_path, find_obstacles, \
-    start_lane_changes, step_fleet
+    lane_change_gaps_ok, start_lane_changes, step_fleet
 
 US_PER_S = 1_000_000
 PED_CAPACITY = 64
@@ -86,7 +86,7 @@ class World:
         self.visited = np.zeros(self.table.num_lanes, bool)
         self.light_t0 = float(rng.uniform(0, 600.0))
         start = self._start_lane()
-        self.expert = Expert(self.table, cfg.expert, rng, start, self.turn_w)
+        self.expert = Expert(self.table, cfg.expert, rng, start, np.asarray(cfg.expert.turn_weights, np.float64))
         f = self.fleet
         f.active[EGO], f.length[EGO], f.width[EGO], f.height[EGO] = True, Pacifica.LENGTH, Pacifica.WIDTH, Pacifica.HEIGHT
         self.episodes = schedule(cfg.episodes, duration_s, rng)
@@ -309,7 +309,7 @@ class World:
             if pt:
                 lane = ex.route.lanes[pt[0]]
                 self.spawn_vehicles(np.array([lane]), np.array([pt[1]]), np.array([True]), np.array([False]),
-                                    np.array([0.8 * lo]))
+                                    np.array([self.cfg.traffic.vehicles.scripted_long_speed_factor]))
         elif k == EpisodeKind.CONSTRUCTION:
             pt = self._route_point_ahead(need_outer=True)
             if pt:
@@ -324,11 +324,28 @@ class World:
             if hits:
                 self._spawn_crossers(np.zeros(2), 1.0, force_cw=hits[0], count=int(rng.integers(1, 4)))
         elif k == EpisodeKind.LANE_CHANGE:
-            lane = ex.lane()
-            target = t.left[lane] if t.left[lane] != NONE else t.right[lane]
-            if target != NONE and not t.is_connector[lane] and ex.distance_to_lane_end() > 4 * ex.state.v + 30 \
-                    and self.pudo_stop is None:
-                ex.change_lane(int(target))
+            self._ego_lane_change(forced=True)
+
+    def _ego_lane_change(self, forced: bool = False) -> None:
+        """Start a lane change of the ego to a neighbour lane: at the lane_change episode's start
+        (``forced``) or at random (``expert.lane_change_rate_per_s``), when the lane is long enough
+        ahead, the ego drives, has no stop to make, and the target lane's gaps are accepted by the
+        background's rule (``vehicles.lane_change_gaps_ok``)."""
+        ex, t, cfg, f = self.expert, self.table, self.cfg.expert, self.fleet
+        lane = ex.lane()
+        if ex.lc_left > 0 or t.is_connector[lane] or self.pudo_stop is not None:
+            return
+        if not forced and (ex.lc_cooldown > 0 or ex.state.v < cfg.lane_change_min_speed_mps
+                           or self.rng.random() >= cfg.lane_change_rate_per_s * DT_S):
+            return
+        sides = [int(n) for n in (t.left[lane], t.right[lane]) if n != NONE]
+        gap = self.cfg.traffic.vehicles.lane_change_gap_m
+        if not sides or ex.distance_to_lane_end() < ex.state.v * cfg.lane_change_duration_s + gap + Pacifica.LENGTH:
+            return
+        target = sides[int(self.rng.integers(len(sides)))]
+        s_t = f.s[EGO] * t.length[target] / t.length[lane]
+        if lane_change_gaps_ok(f, t, gap, np.array([EGO]), np.array([target]), np.array([s_t]))[0]:
+            ex.change_lane(target)
 
     # -- stepping ----------------------------------------------------------------------------
     def _ego_stop(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -379,6 +396,8 @@ class World:
         # ego row from the expert
         prev_lane = f.path[EGO, 0]
         f.path[EGO], f.s[EGO], f.v[EGO] = ex.path(), ex.center_s_on_lane(), ex.state.v
+        # a lane change in progress occupies the lane left too (followers there keep seeing the ego)
+        f.aux_lane[EGO], f.lc_left[EGO], f.lc_total[EGO] = ex.lc_origin, ex.lc_left, self.cfg.expert.lane_change_duration_s
         self._ego_reservations(prev_lane)
         if i % max(int(round(tc.spawn_interval_s / DT_S)), 1) == 0:
             self.populate(first=i == 0)
@@ -396,9 +415,12 @@ class World:
         scale = np.full(len(f.active), self.episode.cfg.traffic_speed_factor)
         scale[EGO] = 1.0
         v_des = desired_speed(f, t, scale, tc.idm.comfort_decel)
+        ec = self.cfg.expert
+        v_des[EGO] = min(v_des[EGO], ex.route.curve_speed(ex.state.s, ec.max_lat_accel, ec.idm.comfort_decel, ec.curve_horizon_m))
         acc = idm_accel(f.v, v_des, obs.gap, obs.v_lead, max_accel=f.max_accel, comfort_decel=f.comfort_decel,
                         min_gap=f.min_gap, headway=f.headway, delta=tc.idm.delta, max_decel=f.max_decel)
         start_lane_changes(f, t, tc.vehicles, obs, self.rng, DT_S, self.turn_w)
+        self._ego_lane_change()
         dead = step_fleet(f, t, acc, DT_S, self.rng, self.turn_w)
         f.active[dead] = False
         a = ex.command(float(acc[EGO]), DT_S)

@@ -74,7 +74,7 @@ def test_pickup_stop_lies_inside_a_pudo_polygon(town, seed):
 def test_cruise_exceeds_high_speed_on_an_arterial(town):
     ctx, _ = town
     t = ctx.table
-    start = int(np.flatnonzero(ctx.arterial & ~t.is_connector & (t.length > 150.0))[0])
+    start = int(np.flatnonzero(ctx.arterial & ~t.is_connector & (t.length > 90.0))[0])
     _, rec = _drive(town, EpisodeKind.CRUISE, 5, start)
     lane_idx = t.index_of(rec.ego.lane_id)
     on_arterial = ctx.arterial[lane_idx] & ~t.is_connector[lane_idx]

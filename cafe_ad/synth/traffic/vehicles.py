@@ -311,6 +311,23 @@ def fill_path(table: LaneTable, first: np.ndarray, rng: np.random.Generator, tur
     return path
 
 
+def lane_change_gaps_ok(fleet: Fleet, table: LaneTable, gap_m: float, cand: np.ndarray, target: np.ndarray,
+                       s_t: np.ndarray) -> np.ndarray:
+    """(C,) bool: rows ``cand`` may move to lanes ``target`` at arclength ``s_t`` (box centre):
+    a bumper gap of ``gap_m`` plus one second of the mover's speed to everyone ahead in the target
+    lane, and room for everyone behind to brake comfortably for the (slower) mover."""
+    r_lane, r_s, r_half, r_v, r_owner = occupancy(fleet, table)
+    d = r_s[None, :] - s_t[:, None]
+    same = (r_lane[None, :] == target[:, None]) & (r_owner[None, :] != cand[:, None])
+    need = 0.5 * fleet.length[cand][:, None] + r_half[None, :] + gap_m
+    front_ok = (d <= 0) | (d > need + fleet.v[cand][:, None])
+    # the follower in the target lane must be able to brake comfortably for the slower lane changer
+    closing = np.maximum(r_v[None, :] - fleet.v[cand][:, None], 0.0)
+    brake = closing**2 / (2.0 * fleet.comfort_decel[r_owner][None, :])
+    back_ok = (d > 0) | (-d > need + 1.5 * r_v[None, :] + brake)
+    return ~(same & ~(front_ok & back_ok)).any(axis=1)
+
+
 def start_lane_changes(fleet: Fleet, table: LaneTable, cfg: VehicleConfig, obstacles: Obstacles,
                        rng: np.random.Generator, dt: float, turn_weights: np.ndarray) -> None:
     """Discretionary (random rate) and blocked-lead lane changes with gap acceptance, vectorized."""
@@ -334,16 +351,7 @@ def start_lane_changes(fleet: Fleet, table: LaneTable, cfg: VehicleConfig, obsta
     if not len(cand):
         return
     s_t = fleet.s[cand] * table.length[target] / table.length[fleet.path[cand, 0]]
-    r_lane, r_s, r_half, r_v, r_owner = occupancy(fleet, table)
-    d = r_s[None, :] - s_t[:, None]
-    same = (r_lane[None, :] == target[:, None]) & (r_owner[None, :] != cand[:, None])
-    need = 0.5 * fleet.length[cand][:, None] + r_half[None, :] + cfg.lane_change_gap_m
-    front_ok = (d <= 0) | (d > need + fleet.v[cand][:, None])
-    # the follower in the target lane must be able to brake comfortably for the slower lane changer
-    closing = np.maximum(r_v[None, :] - fleet.v[cand][:, None], 0.0)
-    brake = closing**2 / (2.0 * fleet.comfort_decel[r_owner][None, :])
-    back_ok = (d > 0) | (-d > need + 1.5 * r_v[None, :] + brake)
-    go = ~(same & ~(front_ok & back_ok)).any(axis=1)
+    go = lane_change_gaps_ok(fleet, table, cfg.lane_change_gap_m, cand, target, s_t)
     cand, target, pick_left, s_t = cand[go], target[go], pick_left[go], s_t[go]
     fleet.aux_lane[cand] = fleet.path[cand, 0]
     half = table.half_width
