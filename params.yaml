@@ -129,7 +129,7 @@ synth:
     turn_weights: [0.4, 0.29, 0.29, 0.02]  # the ego's route choice at junctions: STRAIGHT, LEFT, RIGHT, UTURN
                                    # (3 junctions in 5 turn where all are offered, as a drive to an address through
                                    # a grid does; most of a drive is still between junctions)
-    pudo_dwell_s: [15.0, 40.0]     # time standing at a pick-up / drop-off stop
+    pudo_dwell_s: [12.0, 30.0]     # time standing at a pick-up / drop-off stop
     pudo_search_m: 400.0           # pickup_dropoff: drive to the nearest PUDO zone within this route length
     pudo_retry_s: 2.0              # ... searching again this often (route prefers arterials) while none is in reach
     pudo_min_ahead_m: 25.0         # ... and stop in it no closer than this (room to brake)
@@ -143,7 +143,7 @@ synth:
                                    # changing_lane) reach every log and the type-covering split can put them in test
     cruise:               {weight: 3.0, duration_s: [20.0, 40.0], traffic_factor: 0.6, parked_factor: 0.5, pedestrian_factor: 0.5, traffic_speed_factor: 1.0, min_per_log: 0}
     urban:                {weight: 3.0, duration_s: [20.0, 40.0], traffic_factor: 1.0, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 1.0, min_per_log: 0}
-    congestion:           {weight: 3.0, duration_s: [20.0, 40.0], traffic_factor: 4.0, parked_factor: 2.0, pedestrian_factor: 1.0, traffic_speed_factor: 0.4, min_per_log: 0}
+    congestion:           {weight: 2.0, duration_s: [20.0, 40.0], traffic_factor: 4.0, parked_factor: 2.0, pedestrian_factor: 1.0, traffic_speed_factor: 0.6, min_per_log: 0}
     red_light_queue:      {weight: 2.5, duration_s: [20.0, 40.0], traffic_factor: 2.0, parked_factor: 1.0, pedestrian_factor: 1.0, traffic_speed_factor: 0.9, min_per_log: 0}
     pickup_dropoff:       {weight: 1.5, duration_s: [30.0, 50.0], traffic_factor: 1.0, parked_factor: 1.0, pedestrian_factor: 1.5, traffic_speed_factor: 1.0, min_per_log: 0}
     crossing_pedestrians: {weight: 0.6, duration_s: [15.0, 25.0], traffic_factor: 1.0, parked_factor: 1.0, pedestrian_factor: 2.0, traffic_speed_factor: 1.0, min_per_log: 1}
@@ -293,7 +293,8 @@ synth:
     signal_share: 0.35
     stop_sign_share: 0.4
     protected_turn_share: 0.5        # signalised junctions with a protected (far-side) turn phase
-    signal_cycle_s: [60.0, 90.0]     # fixed-time cycle length, drawn per junction
+    signal_cycle_s: [45.0, 75.0]     # fixed-time cycle length, drawn per junction (short urban cycles: red
+                                     # waits of 60 s+ at every other junction kept the ego standing half a drive)
     protected_turn_green_s: 8.0      # green of a protected turn phase
     yellow_s: 3.0                    # yellow after every green
     all_red_s: 1.0                   # clearance after every yellow

@@ -36,6 +36,7 @@ class Route:
     cum: np.ndarray = field(default_factory=lambda: np.zeros(0))
     vlane: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     _shape: tuple[np.ndarray, np.ndarray] | None = None  # (heading, curvature) per vertex, built on demand
+    _breaks: list[int] = field(default_factory=list)  # first vertex of each piece not joined to the one before
 
     @property
     def length(self) -> float:
@@ -44,8 +45,14 @@ class Route:
     def append(self, table: LaneTable, lane: int) -> None:
         cl = table.centerline(lane)
         if len(self.pts):
-            cl = cl[1:] if np.hypot(*(cl[0] - self.pts[-1])) < 1e-6 else cl
+            joined = np.hypot(*(cl[0] - self.pts[-1])) < 1e-6
+            cl = cl[1:] if joined else cl
             d = np.hypot(*np.diff(np.vstack([self.pts[-1:], cl]), axis=0).T)
+            if not joined:
+                # a lane change: the sideways jump to the neighbour lane's start is no route length,
+                # so route s - lane_start stays the lane's own arclength (what the fleet is told)
+                d[0] = 0.0
+                self._breaks.append(len(self.pts))
             new_cum = self.length + np.cumsum(d)
         else:
             d = np.hypot(*np.diff(cl, axis=0).T)
@@ -70,9 +77,11 @@ class Route:
 
     def shape_at(self, s: float) -> tuple[float, float]:
         """(heading rad, curvature 1/m) of the route at arclength ``s``."""
-        if self._shape is None:
-            h = vertex_headings(self.pts)
-            self._shape = (h, vertex_curvature(h, self.cum))
+        if self._shape is None:  # per joined piece (no heading spike across a lane-change jump)
+            cuts = [0, *self._breaks, len(self.pts)]
+            h = [vertex_headings(self.pts[a:b]) for a, b in zip(cuts[:-1], cuts[1:])]
+            k = [vertex_curvature(hh, self.cum[a:b]) for hh, a, b in zip(h, cuts[:-1], cuts[1:])]
+            self._shape = (np.concatenate(h), np.concatenate(k))
         h, k = self._shape
         s = float(np.clip(s, 0.0, self.length))
         return float(np.interp(s, self.cum, h)), float(np.interp(s, self.cum, k))
@@ -93,7 +102,7 @@ class Route:
         d = np.hypot(*(xy - foot).T)
         i = int(np.argmin(d))
         cross = ab[i, 0] * (xy[1] - a[i, 1]) - ab[i, 1] * (xy[0] - a[i, 0])
-        s = float(self.cum[lo + i] + t[i] * np.sqrt(l2[i]))
+        s = float(self.cum[lo + i] + t[i] * (self.cum[lo + i + 1] - self.cum[lo + i]))  # 0 across a jump
         pos = int(np.searchsorted(np.asarray(self.lane_start), s, side="right") - 1)
         return s, float(cross / np.sqrt(l2[i])), pos
 

@@ -95,3 +95,32 @@ def test_box_overlap_detects_overlap_and_separation():
 def test_ego_never_overlaps_an_agent(town, kind):
     _, rec = _drive(town, kind, 7)
     assert sum(_bench().ego_collisions(rec).values()) == 0
+
+
+def test_ego_changes_lanes_into_a_free_gap_and_ends_centred(town):
+    import dataclasses
+
+    from cafe_ad.synth.expert import Expert
+    from cafe_ad.synth.world import World
+
+    ctx, cfg = town
+    t = ctx.table
+    eager = dataclasses.replace(cfg.expert, lane_change_rate_per_s=1.0, lane_change_cooldown_s=6.0)
+    sim = dataclasses.replace(cfg.sim(), expert=eager)
+    start = int(np.flatnonzero(ctx.arterial & ~t.is_connector & (t.left >= 0) & (t.length > 90.0))[0])
+    world = World(ctx, sim, np.random.default_rng(4), DURATION_S, "t", "veh-01", 0)
+    world.expert = Expert(t, eager, world.rng, start, np.asarray(eager.turn_weights))
+    world.episodes = [Episode(EpisodeKind.URBAN, 0.0, DURATION_S, kind_configs(cfg.episodes)[EpisodeKind.URBAN])]
+    rec = world.run()
+    lane = t.index_of(rec.ego.lane_id)
+    moves = np.flatnonzero(lane[1:] != lane[:-1])
+    sideways = [i for i in moves if lane[i + 1] in (t.left[lane[i]], t.right[lane[i]])]
+    assert sideways, "the ego never changed lanes"
+    assert sum(_bench().ego_collisions(rec).values()) == 0
+    # a second after the lane-change time the rear axle is back on the new lane's centreline, when
+    # the ego kept driving (it moves sideways only while it rolls)
+    proj = ctx.net.project(np.stack([rec.ego.x, rec.ego.y], 1), 5.0)
+    settle = int((cfg.expert.lane_change_duration_s + 1.0) / DT_S)
+    after = [i + settle for i in sideways if i + settle < len(lane) and lane[i + settle] == lane[i + 1]
+             and rec.ego.speed[i: i + settle].min() > cfg.expert.lane_change_min_speed_mps]
+    assert after and np.abs(proj.lateral[after]).max() < 0.3, np.abs(proj.lateral[after])

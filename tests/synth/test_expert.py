@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,8 @@ def drive():
     from cafe_ad.synth.world import TownContext, World
 
     cfg = load_synth_config(PARAMS)
+    # lane keeping: no discretionary lane changes here (test_behaviour drives those)
+    cfg = dataclasses.replace(cfg, expert=dataclasses.replace(cfg.expert, lane_change_rate_per_s=0.0))
     net = build_town("us-ma-boston", cfg.seed, cfg.town)
     ctx = TownContext(net, cfg.sim())
     return World(ctx, cfg.sim(), np.random.default_rng(3), 90.0, "t", "veh-01", 0).run(), net, cfg
