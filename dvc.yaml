@@ -244,7 +244,7 @@ stages:
       - cache.history_s
       - cache.sample_rate_hz
       - train.out_dir
-      - evaluate.failed_as_zero
+      - evaluate.failed_scenarios
     outs:
       - data/analysis
     plots:
@@ -276,7 +276,7 @@ stages:
       - report
       - data
       - metrics
-      - evaluate.failed_as_zero
+      - evaluate.failed_scenarios
       - analyze.sample.seed
       - analyze.bootstrap  # the notebooks' intervals
       - analyze.long_tail
