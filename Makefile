@@ -1,7 +1,8 @@
 # One entry point for people and CI. A fresh machine needs only python3 (3.10+) and make
 # (and, for the scenario-browser tests, Debian's chromium: `make test` installs it with apt-get).
 #   make repro   set up the virtual environment and run the whole pipeline (dvc repro)
-#   make test    set up the virtual environment and run the test suite (what .ci/run calls)
+#   make test    set up the virtual environment, lint (make lint) and run the test suite (what .ci/run calls)
+#   make lint    ruff check and ruff format --check (rules and exceptions in pyproject.toml [tool.ruff])
 #   make bench   print the benchmark figures
 #   make bench-seeds  seed-to-seed spread of the headline numbers (after make repro)
 #   make bench-curve  learning curve: val ADE and CLS-NR vs training steps (after dvc repro cache)
@@ -15,7 +16,7 @@ STAMP  := $(VENV)/.installed-stamp
 # dvc stages call `python`: it must be the venv's, whatever the caller's PATH holds
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup browser repro test bench bench-seeds bench-curve train-gpu clean
+.PHONY: setup browser lint repro test bench bench-seeds bench-curve train-gpu clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -38,7 +39,11 @@ browser:
 	  else echo "make: no apt-get (or not root): chromium not installed, the browser tests will skip"; fi; \
 	fi
 
-test: setup browser
+lint: setup
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+test: setup browser lint
 	$(PY) -m pytest -n 2 --durations=15
 
 bench: setup

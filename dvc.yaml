@@ -25,6 +25,7 @@ stages:
     deps:
       - pipeline/extract.py
       - cafe_ad/stages/extract.py
+      - cafe_ad/outputs.py
       - cafe_ad/scenarios
       - cafe_ad/nuplan
       - data/nuplan
@@ -47,6 +48,7 @@ stages:
     deps:
       - pipeline/split.py
       - cafe_ad/stages/split.py
+      - cafe_ad/outputs.py
       - cafe_ad/scenarios
       - data/scenarios/scenarios.parquet
     params:
@@ -59,11 +61,37 @@ stages:
       - reports/split.json:
           cache: false
 
+  curate:
+    # One curated training split per strategy (curate.strategies; the matrix reads that list, so a
+    # profile choosing other strategies gets other stages): the split's log assignment and val/test
+    # rows, the training rows chosen by the strategy. One item per strategy: `dvc repro` redoes
+    # only what changed. `hard` simulates a pool of candidates with its proxy (PDM-Closed, CLS-NR).
+    matrix:
+      strategy: ${curate.strategies}
+    cmd: python pipeline/curate.py --strategy ${item.strategy}
+    deps:
+      - pipeline/curate.py
+      - cafe_ad/stages/curate.py
+      - cafe_ad/outputs.py
+      - cafe_ad/curation
+      - cafe_ad/scenarios
+      - cafe_ad/sim
+      - cafe_ad/idm.py
+      - data/nuplan
+      - data/scenarios/scenarios.parquet
+      - data/scenarios/logs.parquet
+      - data/split/split.parquet
+      - reports/split.json
+    params: [curate, split, extract.static_types, sim, planners, metrics, scenario, data]
+    outs:
+      - data/curate/${item.strategy}
+
   cache:
     cmd: python pipeline/cache.py
     deps:
       - pipeline/cache.py
       - cafe_ad/stages/cache.py
+      - cafe_ad/outputs.py
       - cafe_ad/features
       - cafe_ad/nuplan
       - data/nuplan
@@ -83,6 +111,7 @@ stages:
     deps:
       - pipeline/train.py
       - cafe_ad/stages/train.py
+      - cafe_ad/outputs.py
       - cafe_ad/training
       - cafe_ad/model
       - cafe_ad/features
@@ -92,10 +121,7 @@ stages:
     params:
       - model
       - train
-      - cache.out_dir
-      - cache.sample_rate_hz
-      - cache.history_s
-      - cache.cost_map
+      - cache  # the whole section: model.pt carries it (the features the model was trained on)
     outs:
       - data/train/${item.variant}:
           persist: true  # resumes from last.ckpt when the fingerprint matches
@@ -118,7 +144,7 @@ stages:
       - cafe_ad/sim
       - cafe_ad/idm.py
       - cafe_ad/stages/mine.py
-      - cafe_ad/stages/evaluate.py
+      - cafe_ad/outputs.py
       - data/split/split.parquet
       - data/scenarios/scenarios.parquet
       - data/scenarios/logs.parquet
@@ -146,6 +172,7 @@ stages:
       - cafe_ad/sim
       - cafe_ad/idm.py
       - cafe_ad/stages/evaluate.py
+      - cafe_ad/outputs.py
       - data/mine/test14_hard.parquet
       - data/mine/test14_random.parquet
       - data/mine/stationary_moving.parquet
@@ -177,16 +204,16 @@ stages:
           cache: false
 
   evaluate_learned:
-    # The learned planners: without post-processing (pluto, apt, csfi, cafe; Tables I and II),
-    # and with PLUTO's post-processing (pluto_hybrid, cafe_hybrid; Table I).
+    # The learned planners without post-processing: Table I, the stationary set, the long tail.
     matrix:
-      planner: [pluto, apt, csfi, cafe, pluto_hybrid, cafe_hybrid]
+      planner: [pluto, cafe]
     cmd: python pipeline/evaluate.py --planner ${item.planner}
     deps:
       - pipeline/evaluate.py
       - cafe_ad/sim
       - cafe_ad/idm.py
       - cafe_ad/stages/evaluate.py
+      - cafe_ad/outputs.py
       - cafe_ad/model
       - cafe_ad/features
       - data/mine/test14_hard.parquet
@@ -194,7 +221,7 @@ stages:
       - data/mine/stationary_moving.parquet
       - data/nuplan
       - data/train
-    params: [evaluate, metrics, sim, planners, scenario, data, cache, train.out_dir, history]
+    params: [evaluate, metrics, sim, planners, scenario, data, train.out_dir, history]  # features: the model.pt's own
     outs:
       - data/histories/${item.planner}
       - data/eval/${item.planner}_nonreactive_hard.parquet
@@ -220,6 +247,74 @@ stages:
       - reports/eval/${item.planner}_open_loop_random.json:
           cache: false
 
+  evaluate_ablation:
+    # The APT x CSFI ablation arms: Test14-hard, CLS-NR and CLS-R (Table II, the long tail);
+    # evaluate.planner_splits / planner_observations say so, cafe_ad/outputs.py resolves the same.
+    matrix:
+      planner: [apt, csfi]
+    cmd: python pipeline/evaluate.py --planner ${item.planner}
+    deps:
+      - pipeline/evaluate.py
+      - cafe_ad/sim
+      - cafe_ad/idm.py
+      - cafe_ad/stages/evaluate.py
+      - cafe_ad/outputs.py
+      - cafe_ad/model
+      - cafe_ad/features
+      - data/mine/test14_hard.parquet
+      - data/nuplan
+      - data/train
+    params: [evaluate, metrics, sim, planners, scenario, data, train.out_dir, history]  # features: the model.pt's own
+    outs:
+      - data/histories/${item.planner}
+      - data/eval/${item.planner}_nonreactive_hard.parquet
+      - data/eval/${item.planner}_reactive_hard.parquet
+    metrics:
+      - reports/eval/${item.planner}_nonreactive_hard.json:
+          cache: false
+      - reports/eval/${item.planner}_reactive_hard.json:
+          cache: false
+
+  evaluate_hybrid:
+    # The learned planners with PLUTO's post-processing: Table I (Test14-hard and -random).
+    matrix:
+      planner: [pluto_hybrid, cafe_hybrid]
+    cmd: python pipeline/evaluate.py --planner ${item.planner}
+    deps:
+      - pipeline/evaluate.py
+      - cafe_ad/sim
+      - cafe_ad/idm.py
+      - cafe_ad/stages/evaluate.py
+      - cafe_ad/outputs.py
+      - cafe_ad/model
+      - cafe_ad/features
+      - data/mine/test14_hard.parquet
+      - data/mine/test14_random.parquet
+      - data/nuplan
+      - data/train
+    params: [evaluate, metrics, sim, planners, scenario, data, train.out_dir, history]  # features: the model.pt's own
+    outs:
+      - data/histories/${item.planner}
+      - data/eval/${item.planner}_nonreactive_hard.parquet
+      - data/eval/${item.planner}_reactive_hard.parquet
+      - data/eval/${item.planner}_nonreactive_random.parquet
+      - data/eval/${item.planner}_reactive_random.parquet
+      - data/eval/${item.planner}_open_loop_hard.parquet
+      - data/eval/${item.planner}_open_loop_random.parquet
+    metrics:
+      - reports/eval/${item.planner}_nonreactive_hard.json:
+          cache: false
+      - reports/eval/${item.planner}_reactive_hard.json:
+          cache: false
+      - reports/eval/${item.planner}_nonreactive_random.json:
+          cache: false
+      - reports/eval/${item.planner}_reactive_random.json:
+          cache: false
+      - reports/eval/${item.planner}_open_loop_hard.json:
+          cache: false
+      - reports/eval/${item.planner}_open_loop_random.json:
+          cache: false
+
   analyze:
     # Relevance quantiles, pruning statistics, progress on stationary scenarios, long tail vs score.
     cmd: python pipeline/analyze.py
@@ -227,6 +322,7 @@ stages:
       - pipeline/analyze.py
       - cafe_ad/analysis
       - cafe_ad/stages/analyze.py
+      - cafe_ad/outputs.py
       - cafe_ad/model
       - data/train/pluto
       - data/train/apt
@@ -240,9 +336,7 @@ stages:
     params:
       - analyze
       - extract.static_types
-      - cache.out_dir
-      - cache.history_s
-      - cache.sample_rate_hz
+      - cache  # the whole section: a model trained on other features is refused
       - train.out_dir
       - evaluate.failed_scenarios
     outs:
@@ -262,6 +356,7 @@ stages:
       - pipeline/report.py
       - cafe_ad/analysis
       - cafe_ad/stages/report.py
+      - cafe_ad/outputs.py
       - notebooks
       - data/eval
       - data/split/dominant_types.json
@@ -272,21 +367,26 @@ stages:
       - reports/split.json
       - reports/scenario_stats.json
       - data/cache
+      - data/curate
     params:
       - report
       - data
       - metrics
-      - evaluate.failed_scenarios
-      - analyze.sample.seed
-      - analyze.bootstrap  # the notebooks' intervals
-      - analyze.long_tail
+      - evaluate  # the notebooks it renders read the whole section (and the README its failed_scenarios)
+      - analyze  # ... and this one (the README its seeds and intervals)
       - synth.seed
       - split.seed
       - mine.seed
       - train.seed
+      - model.csfi_seed
+      - cache.out_dir  # the cache summary's sample count
+      - curate.out_dir  # reports/curation.md
+      - curate.strategies
       - notebooks
     outs:
       - reports/README.md:
+          cache: false
+      - reports/curation.md:
           cache: false
       - reports/notebooks:  # the notebooks executed on this run, rendered with their figures
           cache: false
@@ -307,6 +407,7 @@ stages:
     params:
       - browse
       - history.out_dir
+      - metrics  # the metric names the pages show per observation
       - data
     outs:
       - reports/browser:

@@ -18,6 +18,18 @@ scenario:
   offset_s: -3.0          # window start relative to the tagged frame
   subsample_ratio: 0.5    # 20 Hz lidar_pc rows -> 10 Hz
 
+# --- executor: how the stages that fan out (extract, cache, mine, evaluate) run their tasks ---
+executor:
+  # local: this process (a stage's workers <= 1) or a pool of its `workers` forked processes, as
+  # always. ray: one Ray task per log / shard job / scenario on a Ray cluster, or on a local Ray
+  # started for the stage (cafe_ad/execution/; needs the ray package, in the dev extra).
+  kind: local
+  address: null             # Ray cluster address; null = RAY_ADDRESS if set, else start a local Ray
+  max_retries: 2            # extra attempts of a task that raised or whose worker died
+  max_failure_share: 0.05   # failed tasks (after retries) the stage tolerates, as a share of its tasks;
+                            # below it they go to <stage output folder>/task_failures.json, above it the stage fails
+  num_cpus: null            # CPUs of a local Ray (null = all); ignored when joining a cluster
+
 # --- synth: the synthetic nuPlan-format world (cafe_ad/synth) ---
 synth:
   # The synthetic world (cafe_ad/synth): logs of an expert ego driving through traffic in the four
@@ -59,7 +71,10 @@ synth:
       speed_factor: [0.8, 1.05]    # desired speed / speed limit, per vehicle
       turn_weights: [0.6, 0.2, 0.2, 0.02]  # STRAIGHT, LEFT, RIGHT, UTURN at each junction
       lane_change_rate_per_s: 0.01 # discretionary lane changes per vehicle-second
-      lane_change_duration_s: 4.0
+      lane_change_duration_s: 4.0  # the shortest; slower, it lasts long enough
+      lane_change_max_heading_rad: 0.14  # never to cross steeper than this (8 deg), and
+      lane_change_min_speed_mps: 3.0 # it starts only this fast (a car in a standing queue slid sideways into a parked
+                                   # car, its recorded heading 40 deg off the lane)
       lane_change_gap_m: 4.0       # bumper gap needed in the target lane (plus speed terms)
       parked_curb_offset_m: 3.0    # parked car centre from the outer lane's centerline
     intersections:
@@ -69,6 +84,9 @@ synth:
       request_distance_m: 5.0      # extra reach of a connector request beyond the IDM gap
       stop_margin_m: 0.5           # stop this far before lines / crosswalks
       conflict_distance_m: 2.5     # connectors closer than this conflict (one vehicle at a time)
+      conflict_box_m: [5.2, 2.3]   # ... and so do connectors whose areas swept by a box this long x wide (the largest
+                                   # car, the ego) overlap: a left and a right turn 3.5 m apart still touched corners
+      conflict_long_box_m: [13.0, 2.55]  # ... or, for a longer vehicle (bus, truck), by this box against a car's
       yield_timeout_s: 6.0         # a turn waiting this long at the line reserves its connector: the
                                    # conflicting stream stops being granted (no endless permissive wait)
       box_exit_speed_mps: 2.0      # don't block the box: enter only with room (own length + gap) behind
@@ -100,6 +118,9 @@ synth:
     spawn_radius_m: 80.0           # agents live (and are recorded) within this of the ego
     spawn_min_distance_m: 50.0     # new agents appear no closer than this (after the start)
     spawn_interval_s: 1.0
+    despawn_radius_factor: 1.2     # agents beyond 1.2 x spawn_radius_m are removed (the margin keeps an agent at the
+                                   # edge from being removed and spawned again)
+    signal_clock_start_s: [0.0, 600.0]  # each drive's signal clock starts at a uniform time in this range (s)
     max_vehicles: 60
   expert:
     idm:                           # the ego: a little more cautious than the background
@@ -115,17 +136,24 @@ synth:
     reaction_s: [0.4, 1.2]         # delay before pulling away from a stop
     track_settle_s: 0.4            # path tracking (synth/tracking.py): curvature feedforward, the offset error
     track_settle_min_m: 2.0        # closes critically damped over d = max(min, track_settle_s * v) of path
-    max_lat_accel: 2.5             # m/s^2: slow for curves (turn connectors) to stay below this (comfortable urban
-                                   # turning; nuPlan's comfort bound is 4.89, high_lateral_acceleration starts at 1.5)
+    max_lat_accel: 1.8             # m/s^2: slow for curves (turn connectors) to stay below this (comfortable urban
+                                   # turning; nuPlan's comfort bound is 4.89, high_lateral_acceleration starts at 1.5);
+                                   # at 2.5 the log replay's LQR tracker, starting a scenario mid-turn at steering 0,
+                                   # lagged a right turn by 1.1 m and left the road (the lag grows as v^2 / R)
     curve_horizon_m: 40.0          # ... looking this far ahead on the route
     max_steer_rad: 0.6
     max_steer_rate: 0.8            # rad/s
     max_jerk: 3.0                  # m/s^3 on the acceleration command
-    lane_change_duration_s: 4.0
+    lane_change_duration_s: 4.0    # the shortest lane change; at lower speed it takes longer, so that the quintic
+    lane_change_max_heading_rad: 0.14  # path crosses the lane at most this steeply (8 deg: 4 s takes 11.7 m/s, 4.7 s at
+                                   # 10 m/s); 4 s at 6 m/s crossed at 15 deg and the replayed ego's straight TTC
+                                   # projection hit the oncoming queue
     lane_change_rate_per_s: 0.04   # discretionary lane changes (gap accepted as the background's) per second on a
                                    # lane with a neighbour: about one per 25 s on multi-lane roads (arterials)
     lane_change_cooldown_s: 12.0   # ... at least this long apart
     lane_change_min_speed_mps: 3.0 # ... only while moving (no lane changes out of a standing queue)
+    lane_change_min_lane_s_m: 10.0 # ... and this far into the lane: right at its start the ego's route projection read the
+                                   # lane it came from, not the target (3.4 m of offset error, a weave off the road)
     turn_weights: [0.4, 0.29, 0.29, 0.02]  # the ego's route choice at junctions: STRAIGHT, LEFT, RIGHT, UTURN
                                    # (3 junctions in 5 turn where all are offered, as a drive to an address through
                                    # a grid does; most of a drive is still between junctions)
@@ -137,6 +165,12 @@ synth:
     cruise_arterial_bonus: 8.0     # cruise: arterial lanes are this much more likely at each junction
     pudo_offset_m: 0.6             # shift towards the curb when pulling over
     route_horizon_m: 250.0
+    start_lane_min_length_m: 60.0  # a drive starts on a lane at least this long (room to get going)
+    script_ahead_m: [35.0, 90.0]   # episodes' scripted agents / stops (long vehicle, cones, waiting stop) this far ahead
+    script_lane_margins_m: [10.0, 12.0]  # ... at least this far after their lane's start / before its end
+    pullover_start_m: 40.0         # pick-up / waiting stop: pull over to the curb from this far before it
+    pullover_s: 4.0                # ... over this long (and back out as long)
+    stop_reached_m: 8.0            # ... the dwell begins once standing within this of the stop point
   episodes:                        # the mix; weight = relative frequency, duration_s = (lo, hi); min_per_log: each
                                    # log holds at least that many (a random non-first episode is replaced), so the
                                    # rare situations (behind_long_vehicle, waiting_for_pedestrian_to_cross,
@@ -308,6 +342,9 @@ synth:
     midblock_crosswalk_share: 0.1    # road sections with a mid-block crosswalk
     walkway_width_m: 2.5             # sidewalks along both road edges
     curb_gap_m: 0.5                  # road edge -> sidewalk
+    gutter_m: 0.5                    # drivable strip beyond the outer lane boundary, in road segments and
+                                     # junctions (nuPlan's road surfaces reach the curb; without it a
+                                     # replayed expert whose LQR tracker lags a turn by 0.6 m left the map)
     pudo_share: 0.8                  # arterial sections (per direction) with a pickup/drop-off zone
     pudo_length_m: 40.0              # along the curb lane
     carpark_share: 0.3               # blocks with a car park reached by a driveway
@@ -339,7 +376,8 @@ extract:
 split:
   seed: 0               # every random choice of the split (log assignment, sampling)
   train_size: 20000     # training scenarios drawn uniformly from the train logs (paper profile: 100000)
-  token_list: null      # file of training tokens, one 16-hex per line (e.g. CAFE-AD's token_list.txt); overrides train_size/max_per_type
+  token_list: null      # file of training tokens: one 16-hex per line (CAFE-AD's token_list.txt) or a devkit
+                        # scenario_filter .yaml with scenario_tokens; overrides train_size/max_per_type
   max_per_type: null    # cap of training scenarios per type; null = no cap
   test_log_fraction: 0.2  # share of logs assigned whole to test (chosen first)
   val_log_fraction: 0.1   # share of logs assigned whole to val (from the rest); train/val/test are log-disjoint
@@ -354,7 +392,37 @@ split:
     scenario_tokens: null # keep only these tokens
     log_names: null       # keep only these logs (db file names without .db)
 
+# --- curate: training splits chosen by strategy (cafe_ad/curation; one dvc.yaml stage per strategy) ---
+# Each strategy keeps the split stage's log assignment and its val/test rows as they are and
+# draws its training rows from every candidate of the train logs (one row per token, labelled as
+# the split labels it: MAX of the allowed tags; a multi-tag token counts once, under that label).
+# Outputs per strategy under <out_dir>/<strategy>/: split.parquet (the split table's layout),
+# candidates.parquet, manifest.json, token_list.txt, scenario_filter.yaml. reports/curation.md
+# (report stage) compares them. Training and closed-loop evaluation per strategy: not yet.
+curate:
+  strategies: [uniform, type_cap, balanced, dedup]  # the dvc.yaml matrix reads this list. Not `hard` by default:
+                          # its proxy costs ~11 CPU s per scored scenario on the synthetic world (tiny and paper run it)
+  size: null              # training scenarios per strategy; null = split.train_size (type_cap/dedup may leave fewer)
+  seed: 0                 # every random choice of the strategies (one sub-stream each)
+  type_cap: 200           # type_cap: at most this many per type (the devkit's num_scenarios_per_type)
+  balanced_alpha: 0.5     # balanced: a type's share ~ count ** (1 - alpha); 0 = uniform, 1 = equal per type
+  dedup:                  # dedup: a later scenario of one log nearly repeating a kept one is dropped
+    window_s: 10.0        # ... at most this long after it (s) ...
+    max_displacement_diff_m: 1.0  # ... the expert's 8-s displacement within 1 m ...
+    max_speed_diff_mps: 0.5       # ... the ego speed within 0.5 m/s ...
+    max_agent_count_diff: 2       # ... and the vehicle + pedestrian + cyclist count within 2 (same label)
+  hard:                   # hard: over-sample what a proxy marks hard
+    proxy_pool: 8         # training candidates scored by the proxy (seeded uniform sample; one simulation each)
+    planner: pdm_closed   # the proxy: this planner's closed-loop score ...
+    observation: nonreactive  # ... under CLS-NR (as the mine stage ranks Test14-hard's pool)
+    hard_below: 0.5       # a scored scenario is hard when its score is below this
+    weight: 4.0           # its sampling weight (the others, scored or not, weigh 1)
+    workers: 2            # simulation processes of the proxy
+  out_dir: data/curate    # <out_dir>/<strategy>/
+
 # --- cache: PLUTO-style features in Parquet shards (cafe_ad/features) ---
+# A trained model.pt stores the section it was trained on; the closed-loop planners build their
+# features from that copy (cafe_ad/model/export.py), so a changed section here leaves them as trained.
 cache:
   radius_m: 120.0             # map, agent and static-object query radius around the ego (PLUTO)
   sample_rate_hz: 10          # feature frame rate; the 20 Hz logs are read every 2nd frame
@@ -406,8 +474,8 @@ model:
                                 # bins put 70% of the default root's training targets in mode 0; 12: 66%, the rest
                                 # spread over 10..110 m; reports/train/<variant>.json target_modes)
   reference_line_length_m: 120.0  # reference lines span 120 m; mode interval = this / M
-  history_steps: 21             # history frames incl. the current one -> 20 difference steps
-  future_steps: 80              # 8 s at 10 Hz
+  # history_frames (cache history frames + the current one: 21 -> 20 difference steps) and
+  # future_steps (the cache's future frames: 80 = 8 s at 10 Hz) follow from the cache: section
   fourier_frequencies: 16       # learned frequencies per scalar in the Fourier embedding (paper 64)
   mlp_ratio: 4.0                # FFN hidden / dim in encoder and decoder (PLUTO 4)
   drop_path: 0.2                # stochastic depth of the last encoder block, linspace from 0 (PLUTO 0.2)
@@ -592,9 +660,8 @@ planners:                       # closed-loop planners (cafe_ad/sim/planners)
       stop_speed_mps: 0.2       # (tuplan)
       velocity_lead: 1.1        # pose speed 11/10 (v + a) (tuplan)
   learned:
-    checkpoint: null            # trained checkpoint (the evaluate stage sets it)
-    device: cpu
-    output_dt_s: 0.1            # the model's 80 steps are 0.1 s apart (PLUTO)
+    checkpoint: null            # an exported model.pt (the evaluate stage sets it); its features follow the cache: section stored in it, not this file's
+    device: cpu                 # the model's steps are 1 / cache.sample_rate_hz apart (0.1 s, PLUTO)
   hybrid:                       # PLUTO post-processing (CAFE-AD method §5)
     top_k: 20                   # learned candidates rescored (PLUTO 20)
     ref_free_score: 0.25        # learning score of the ref-free trajectory (PLUTO)
@@ -695,11 +762,19 @@ mine:
   seed: 0                     # pool and random-split draws
   workers: 2                  # simulation processes (--workers overrides)
 
-# --- evaluate: closed-loop evaluation per planner x observation x split (cafe_ad/stages/evaluate.py) ---
+# --- evaluate: closed-loop evaluation per planner x observation x split (cafe_ad/stages/evaluate.py, cafe_ad/sim/evaluation.py) ---
 evaluate:
   failed_scenarios: excluded  # a failed simulation (planner or simulation raised): left out of the aggregate (excluded: the devkit's, it writes no metrics) or scored 0 (zero); always a row with its error
   workers: 2                  # simulation processes (--workers overrides)
   stationary_observations: [nonreactive]  # the stationary set's runs (what analyze.stationary reads); Test14 splits: both
+  planner_splits:             # planner -> the mined splits it runs on (not listed: all); each only what is read of it:
+    apt: [hard]               # the ablation arms: Table II and the long-tail plot (Test14-hard)
+    csfi: [hard]
+    pluto_hybrid: [hard, random]  # the hybrids: Table I (Test14-hard and -random)
+    cafe_hybrid: [hard, random]
+  planner_observations:       # planner -> its observation models (not listed: all)
+    apt: [nonreactive, reactive]  # Table II: CLS-R and CLS-NR
+    csfi: [nonreactive, reactive]
 
 
 # --- history: compact simulation histories the evaluate stage keeps (cafe_ad/sim/history_store.py) ---
@@ -724,6 +799,7 @@ train:
   num_workers: 2                # DataLoader workers per device (augmentation runs in them)
   accelerator: auto             # Lightning: CPU here, GPU where there is one
   devices: auto                 # Lightning: several GPUs -> DDP (find_unused_parameters, as released)
+  num_nodes: 1                  # machines training together, each with `devices` (docs/scale.md)
   precision: 32-true            # fp32, as released
   train_splits: [train]         # feature-store split values trained on
   val_splits: [val]             # ... and validated on (open-loop metrics)

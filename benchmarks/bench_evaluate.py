@@ -29,10 +29,10 @@ from cafe_ad.nuplan.log_reader import LogDB  # noqa: E402
 from cafe_ad.nuplan.roots import DataConfig, resolve_roots  # noqa: E402
 from cafe_ad.nuplan.scenario import load_scenario_config  # noqa: E402
 from cafe_ad.sim.config import load_sim_config  # noqa: E402
+from cafe_ad.sim.evaluation import build_planner_factory  # noqa: E402
 from cafe_ad.sim.metrics.config import MetricsConfig  # noqa: E402
 from cafe_ad.sim.results import MetricsEvaluator  # noqa: E402
 from cafe_ad.sim.runner import ScenarioRef, run_scenarios  # noqa: E402
-from cafe_ad.stages.evaluate import build_planner_factory  # noqa: E402
 
 PARAMS = Path(__file__).resolve().parents[1] / "params.yaml"
 TARGETS = {"log_replay": 60.0, "idm": 60.0, "pdm_closed": 15.0}  # scenarios / min / core
@@ -75,9 +75,15 @@ def main() -> None:
             _synthesize(root)
         roots = resolve_roots(dataclasses.replace(data, nuplan_root=None, synthetic_root=str(root)), env={})
         refs = anchors(list(roots.db_files), args.scenarios)
-        kw = dict(config=load_sim_config(PARAMS), scenario_cfg=load_scenario_config(PARAMS),
-                  maps_root=roots.maps_root, maps_version=data.maps_version, progress=False,
-                  on_history=MetricsEvaluator(load_section(MetricsConfig, "metrics", PARAMS)), keep_history=False)
+        kw = dict(
+            config=load_sim_config(PARAMS),
+            scenario_cfg=load_scenario_config(PARAMS),
+            maps_root=roots.maps_root,
+            maps_version=data.maps_version,
+            progress=False,
+            on_history=MetricsEvaluator(load_section(MetricsConfig, "metrics", PARAMS)),
+            keep_history=False,
+        )
         print(f"root {root}: {len(refs)} scenarios of {WINDOW_S:.0f} s")
         for planner in args.planners:
             factory = build_planner_factory(planner, PARAMS)
@@ -89,10 +95,13 @@ def main() -> None:
                 failed = [r for r in res if r.status != "ok"]
                 score = np.mean([0.0 if r.output is None else r.output["score"] for r in res])
                 target = TARGETS.get(planner)
-                print(f"{planner:10s} {kind:11s}: {len(res)} scenarios, {cpu:6.1f} s CPU ({wall:6.1f} s wall) -> "
-                      f"{60.0 * len(res) / cpu:6.1f} scenarios/min/core"
-                      + (f" (target {target:.0f})" if target else "")
-                      + f"; mean score {score:.3f}, {len(failed)} failed", flush=True)
+                print(
+                    f"{planner:10s} {kind:11s}: {len(res)} scenarios, {cpu:6.1f} s CPU ({wall:6.1f} s wall) -> "
+                    f"{60.0 * len(res) / cpu:6.1f} scenarios/min/core"
+                    + (f" (target {target:.0f})" if target else "")
+                    + f"; mean score {score:.3f}, {len(failed)} failed",
+                    flush=True,
+                )
                 for r in failed[:1]:
                     print(r.error)
 

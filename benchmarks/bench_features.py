@@ -1,34 +1,28 @@
 """Feature-cache figures: features built per second per core, bytes per sample on disk, and
 samples per second delivered by the DataLoader (2 workers, batch 32).
 
-World: the synthetic road + logs of tests/features/conftest.py (a real synthetic root works the
+World: the synthetic road + logs of tests/support/feature_world.py (a real synthetic root works the
 same through the cache stage). Run: ``.venv/bin/python benchmarks/bench_features.py [--frames N]``.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib.util
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 from torch.utils.data import DataLoader
 
-from cafe_ad.features.builder import MapContext, build_log_samples
-from cafe_ad.features.dataset import ShardedFeatureDataset, collate_samples
-from cafe_ad.features.map_features import MapPolylines
-from cafe_ad.features.store import FeatureStore, write_shard
-from cafe_ad.nuplan.map_api import MapAPI
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-WORLD = Path(__file__).resolve().parents[1] / "tests" / "features" / "conftest.py"
-
-
-def _world():
-    spec = importlib.util.spec_from_file_location("feature_world", WORLD)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from cafe_ad.features.builder import MapContext, build_log_samples  # noqa: E402
+from cafe_ad.features.dataset import ShardedFeatureDataset, collate_samples  # noqa: E402
+from cafe_ad.features.map_features import MapPolylines  # noqa: E402
+from cafe_ad.features.store import FeatureStore, write_shard  # noqa: E402
+from cafe_ad.nuplan.map_api import MapAPI  # noqa: E402
+from tests.support import feature_world as w  # noqa: E402
 
 
 def main() -> None:
@@ -37,7 +31,6 @@ def main() -> None:
     ap.add_argument("--logs", type=int, default=2)
     ap.add_argument("--cost-map", action="store_true", help="also build the 600x600 cost map")
     args = ap.parse_args()
-    w = _world()
     cfg = w.feature_config()
     if args.cost_map:
         cfg = w.feature_config(cost_map={**cfg.cost_map.__dict__, "enabled": True})
@@ -59,8 +52,10 @@ def main() -> None:
             write_shard(store.shards_dir / f"{path.stem}-0000.parquet", samples, [], cfg.row_group_size)
             built += len(samples)
         disk = sum(p.stat().st_size for p in store.shard_paths())
-        print(f"build: {built} samples in {t_build:.2f} s on 1 core = {built / t_build:.1f} samples/s/core "
-              f"(cost map {'on' if args.cost_map else 'off'})")
+        print(
+            f"build: {built} samples in {t_build:.2f} s on 1 core = {built / t_build:.1f} samples/s/core "
+            f"(cost map {'on' if args.cost_map else 'off'})"
+        )
         print(f"disk: {disk / built / 1024:.1f} KiB/sample ({disk / 2**20:.1f} MiB total, zstd)")
         ds = ShardedFeatureDataset(store, seed=cfg.seed, shuffle=True)
         dl = DataLoader(ds, batch_size=32, num_workers=2, collate_fn=collate_samples, persistent_workers=False)
@@ -70,8 +65,10 @@ def main() -> None:
             for batch in dl:
                 n += batch.batch_size
             dt = time.perf_counter() - t0
-            print(f"loader epoch {epoch}: {n} samples in {dt:.2f} s = {n / dt:.0f} samples/s "
-                  f"({n / dt / 32:.1f} batches/s of 32, 2 workers)")
+            print(
+                f"loader epoch {epoch}: {n} samples in {dt:.2f} s = {n / dt:.0f} samples/s "
+                f"({n / dt / 32:.1f} batches/s of 32, 2 workers)"
+            )
 
 
 if __name__ == "__main__":

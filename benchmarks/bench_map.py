@@ -32,9 +32,16 @@ def grid_map() -> MapData:
     y0 = OY + r * ROAD_PITCH
     lane_fid = 1 + np.arange(r.size)
     lanes = MapLayer.build(
-        Layer.LANES, lane_fid, shapely.box(x0, y0, x0 + LANE_LEN, y0 + WIDTH), lane_fid=lane_fid,
-        lane_group_fid=lane_fid, lane_index=np.zeros_like(lane_fid), left_boundary_fid=lane_fid,
-        right_boundary_fid=lane_fid, speed_limit_mps=np.full(r.size, 15.0))
+        Layer.LANES,
+        lane_fid,
+        shapely.box(x0, y0, x0 + LANE_LEN, y0 + WIDTH),
+        lane_fid=lane_fid,
+        lane_group_fid=lane_fid,
+        lane_index=np.zeros_like(lane_fid),
+        left_boundary_fid=lane_fid,
+        right_boundary_fid=lane_fid,
+        speed_limit_mps=np.full(r.size, 15.0),
+    )
     has_next = s < SEGMENTS - 1
     exit_ = lane_fid[has_next]
     conn_fid = 100_000 + np.arange(exit_.size)
@@ -42,25 +49,51 @@ def grid_map() -> MapData:
     cy = y0[has_next] + WIDTH / 2
     conn_lines = shapely.linestrings(np.stack([np.column_stack([cx0, cy]), np.column_stack([cx0 + GAP, cy])], 1))
     conns = MapLayer.build(
-        Layer.LANE_CONNECTORS, conn_fid, conn_lines, exit_lane_fid=exit_, entry_lane_fid=exit_ + 1,
-        lane_group_connector_fid=conn_fid, speed_limit_mps=np.full(exit_.size, 10.0),
-        traffic_light_stop_line_fids=[None] * exit_.size, intersection_fid=np.full(exit_.size, np.nan))
+        Layer.LANE_CONNECTORS,
+        conn_fid,
+        conn_lines,
+        exit_lane_fid=exit_,
+        entry_lane_fid=exit_ + 1,
+        lane_group_connector_fid=conn_fid,
+        speed_limit_mps=np.full(exit_.size, 10.0),
+        traffic_light_stop_line_fids=[None] * exit_.size,
+        intersection_fid=np.full(exit_.size, np.nan),
+    )
     polys = MapLayer.build(
-        Layer.LANE_CONNECTOR_POLYGONS, conn_fid, shapely.buffer(conn_lines, WIDTH / 2, cap_style="flat"),
-        lane_connector_fid=conn_fid, left_boundary_fid=exit_, right_boundary_fid=exit_)
-    centre = shapely.linestrings(np.stack([np.column_stack([x0, y0 + WIDTH / 2]),
-                                           np.column_stack([x0 + LANE_LEN, y0 + WIDTH / 2])], 1))
+        Layer.LANE_CONNECTOR_POLYGONS,
+        conn_fid,
+        shapely.buffer(conn_lines, WIDTH / 2, cap_style="flat"),
+        lane_connector_fid=conn_fid,
+        left_boundary_fid=exit_,
+        right_boundary_fid=exit_,
+    )
+    centre = shapely.linestrings(
+        np.stack([np.column_stack([x0, y0 + WIDTH / 2]), np.column_stack([x0 + LANE_LEN, y0 + WIDTH / 2])], 1)
+    )
     baselines = MapLayer.build(
-        Layer.BASELINE_PATHS, np.arange(lane_fid.size + conn_fid.size), np.concatenate([centre, conn_lines]),
+        Layer.BASELINE_PATHS,
+        np.arange(lane_fid.size + conn_fid.size),
+        np.concatenate([centre, conn_lines]),
         lane_fid=np.concatenate([lane_fid, np.full(conn_fid.size, np.nan)]),
-        lane_connector_fid=np.concatenate([np.full(lane_fid.size, np.nan), conn_fid]))
+        lane_connector_fid=np.concatenate([np.full(lane_fid.size, np.nan), conn_fid]),
+    )
     groups = MapLayer.build(Layer.LANE_GROUPS, lane_fid, lanes.geometry)
-    lgc = MapLayer.build(Layer.LANE_GROUP_CONNECTORS, conn_fid, polys.geometry, from_lane_group_fid=exit_,
-                         to_lane_group_fid=exit_ + 1, intersection_fid=np.full(exit_.size, np.nan))
+    lgc = MapLayer.build(
+        Layer.LANE_GROUP_CONNECTORS,
+        conn_fid,
+        polys.geometry,
+        from_lane_group_fid=exit_,
+        to_lane_group_fid=exit_ + 1,
+        intersection_fid=np.full(exit_.size, np.nan),
+    )
     bounds = MapLayer.build(Layer.BOUNDARIES, lane_fid, centre, boundary_type_fid=np.zeros_like(lane_fid))
     roads = MapLayer.build(Layer.ROAD_SEGMENTS, lane_fid, lanes.geometry)
-    return MapData("us-nv-las-vegas-strip", "9.15.1915", 32611,
-                   dict(layers_from(lanes, conns, polys, baselines, groups, lgc, bounds, roads)))
+    return MapData(
+        "us-nv-las-vegas-strip",
+        "9.15.1915",
+        32611,
+        dict(layers_from(lanes, conns, polys, baselines, groups, lgc, bounds, roads)),
+    )
 
 
 def timed(fn, repeats: int = REPEATS) -> float:
@@ -82,8 +115,12 @@ def main() -> None:
     t_api = time.perf_counter() - t
     n_lanes, n_conns = len(api.lane_ids), len(api.lane_connector_ids)
     rng = np.random.default_rng(SEED)
-    pts = np.column_stack([rng.uniform(OX - 20, OX + SEGMENTS * (LANE_LEN + GAP) + 20, N_POINTS),
-                           rng.uniform(OY - 20, OY + ROADS * ROAD_PITCH + 20, N_POINTS)])
+    pts = np.column_stack(
+        [
+            rng.uniform(OX - 20, OX + SEGMENTS * (LANE_LEN + GAP) + 20, N_POINTS),
+            rng.uniform(OY - 20, OY + ROADS * ROAD_PITCH + 20, N_POINTS),
+        ]
+    )
     print(f"map: {n_lanes} lanes, {n_conns} connectors; build MapData {t_data:.3f} s, MapAPI {t_api:.3f} s")
     t_near = timed(lambda: api.nearest_lanes(pts))
     t_in = timed(lambda: api.is_in_lane_or_connector(pts))

@@ -26,7 +26,9 @@ def main() -> None:
     x0 = rng.uniform(-10, 110, TRACKS)
     y0 = rng.uniform(0, 7, TRACKS)
     v = rng.uniform(0, 3, TRACKS)
-    rows = [(f, f"t{k}", VEHICLE, x0[k] + v[k] * f * 0.1, y0[k], 0.0, v[k]) for f in range(FRAMES) for k in range(TRACKS)]
+    rows = [
+        (f, f"t{k}", VEHICLE, x0[k] + v[k] * f * 0.1, y0[k], 0.0, v[k]) for f in range(FRAMES) for k in range(TRACKS)
+    ]
     trace = scenario(ego, tracks(rows), expert_xy=np.column_stack([np.linspace(2, 100, 150), np.full(150, LANE1_Y)]))
     compute_metrics(trace, api, cfg)  # warm the per-map lane index
     times = []
@@ -34,8 +36,10 @@ def main() -> None:
         t = time.perf_counter()
         compute_metrics(trace, api, cfg)
         times.append(time.perf_counter() - t)
-    print(f"metrics per scenario ({FRAMES} frames, {TRACKS} tracks/frame): "
-          f"median {1000 * np.median(times):.1f} ms, min {1000 * min(times):.1f} ms over {REPEATS} runs")
+    print(
+        f"metrics per scenario ({FRAMES} frames, {TRACKS} tracks/frame): "
+        f"median {1000 * np.median(times):.1f} ms, min {1000 * min(times):.1f} ms over {REPEATS} runs"
+    )
 
 
 if __name__ == "__main__":

@@ -38,7 +38,8 @@ def train_step(model: CafeModel, variant: Variant, batch, opt, clf_opt, gen: tor
         else:
             out1, out2 = model(batch, prune=False), model(batch, prune=variant.apt, csfi=csfi)
         loss = 0.5 * (
-            planner_loss(out1, batch, cfg, None, COST_MAP_RES).total + planner_loss(out2, batch, cfg, None, COST_MAP_RES).total
+            planner_loss(out1, batch, cfg, None, COST_MAP_RES).total
+            + planner_loss(out2, batch, cfg, None, COST_MAP_RES).total
         )
         clf_loss = F.cross_entropy(out2.scenario_logits, batch.meta.type_id)
         clf_opt.zero_grad()

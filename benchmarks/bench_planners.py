@@ -29,8 +29,8 @@ from cafe_ad.sim.planner import PlannerInitialization, PlannerInput, SimulationI
 from cafe_ad.sim.planners import planner_factory
 from cafe_ad.sim.simulator import step_ego
 from cafe_ad.sim.state import EgoStateArray
-from tests.features.conftest import PARAMS
 from tests.sim.planner_world import ROUTE, STEP_US, ego_at, lights, objects, planner_cfg, world_api
+from tests.support.feature_world import PARAMS
 
 CALLS_PER_SCENARIO = 149  # 15 s at 0.1 s, closed-loop §3
 HISTORY_FRAMES = 22  # 2.0 s + 0.1 s rolling buffer, closed-loop §3
@@ -46,8 +46,9 @@ def timed_loop(planner, api, controller: TwoStageController, steps: int) -> floa
     start = time.perf_counter()
     for i in range(steps):
         now = int(hist_ego.time_us[-1])
-        traj = planner.compute_trajectory(PlannerInput(SimulationIteration(i, now), hist_ego, hist_obs,
-                                                       lights(False, now)))
+        traj = planner.compute_trajectory(
+            PlannerInput(SimulationIteration(i, now), hist_ego, hist_obs, lights(False, now))
+        )
         nxt = step_ego(controller, hist_ego[-1], traj, now, now + STEP_US)
         hist_ego = EgoStateArray.concat([hist_ego, nxt])[-HISTORY_FRAMES:]
         hist_obs = (hist_obs + (obs,))[-HISTORY_FRAMES:]

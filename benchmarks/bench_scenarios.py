@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_scenarios.py [--root SYNTH_ROOT] [--logs 2 8] [--rows 1000000]
 
-Without ``--root`` it writes logs with the test builder (tests/scenarios/conftest.py): 20 Hz,
+Without ``--root`` it writes logs with the test builder (tests/support/scenario_logs.py): 20 Hz,
 ``--frames`` frames, every other frame tagged, ``--objects`` boxes per frame. Extract runs with one
 worker so the figure is per core; peak RSS is measured in a fresh process per log count.
 """
@@ -26,27 +26,40 @@ sys.path.insert(0, str(REPO))
 
 
 def _make_logs(folder: Path, n: int, frames: int, objects: int) -> None:
-    from tests.scenarios.logbuilder import Box, write_log
+    from tests.support.scenario_logs import Box, write_log
 
     rng = np.random.default_rng(0)
     types = ["stationary", "high_magnitude_speed", "near_multiple_pedestrians", "changing_lane"]
     for i in range(n):
-        boxes = [Box(f, str(rng.choice(["vehicle", "pedestrian", "bicycle", "traffic_cone"])),
-                     float(rng.uniform(-70, 70)), float(rng.uniform(-30, 30)))
-                 for f in range(frames) for _ in range(objects)]
+        boxes = [
+            Box(
+                f,
+                str(rng.choice(["vehicle", "pedestrian", "bicycle", "traffic_cone"])),
+                float(rng.uniform(-70, 70)),
+                float(rng.uniform(-30, 30)),
+            )
+            for f in range(frames)
+            for _ in range(objects)
+        ]
         tags = {f: [types[f % len(types)]] for f in range(0, frames, 2)}
-        write_log(folder / f"bench-{i:03d}.db", n_frames=frames, n_scenes=max(6, frames // 400),
-                  tags=tags, objects=boxes, speed=8.0)
+        write_log(
+            folder / f"bench-{i:03d}.db",
+            n_frames=frames,
+            n_scenes=max(6, frames // 400),
+            tags=tags,
+            objects=boxes,
+            speed=8.0,
+        )
 
 
 def _extract(root: Path, out: Path, workers: int) -> tuple[float, int]:
-    from tests.scenarios.logbuilder import write_params
-
     from cafe_ad.cli import main
+    from tests.support.scenario_logs import write_params
 
     glob = "nuplan-v1.1/splits/*/*.db" if (root / "nuplan-v1.1").exists() else "**/*.db"
     p = write_params(out / "params.yaml", root, extract={"workers": workers})
     import yaml
+
     doc = yaml.safe_load(p.read_text())
     doc["data"]["db_glob"] = glob
     p.write_text(yaml.safe_dump(doc))
@@ -72,7 +85,7 @@ def _steady_state(root: Path) -> tuple[int, float]:
         with LogDB(db) as log:
             route_map_for(maps, log.log.map_version, "nuplan-maps-v1.0")
     t0 = time.perf_counter()
-    n = sum(_read_one(db, cfg, maps, "nuplan-maps-v1.0").scenarios.num_rows for db in dbs)
+    n = sum(_read_one((cfg, maps, "nuplan-maps-v1.0"), db).scenarios.num_rows for db in dbs)
     return n, time.perf_counter() - t0
 
 
@@ -99,15 +112,28 @@ def _bench_split(rows: int) -> float:
     rng = np.random.default_rng(0)
     types = np.array([f"type_{i:02d}" for i in range(70)], dtype=object)
     p = 1.0 / np.arange(1, 71) ** 1.5
-    md = pd.DataFrame({
-        "token": np.char.mod("%016x", rng.permutation(rows * 4)[:rows]).astype(object),
-        "log_name": np.char.mod("log-%04d", rng.integers(0, 1500, rows)).astype(object),
-        "map_name": "us-nv-las-vegas-strip", "timestamp_us": np.arange(rows, dtype=np.int64),
-        "scenario_type": rng.choice(types, rows, p=p / p.sum()),
-    })
-    cfg = SplitConfig(seed=0, train_size=100_000, token_list=None, max_per_type=4000, test_log_fraction=0.1,
-                      val_log_fraction=0.05, test_covers_types=True, test_log_fraction_max=0.1, test_size=None, val_size=None,
-                      filter=FilterConfig(None, None, None, None, None))
+    md = pd.DataFrame(
+        {
+            "token": np.char.mod("%016x", rng.permutation(rows * 4)[:rows]).astype(object),
+            "log_name": np.char.mod("log-%04d", rng.integers(0, 1500, rows)).astype(object),
+            "map_name": "us-nv-las-vegas-strip",
+            "timestamp_us": np.arange(rows, dtype=np.int64),
+            "scenario_type": rng.choice(types, rows, p=p / p.sum()),
+        }
+    )
+    cfg = SplitConfig(
+        seed=0,
+        train_size=100_000,
+        token_list=None,
+        max_per_type=4000,
+        test_log_fraction=0.1,
+        val_log_fraction=0.05,
+        test_covers_types=True,
+        test_log_fraction_max=0.1,
+        test_size=None,
+        val_size=None,
+        filter=FilterConfig(None, None, None, None, None),
+    )
     t0 = time.perf_counter()
     make_split(md, cfg)
     t_sample = time.perf_counter() - t0
@@ -136,19 +162,29 @@ def main() -> None:
             (root / "nuplan-v1.1/splits/mini").mkdir(parents=True)
             t0 = time.perf_counter()
             _make_logs(root / "nuplan-v1.1/splits/mini", max(args.logs), args.frames, args.objects)
-            print(f"generated {max(args.logs)} logs x {args.frames} frames x {args.objects} boxes "
-                  f"in {time.perf_counter() - t0:.1f} s")
+            print(
+                f"generated {max(args.logs)} logs x {args.frames} frames x {args.objects} boxes "
+                f"in {time.perf_counter() - t0:.1f} s"
+            )
         out = Path(tmp) / "out"
         out.mkdir()
         dt, n = _extract(root, out, workers=1)
-        print(f"extract stage, 1 worker: {n} scenario rows in {dt:.2f} s = {n / dt:.0f} scenarios/s per core "
-              "(everything: imports, maps, Parquet, stats, plot)")
+        print(
+            f"extract stage, 1 worker: {n} scenario rows in {dt:.2f} s = {n / dt:.0f} scenarios/s per core "
+            "(everything: imports, maps, Parquet, stats, plot)"
+        )
         n, dt = _steady_state(root)
-        print(f"extract per-log work, 1 core: {n} scenario rows in {dt:.2f} s = {n / dt:.0f} scenarios/s per core "
-              "(reading + descriptors; start-up and map loading amortised)")
+        print(
+            f"extract per-log work, 1 core: {n} scenario rows in {dt:.2f} s = {n / dt:.0f} scenarios/s per core "
+            "(reading + descriptors; start-up and map loading amortised)"
+        )
         for k in args.logs:
-            rss = subprocess.run([sys.executable, __file__, "--root", str(root), "--rss-child", str(k)],
-                                 capture_output=True, text=True, check=True).stdout.split()[-1]
+            rss = subprocess.run(
+                [sys.executable, __file__, "--root", str(root), "--rss-child", str(k)],
+                capture_output=True,
+                text=True,
+                check=True,
+            ).stdout.split()[-1]
             print(f"peak RSS, extract of {k} log(s), 1 worker: {float(rss):.0f} MiB")
     t_sample, t_list = _bench_split(args.rows)
     print(f"split of {args.rows} rows: {t_sample:.2f} s (uniform + per-type cap), {t_list:.2f} s (100k token list)")

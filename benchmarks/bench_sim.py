@@ -45,8 +45,10 @@ def main() -> None:
             wall = time.perf_counter() - start
             assert all(r.status == "ok" for r in res), res[0].error
             steps = len(res[0].history)
-            print(f"log replay, {kind:11s}: {len(refs)} scenarios x {steps} steps in {wall:.2f} s -> "
-                  f"{60.0 * len(refs) / wall:.1f} scenarios/min/core ({1e3 * wall / len(refs) / steps:.2f} ms/step)")
+            print(
+                f"log replay, {kind:11s}: {len(refs)} scenarios x {steps} steps in {wall:.2f} s -> "
+                f"{60.0 * len(refs) / wall:.1f} scenarios/min/core ({1e3 * wall / len(refs) / steps:.2f} ms/step)"
+            )
 
 
 if __name__ == "__main__":

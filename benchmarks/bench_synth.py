@@ -41,15 +41,22 @@ def log_seconds_per_cpu_second(n_logs: int) -> dict:
             g.write_recording(Path(d) / f"{p.name}.db", rec, tags, p.date, cfg.naming.lidar_offset_us)
             frames += rec.num_frames
         cpu = time.process_time() - c0
-    return {"logs": n_logs, "log_seconds": frames * 0.05, "cpu_seconds": round(cpu, 2),
-            "log_seconds_per_cpu_second": round(frames * 0.05 / cpu, 1)}
+    return {
+        "logs": n_logs,
+        "log_seconds": frames * 0.05,
+        "cpu_seconds": round(cpu, 2),
+        "log_seconds_per_cpu_second": round(frames * 0.05 / cpu, 1),
+    }
 
 
 def stage_wall_time() -> dict:
     with tempfile.TemporaryDirectory() as d:
         t0 = time.time()
-        subprocess.run([sys.executable, "-m", "cafe_ad.cli", "synth", "--params", str(PARAMS), "--out", d,
-                        "--no-progress"], check=True, stdout=subprocess.DEVNULL)
+        subprocess.run(
+            [sys.executable, "-m", "cafe_ad.cli", "synth", "--params", str(PARAMS), "--out", d, "--no-progress"],
+            check=True,
+            stdout=subprocess.DEVNULL,
+        )
         return {"default_profile_wall_s": round(time.time() - t0, 1)}
 
 

@@ -26,8 +26,9 @@ TOP_K = 15
 SPEED_PERCENTILES = (50, 75, 90, 95, 99)
 
 
-def box_corners(cx: np.ndarray, cy: np.ndarray, heading: np.ndarray, length: np.ndarray,
-                width: np.ndarray) -> np.ndarray:
+def box_corners(
+    cx: np.ndarray, cy: np.ndarray, heading: np.ndarray, length: np.ndarray, width: np.ndarray
+) -> np.ndarray:
     """(..., 4, 2) corners of oriented boxes centred at (cx, cy)."""
     c, s = np.cos(heading)[..., None], np.sin(heading)[..., None]
     lon = np.array([0.5, 0.5, -0.5, -0.5]) * np.asarray(length)[..., None]
@@ -60,8 +61,9 @@ def ego_collisions(rec) -> dict[str, int]:
     out = {name: 0 for name in CATEGORY_NAMES}
     if not len(fr):
         return out
-    ego_box = box_corners(cxy[fr, 0], cxy[fr, 1], e.heading[fr], np.full(len(fr), Pacifica.LENGTH),
-                          np.full(len(fr), Pacifica.WIDTH))
+    ego_box = box_corners(
+        cxy[fr, 0], cxy[fr, 1], e.heading[fr], np.full(len(fr), Pacifica.LENGTH), np.full(len(fr), Pacifica.WIDTH)
+    )
     ag_box = box_corners(ag.x[fr, tr], ag.y[fr, tr], ag.heading[fr, tr], ag.length[tr], ag.width[tr])
     hit = boxes_overlap(ego_box, ag_box)
     for c, n in zip(*np.unique(ag.category[tr[hit]], return_counts=True)):
@@ -86,8 +88,9 @@ def _one(args) -> dict:
 
     cfg, plan, root = args
     ctx, index = g._town(plan.location, cfg.seed, cfg.town, cfg.sim(), cfg.tags.lead.lane_path_depth)
-    world = World(ctx, cfg.sim(), np.random.default_rng(plan.seed), cfg.log_duration_s, plan.name, plan.vehicle,
-                  plan.start_us)
+    world = World(
+        ctx, cfg.sim(), np.random.default_rng(plan.seed), cfg.log_duration_s, plan.name, plan.vehicle, plan.start_us
+    )
     rec = world.run()
     tags = tag_drive(rec, index, cfg.tags)  # the same steps as generator.simulate
     g.write_recording(g.log_path(Path(root), cfg, plan), rec, tags, plan.date, cfg.naming.lidar_offset_us)
@@ -98,10 +101,18 @@ def _one(args) -> dict:
     deliberate = np.isin(rec.episode, (EpisodeKind.PICKUP_DROPOFF, EpisodeKind.WAITING))
     still = v < cfg.tags.motion.stationary_speed
     inside, total = pudo_stops_inside(world)
-    return {"name": plan.name, "location": plan.location, "hist": hist, "speed": v,
-            "cruise": rec.episode == EpisodeKind.CRUISE, "still_s": longest_run_s(still),
-            "still_undeliberate_s": longest_run_s(still & ~deliberate), "collisions": ego_collisions(rec),
-            "pudo_inside": inside, "pudo_stops": total}
+    return {
+        "name": plan.name,
+        "location": plan.location,
+        "hist": hist,
+        "speed": v,
+        "cruise": rec.episode == EpisodeKind.CRUISE,
+        "still_s": longest_run_s(still),
+        "still_undeliberate_s": longest_run_s(still & ~deliberate),
+        "collisions": ego_collisions(rec),
+        "pudo_inside": inside,
+        "pudo_stops": total,
+    }
 
 
 def main() -> None:
@@ -145,19 +156,27 @@ def main() -> None:
         for k, n in r["collisions"].items():
             coll[k] = coll.get(k, 0) + n
     out = {
-        "logs": len(plans), "log_seconds": round(len(speed) * 0.05, 1), "wall_s": round(wall, 1),
-        "tags_total": sm.total, "types_present": len(hist), "mean_count_per_type": round(tc.mean, 1),
+        "logs": len(plans),
+        "log_seconds": round(len(speed) * 0.05, 1),
+        "wall_s": round(wall, 1),
+        "tags_total": sm.total,
+        "types_present": len(hist),
+        "mean_count_per_type": round(tc.mean, 1),
         "static_share": round(sm.static_share, 3),
         "above_mean": above,
         "dominant_above_mean": f"{len(sm.dominant_above_mean)}/{len(DOMINANT_TYPES)} {list(sm.dominant_above_mean)}",
         "non_dominant_above_mean": [t for t, _ in above if t not in DOMINANT_TYPES],
         "challenge_total": sum(sm.challenge_counts.values()),
-        "challenge_shares": {t: f"{sm.challenge_counts[t]} ({100 * sm.challenge_counts[t] / ch_total:.1f}%)"
-                             for t in sorted(CHALLENGE_TYPES, key=lambda t: -sm.challenge_counts[t])},
+        "challenge_shares": {
+            t: f"{sm.challenge_counts[t]} ({100 * sm.challenge_counts[t] / ch_total:.1f}%)"
+            for t in sorted(CHALLENGE_TYPES, key=lambda t: -sm.challenge_counts[t])
+        },
         "top": [f"{t} {n} ({1000 * n / max(sm.total, 1):.0f}/1000)" for t, n in sm.top],
         "ego_speed_pct": {p: round(float(np.percentile(speed, p)), 2) for p in SPEED_PERCENTILES},
         "ego_speed_max": round(float(speed.max()), 2),
-        "cruise_speed_pct": {p: round(float(np.percentile(cruise, p)), 2) for p in SPEED_PERCENTILES} if len(cruise) else {},
+        "cruise_speed_pct": {p: round(float(np.percentile(cruise, p)), 2) for p in SPEED_PERCENTILES}
+        if len(cruise)
+        else {},
         "share_frames_over_9mps": round(float((speed > 9.0).mean()), 3),
         "longest_standstill_s": max(r["still_s"] for r in res),
         "longest_standstill_outside_pudo_waiting_s": max(r["still_undeliberate_s"] for r in res),

@@ -14,7 +14,14 @@ import time
 import numpy as np
 
 from cafe_ad.synth.recording import (
-    DT_S, FRAME_RATE_HZ, AgentTracks, Category, EgoTrack, Recording, Scenes, TrafficLights,
+    DT_S,
+    FRAME_RATE_HZ,
+    AgentTracks,
+    Category,
+    EgoTrack,
+    Recording,
+    Scenes,
+    SignalStates,
 )
 from cafe_ad.synth.taggers import build_map_index, load_tagger_config, tag_drive, tag_histogram, type_masks
 from cafe_ad.synth.town import build_town
@@ -55,15 +62,30 @@ def make_drive(net, rng) -> Recording:
     ax = np.gradient(v, DT_S)
     yaw = np.gradient(np.unwrap(heading), DT_S)
     z = np.zeros(T)
-    ego = EgoTrack(np.arange(T, dtype=np.int64) * 50_000, x, y, heading, v, z, ax, v * yaw, yaw,
-                   ids[k].astype(np.int64), np.unique(ids))
+    ego = EgoTrack(
+        np.arange(T, dtype=np.int64) * 50_000,
+        x,
+        y,
+        heading,
+        v,
+        z,
+        ax,
+        v * yaw,
+        yaw,
+        ids[k].astype(np.int64),
+        np.unique(ids),
+    )
 
-    cat = rng.choice([Category.VEHICLE, Category.PEDESTRIAN, Category.BICYCLE, Category.TRAFFIC_CONE],
-                     size=N_TRACKS, p=[0.6, 0.25, 0.05, 0.1]).astype(np.int8)
+    cat = rng.choice(
+        [Category.VEHICLE, Category.PEDESTRIAN, Category.BICYCLE, Category.TRAFFIC_CONE],
+        size=N_TRACKS,
+        p=[0.6, 0.25, 0.05, 0.1],
+    ).astype(np.int8)
     length = np.where(cat == Category.VEHICLE, rng.choice([4.5, 12.0], N_TRACKS, p=[0.9, 0.1]), 0.7)
     off = rng.uniform(-30, 30, N_TRACKS)
-    sa = np.clip(s[:, None] + off[None, :] + rng.uniform(-2, 2, N_TRACKS) * np.arange(T)[:, None] * DT_S,
-                 0, arc[-1] - 1)
+    sa = np.clip(
+        s[:, None] + off[None, :] + rng.uniform(-2, 2, N_TRACKS) * np.arange(T)[:, None] * DT_S, 0, arc[-1] - 1
+    )
     lat = rng.choice([0.0, 3.5, -3.5, 6.0], N_TRACKS)
     ka = np.clip(np.searchsorted(arc, sa, side="right") - 1, 0, len(seg) - 1)
     da = np.diff(poly, axis=0)[ka]
@@ -76,13 +98,35 @@ def make_drive(net, rng) -> Recording:
     frames = np.arange(T)[:, None]
     valid = (frames >= start) & (frames < start + life)
     lane = np.where((lat == 0) & (cat != Category.PEDESTRIAN), ids[ka], -1).astype(np.int64)
-    agents = AgentTracks(cat, np.full(N_TRACKS, 1.9), length, np.full(N_TRACKS, 1.6), np.zeros(N_TRACKS, bool),
-                         length > 8, cat == Category.TRAFFIC_CONE, valid, ax_, ay_, h,
-                         spd * np.cos(h), spd * np.sin(h), lane)
+    agents = AgentTracks(
+        cat,
+        np.full(N_TRACKS, 1.9),
+        length,
+        np.full(N_TRACKS, 1.6),
+        np.zeros(N_TRACKS, bool),
+        length > 8,
+        cat == Category.TRAFFIC_CONE,
+        valid,
+        ax_,
+        ay_,
+        h,
+        spd * np.cos(h),
+        spd * np.sin(h),
+        lane,
+    )
     scenes = Scenes(np.array([0]), np.array([T]), np.array([T - 1]), ((0,),))
-    return Recording("bench", LOCATION, "veh-01", net.epsg, ego, agents,
-                     TrafficLights(np.zeros(0, np.int64), np.zeros((T, 0), np.int8)), scenes,
-                     np.zeros(T, np.int16), ("bench",))
+    return Recording(
+        "bench",
+        LOCATION,
+        "veh-01",
+        net.epsg,
+        ego,
+        agents,
+        SignalStates(np.zeros(0, np.int64), np.zeros((T, 0), np.int8)),
+        scenes,
+        np.zeros(T, np.int16),
+        ("bench",),
+    )
 
 
 def main() -> None:
@@ -105,8 +149,10 @@ def main() -> None:
     print(f"town {LOCATION}: {len(net.lanes)} lanes/connectors; map index build {t_index * 1e3:.0f} ms")
     print(f"drive: {T} frames ({DURATION_S:.0f} s at 20 Hz), {N_TRACKS} tracks, {int(rec.agents.valid.sum())} boxes")
     print(f"type_masks: {best_masks:.3f} s  -> {T / best_masks:,.0f} frames/s  (best of {REPEATS})")
-    print(f"tag_drive : {best_tags:.3f} s  -> {T / best_tags:,.0f} frames/s  ({len(tags)} tags, "
-          f"{len(tag_histogram(tags))} types)")
+    print(
+        f"tag_drive : {best_tags:.3f} s  -> {T / best_tags:,.0f} frames/s  ({len(tags)} tags, "
+        f"{len(tag_histogram(tags))} types)"
+    )
 
 
 if __name__ == "__main__":

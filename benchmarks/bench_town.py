@@ -1,4 +1,4 @@
-"""Timing of the synthetic towns: build, map conversion, projection and routing (prints figures).
+"""Timing of the synthetic towns: build, map conversion, segment index and projection (prints figures).
 
 Run: .venv/bin/python benchmarks/bench_town.py [--params params.yaml] [--points 10000]
 """
@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 
-from cafe_ad.synth import routing
 from cafe_ad.synth.town import SITES, build_town, load_town_config
 from cafe_ad.synth.town.to_map import network_to_map
 
@@ -34,21 +33,18 @@ def main() -> None:
         net, t_build = _timed(build_town, loc, args.seed, cfg)
         _, t_map = _timed(network_to_map, net, SITES[loc].map.version)
         n_conn = sum(l.is_connector for l in net.lanes.values())
-        _, t_index = _timed(lambda: net.segments)
+        _, t_index = _timed(lambda: net.segments)  # noqa: B023 (called at once, inside the iteration)
         ids = np.array(sorted(net.lanes))
         pick = rng.choice(ids, args.points)
         pts = np.array([net.lanes[i].pose_at(rng.uniform(0, net.lanes[i].length)) for i in pick])
         pts[:, :2] += rng.normal(0.0, 0.5, (args.points, 2))
         proj, t_proj = _timed(net.project, pts[:, :2], 3.0, pts[:, 2], 0.5)
-        road = [i for i in ids if not net.lanes[i].is_connector]
-        _, t_route = _timed(lambda: [routing.random_route(net, rng, int(road[k % len(road)]), 1000.0)
-                                     for k in range(100)])
-        _, t_cross = _timed(routing.crosswalk_crossings, net)
-        print(f"{loc}: {len(net.lanes) - n_conn} lanes, {n_conn} connectors, "
-              f"{len(net.intersections)} intersections | build {t_build * 1e3:.0f} ms, "
-              f"to_map {t_map * 1e3:.0f} ms, segment index {t_index * 1e3:.0f} ms, "
-              f"project {args.points} pts {t_proj * 1e3:.0f} ms ({proj.valid.mean():.1%} found), "
-              f"100 random 1 km routes {t_route * 1e3:.0f} ms, crosswalk crossings {t_cross * 1e3:.0f} ms")
+        print(
+            f"{loc}: {len(net.lanes) - n_conn} lanes, {n_conn} connectors, "
+            f"{len(net.intersections)} intersections | build {t_build * 1e3:.0f} ms, "
+            f"to_map {t_map * 1e3:.0f} ms, segment index {t_index * 1e3:.0f} ms, "
+            f"project {args.points} pts {t_proj * 1e3:.0f} ms ({proj.valid.mean():.1%} found)"
+        )
 
 
 if __name__ == "__main__":

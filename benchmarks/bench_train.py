@@ -33,7 +33,7 @@ from cafe_ad.model.losses import TripletLayout  # noqa: E402
 from cafe_ad.training.config import load_train_config  # noqa: E402
 from cafe_ad.training.data import TrainBatch  # noqa: E402
 from cafe_ad.training.module import PlannerModule  # noqa: E402
-from tests.features.conftest import random_sample  # noqa: E402
+from tests.support.feature_world import random_sample  # noqa: E402
 
 LOADER_RATE = (650.0, 1100.0)  # samples/s, the feature-cache author's DataLoader measurement
 AGENTS, POLYGONS, STATICS, LINES, FREE = 48, 150, 5, 4, 5
@@ -47,7 +47,9 @@ def step_rate(variant: str, params: Path) -> float:
     module = PlannerModule(model_cfg, cfg, variant, [str(i) for i in range(n_types)], dominant, None, 0.1)
     b = cfg.batch_size
     samples = [random_sample(i, AGENTS, POLYGONS, STATICS, LINES, FREE, seed=i) for i in range(3 * b)]
-    samples = [dataclasses.replace(s, meta=dataclasses.replace(s.meta, type_id=i % n_types)) for i, s in enumerate(samples)]
+    samples = [
+        dataclasses.replace(s, meta=dataclasses.replace(s.meta, type_id=i % n_types)) for i, s in enumerate(samples)
+    ]
     batch = TrainBatch(collate_samples(samples), TripletLayout(torch.ones(b, dtype=torch.bool)), None)
     opts, _ = module.configure_optimizers()
     module.optimizers = lambda: opts  # outside a Trainer: plain optimisers
@@ -71,12 +73,14 @@ def stage_times(params: Path) -> tuple[str, dict[str, float]]:
             source, split_root = "pipeline data/cache", REPO
             p["cache"]["out_dir"] = str(REPO / p["cache"]["out_dir"])
         else:
-            from tests.training.conftest import N_TYPES, write_store
+            from tests.support.training import N_TYPES, write_store
 
             source, split_root = "synthetic store (40 train + 16 val random samples)", tmp
             write_store(tmp / "cache", 40, 16)
             (tmp / "data" / "split").mkdir(parents=True)
-            (tmp / "data" / "split" / "scenario_types.json").write_text(json.dumps({f"t{i}": i for i in range(N_TYPES)}))
+            (tmp / "data" / "split" / "scenario_types.json").write_text(
+                json.dumps({f"t{i}": i for i in range(N_TYPES)})
+            )
             (tmp / "data" / "split" / "dominant_types.json").write_text(json.dumps({"dominant_type_ids": [0, 1]}))
             p["cache"]["out_dir"] = str(tmp / "cache")
         p["train"]["out_dir"], p["train"]["reports_dir"] = str(tmp / "train"), str(tmp / "reports")
@@ -97,10 +101,15 @@ def bench() -> None:
     for variant in ("pluto", "cafe"):
         rate = step_rate(variant, params)
         lo, hi = LOADER_RATE
-        print(f"train step [{variant}]: {rate:.1f} samples/s consumed; loader/train ratio {lo / rate:.0f}-{hi / rate:.0f}x")
+        print(
+            f"train step [{variant}]: {rate:.1f} samples/s consumed; loader/train ratio {lo / rate:.0f}-{hi / rate:.0f}x"
+        )
     source, times = stage_times(params)
-    print(f"cafe-ad train on the default profile ({source}): "
-          + ", ".join(f"{v} {t:.1f} s" for v, t in times.items()) + f"; total {sum(times.values()):.1f} s")
+    print(
+        f"cafe-ad train on the default profile ({source}): "
+        + ", ".join(f"{v} {t:.1f} s" for v, t in times.items())
+        + f"; total {sum(times.values()):.1f} s"
+    )
 
 
 if __name__ == "__main__":

@@ -73,7 +73,7 @@ def store_and_types(tmp: Path) -> tuple[FeatureStore, list[str], torch.Tensor, s
 
         names, dominant = read_types(REPO)
         return FeatureStore(root), names, dominant, f"pipeline {feat.out_dir}"
-    from tests.training.conftest import write_store
+    from tests.support.training import write_store
 
     store = write_store(tmp / "cache", 64, 8)
     return store, [f"t{i}" for i in range(N_TYPES)], torch.arange(N_TYPES) < 4, "synthetic store (64 random samples)"
@@ -149,15 +149,19 @@ def main() -> None:
         augment = (CLOCK() - t) / len(anchors) if cfg.contrastive else 0.0
         collate = collate_triplets if cfg.contrastive else collate_plain
         t = CLOCK()
-        batches = [collate(triplets[i:i + b]) for i in range(0, len(triplets) - b + 1, b)]
+        batches = [collate(triplets[i : i + b]) for i in range(0, len(triplets) - b + 1, b)]
         coll = (CLOCK() - t) / len(batches)
     rate = matmul_gflops()
-    print(f"{source}; torch {torch.__version__}, {torch.get_num_threads()} thread(s); batch {b} anchors"
-          f"{' x3 (triplet)' if cfg.contrastive else ''}; model D={load_model_config(PARAMS).dim}, "
-          f"M={load_model_config(PARAMS).num_modes}")
+    print(
+        f"{source}; torch {torch.__version__}, {torch.get_num_threads()} thread(s); batch {b} anchors"
+        f"{' x3 (triplet)' if cfg.contrastive else ''}; model D={load_model_config(PARAMS).dim}, "
+        f"M={load_model_config(PARAMS).num_modes}"
+    )
     print(f"fp32 matmul {MATMUL_N}^3: {rate:.1f} GFLOP/s")
-    print(f"loader per anchor: load {load * 1e3:.1f} ms, augment {augment * 1e3:.1f} ms, "
-          f"collate {coll / b * 1e3:.1f} ms (collate per step {coll * 1e3:.1f} ms)")
+    print(
+        f"loader per anchor: load {load * 1e3:.1f} ms, augment {augment * 1e3:.1f} ms, "
+        f"collate {coll / b * 1e3:.1f} ms (collate per step {coll * 1e3:.1f} ms)"
+    )
     loader_anchor = load + augment + coll / b
     for variant in args.variants:
         module, opts = module_for(variant, names, dominant)
@@ -171,11 +175,13 @@ def main() -> None:
         step = fwd + bwd + opt
         model_rate, serial_rate = b / step, b / (step + b * loader_anchor)
         used = flops / step / 1e9
-        print(f"{variant:6s}: forward {fwd * 1e3:6.1f} ms, backward {bwd * 1e3:6.1f} ms, optimiser {opt * 1e3:5.1f} ms"
-              f" (median of {len(parts)} steps) -> {model_rate:5.1f} anchors/s (step only), "
-              f"{serial_rate:5.1f} anchors/s with the loader in-line; "
-              f"{flops / b / 1e6:7.1f} MFLOP/anchor (fwd+bwd){' (upper bound)' if module.variant.csfi else ''}, "
-              f"{used:5.2f} GFLOP/s used, headroom {rate / used:5.1f}x")
+        print(
+            f"{variant:6s}: forward {fwd * 1e3:6.1f} ms, backward {bwd * 1e3:6.1f} ms, optimiser {opt * 1e3:5.1f} ms"
+            f" (median of {len(parts)} steps) -> {model_rate:5.1f} anchors/s (step only), "
+            f"{serial_rate:5.1f} anchors/s with the loader in-line; "
+            f"{flops / b / 1e6:7.1f} MFLOP/anchor (fwd+bwd){' (upper bound)' if module.variant.csfi else ''}, "
+            f"{used:5.2f} GFLOP/s used, headroom {rate / used:5.1f}x"
+        )
 
 
 if __name__ == "__main__":

@@ -27,17 +27,33 @@ import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
 TURN_TYPES = (
-    "starting_left_turn", "starting_right_turn", "starting_u_turn", "starting_high_speed_turn",
-    "starting_low_speed_turn", "starting_protected_cross_turn", "starting_protected_noncross_turn",
-    "starting_unprotected_cross_turn", "starting_unprotected_noncross_turn",
-    "starting_straight_traffic_light_intersection_traversal", "starting_straight_stop_sign_intersection_traversal",
-    "changing_lane", "changing_lane_to_left", "changing_lane_to_right", "changing_lane_with_lead",
-    "changing_lane_with_trail", "high_lateral_acceleration",
+    "starting_left_turn",
+    "starting_right_turn",
+    "starting_u_turn",
+    "starting_high_speed_turn",
+    "starting_low_speed_turn",
+    "starting_protected_cross_turn",
+    "starting_protected_noncross_turn",
+    "starting_unprotected_cross_turn",
+    "starting_unprotected_noncross_turn",
+    "starting_straight_traffic_light_intersection_traversal",
+    "starting_straight_stop_sign_intersection_traversal",
+    "changing_lane",
+    "changing_lane_to_left",
+    "changing_lane_to_right",
+    "changing_lane_with_lead",
+    "changing_lane_with_trail",
+    "high_lateral_acceleration",
 )
 
 
-def figures(scenarios: pd.DataFrame, split: pd.DataFrame, static_types: tuple[str, ...],
-            challenge: tuple[str, ...], lateral_m: float) -> dict:
+def figures(
+    scenarios: pd.DataFrame,
+    split: pd.DataFrame,
+    static_types: tuple[str, ...],
+    challenge: tuple[str, ...],
+    lateral_m: float,
+) -> dict:
     """The figures of the module docstring (plain numbers, json-ready)."""
     per_token = scenarios.drop_duplicates("token").set_index("token")
     train = per_token.loc[split.loc[split["split"] == "train", "token"]]
@@ -70,8 +86,9 @@ def main() -> None:
     params = read_yaml(ROOT / "params.yaml")
     scenarios = pd.read_parquet(ROOT / "data/scenarios/scenarios.parquet")
     split = pd.read_parquet(ROOT / "data/split/split.parquet")
-    out = figures(scenarios, split, tuple(params["extract"]["static_types"]), tuple(params["mine"]["types"]),
-                  args.lateral_m)
+    out = figures(
+        scenarios, split, tuple(params["extract"]["static_types"]), tuple(params["mine"]["types"]), args.lateral_m
+    )
     print(json.dumps(out, indent=1, default=lambda v: np.asarray(v).tolist()))
 
 

@@ -45,10 +45,10 @@ from cafe_ad.config import load_section  # noqa: E402
 from cafe_ad.features.dataset import ShardedFeatureDataset, collate_samples  # noqa: E402
 from cafe_ad.features.store import FeatureStore  # noqa: E402
 from cafe_ad.model.losses import future_state  # noqa: E402
+from cafe_ad.outputs import MODEL_FILE  # noqa: E402
+from cafe_ad.sim.evaluation import simulate_table  # noqa: E402
 from cafe_ad.sim.metrics.aggregate import SCORE  # noqa: E402
 from cafe_ad.sim.metrics.config import EvaluateConfig  # noqa: E402
-from cafe_ad.stages.evaluate import simulate_table  # noqa: E402
-from cafe_ad.training.checkpoint import MODEL_FILE  # noqa: E402
 from cafe_ad.training.inference import load_planner  # noqa: E402
 from cafe_ad.training.metrics import XY, ade_fde, displacement, selected_trajectory  # noqa: E402
 
@@ -88,9 +88,9 @@ def val_ade(model_path: Path, store: FeatureStore, splits: tuple[str, ...], hori
     samples = list(ShardedFeatureDataset(store, 0, False, splits=splits))
     with torch.no_grad():
         for i in range(0, len(samples), EVAL_BATCH):
-            fb = collate_samples(samples[i:i + EVAL_BATCH])
+            fb = collate_samples(samples[i : i + EVAL_BATCH])
             pred = model(fb, prune=False)
-            state, valid = future_state(fb.agents, cfg.history_steps, cfg.future_steps)
+            state, valid = future_state(fb.agents, cfg.history_frames, cfg.future_steps)
             err = displacement(selected_trajectory(pred)[..., XY], state[:, EGO, :, :2])
             s, c, _, _ = ade_fde(err, valid[:, EGO], horizon_steps)
             out.append((s / c.clamp(min=1)).numpy())
@@ -102,8 +102,10 @@ def eval_set(split_path: Path, per_type: int, seed: int) -> pd.DataFrame:
     t = pd.read_parquet(split_path)
     t = t[t["split"] == "test"].sort_values(["scenario_type", "token"], kind="stable")
     rng = np.random.default_rng(seed)
-    parts = [g.iloc[np.sort(rng.choice(len(g), size=min(per_type, len(g)), replace=False))]
-             for _, g in t.groupby("scenario_type", sort=True)]
+    parts = [
+        g.iloc[np.sort(rng.choice(len(g), size=min(per_type, len(g)), replace=False))]
+        for _, g in t.groupby("scenario_type", sort=True)
+    ]
     return pd.concat(parts, ignore_index=True)[["token", "log_name", "scenario_type"]]
 
 
@@ -123,24 +125,35 @@ def main() -> None:
     ap.add_argument("--min-epochs", type=int, default=5)
     ap.add_argument("--workers", type=int, default=None, help="simulation processes (default evaluate.workers)")
     ap.add_argument("--workspace", type=Path, default=REPO / "data" / "learning_curve")
-    ap.add_argument("--set", dest="overrides", nargs="*", default=[], metavar="KEY=VALUE",
-                    help="extra params overrides, e.g. train.accelerator=gpu (YAML values)")
+    ap.add_argument(
+        "--set",
+        dest="overrides",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="extra params overrides, e.g. train.accelerator=gpu (YAML values)",
+    )
     args = ap.parse_args()
     from cafe_ad.cli import main as cli
 
     overrides = {k: yaml.safe_load(v) for k, v in (o.split("=", 1) for o in args.overrides)}
     base = yaml.safe_load(PARAMS.read_text())
     store = FeatureStore(REPO / base["cache"]["out_dir"])
-    train_rows = int(sum(1 for _ in ShardedFeatureDataset(store, 0, False, splits=tuple(base["train"]["train_splits"]))))
+    train_rows = int(
+        sum(1 for _ in ShardedFeatureDataset(store, 0, False, splits=tuple(base["train"]["train_splits"])))
+    )
     full_epoch = train_rows // int(base["train"]["batch_size"]) or 1
     horizon = int(round(max(base["train"]["metric_horizons_s"]) * base["cache"]["sample_rate_hz"]))
     table = eval_set(REPO / "data" / "split" / "split.parquet", args.per_type, args.eval_seed)
     if args.types:
         table = table[table["scenario_type"].isin(args.types)].reset_index(drop=True)
     workers = load_section(EvaluateConfig, "evaluate", PARAMS).workers if args.workers is None else args.workers
-    print(f"fixed evaluation set: {len(table)} test scenarios ({args.per_type} per type, seed {args.eval_seed}, "
-          f"{table['scenario_type'].nunique()} types); val split ADE over every sample; "
-          f"{train_rows} training samples = {full_epoch} batches per full epoch", flush=True)
+    print(
+        f"fixed evaluation set: {len(table)} test scenarios ({args.per_type} per type, seed {args.eval_seed}, "
+        f"{table['scenario_type'].nunique()} types); val split ADE over every sample; "
+        f"{train_rows} training samples = {full_epoch} batches per full epoch",
+        flush=True,
+    )
     rows = []
     for steps in args.budgets:
         epochs, batches = budget_schedule(steps, full_epoch, args.min_epochs)
@@ -153,26 +166,43 @@ def main() -> None:
                 cli(["train", "--variant", variant, "--params", str(params), "--split-root", str(REPO)])
                 train_s = time.perf_counter() - t0
                 report = json.loads((run_dir / "reports" / f"{variant}.json").read_text())
-                ade = val_ade(run_dir / "train" / variant / MODEL_FILE, store, tuple(base["train"]["val_splits"]), horizon)
+                ade = val_ade(
+                    run_dir / "train" / variant / MODEL_FILE, store, tuple(base["train"]["val_splits"]), horizon
+                )
                 t1 = time.perf_counter()
                 res = simulate_table(table, variant, "nonreactive", "curve", workers, params, False, REPO)
                 eval_s = time.perf_counter() - t1
                 scores = np.where(res["status"] == "ok", res[SCORE].astype(float), 0.0)  # failed = 0
-                rows.append(dict(variant=variant, budget=steps, steps=report["steps"], seed=seed,
-                                 train_wall_s=train_s, eval_wall_s=eval_s, ade=ade, cls=np.nan_to_num(scores),
-                                 failed=int((res["status"] != "ok").sum())))
+                rows.append(
+                    dict(
+                        variant=variant,
+                        budget=steps,
+                        steps=report["steps"],
+                        seed=seed,
+                        train_wall_s=train_s,
+                        eval_wall_s=eval_s,
+                        ade=ade,
+                        cls=np.nan_to_num(scores),
+                        failed=int((res["status"] != "ok").sum()),
+                    )
+                )
                 rng = np.random.default_rng(0)
-                print(f"{variant:5s} budget {steps:6d} (steps {report['steps']:6d}, {epochs} x {batches}) seed {seed}: "
-                      f"train {train_s:7.0f} s, eval {eval_s:5.0f} s; val ADE@8s {ci_text(ade, 1.0, rng)} m "
-                      f"(n={len(ade)}); CLS-NR {ci_text(rows[-1]['cls'], 100.0, rng)} (n={len(scores)}, "
-                      f"{rows[-1]['failed']} failed)", flush=True)
+                print(
+                    f"{variant:5s} budget {steps:6d} (steps {report['steps']:6d}, {epochs} x {batches}) seed {seed}: "
+                    f"train {train_s:7.0f} s, eval {eval_s:5.0f} s; val ADE@8s {ci_text(ade, 1.0, rng)} m "
+                    f"(n={len(ade)}); CLS-NR {ci_text(rows[-1]['cls'], 100.0, rng)} (n={len(scores)}, "
+                    f"{rows[-1]['failed']} failed)",
+                    flush=True,
+                )
     print("\nvariant budget steps seeds  train_s  ADE@8s mean (seed sd)  CLS-NR mean (seed sd)")
     for (variant, steps), grp in pd.DataFrame(rows).groupby(["variant", "budget"], sort=False):
         ade_m = np.array([a.mean() for a in grp["ade"]])
         cls_m = np.array([100 * c.mean() for c in grp["cls"]])
         sd = lambda v: f"{v.std(ddof=1):5.2f}" if len(v) > 1 else "  n/a"  # noqa: E731
-        print(f"{variant:7s} {steps:6d} {int(grp['steps'].mean()):5d} {len(grp):5d} {grp['train_wall_s'].mean():8.0f}"
-              f"  {ade_m.mean():6.2f} ({sd(ade_m)})        {cls_m.mean():6.2f} ({sd(cls_m)})")
+        print(
+            f"{variant:7s} {steps:6d} {int(grp['steps'].mean()):5d} {len(grp):5d} {grp['train_wall_s'].mean():8.0f}"
+            f"  {ade_m.mean():6.2f} ({sd(ade_m)})        {cls_m.mean():6.2f} ({sd(cls_m)})"
+        )
 
 
 if __name__ == "__main__":

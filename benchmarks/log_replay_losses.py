@@ -27,10 +27,10 @@ from cafe_ad.config import load_section  # noqa: E402
 from cafe_ad.nuplan.roots import DataConfig, resolve_roots  # noqa: E402
 from cafe_ad.nuplan.scenario import load_scenario_config  # noqa: E402
 from cafe_ad.sim.config import load_sim_config  # noqa: E402
+from cafe_ad.sim.evaluation import build_planner_factory  # noqa: E402
 from cafe_ad.sim.metrics.config import MetricsConfig  # noqa: E402
 from cafe_ad.sim.results import MetricsEvaluator, results_table, scored_metric_names  # noqa: E402
 from cafe_ad.sim.runner import run_scenarios  # noqa: E402
-from cafe_ad.stages.evaluate import build_planner_factory  # noqa: E402
 
 
 def main() -> None:
@@ -44,17 +44,30 @@ def main() -> None:
     refs = anchors(list(roots.db_files), args.scenarios)
     names = scored_metric_names()
     for observation in ("nonreactive", "reactive"):
-        res = run_scenarios(refs, build_planner_factory("log_replay", PARAMS), observation, args.workers, False,
-                            config=load_sim_config(PARAMS), scenario_cfg=load_scenario_config(PARAMS),
-                            maps_root=roots.maps_root, maps_version=data.maps_version,
-                            on_history=MetricsEvaluator(load_section(MetricsConfig, "metrics", PARAMS)),
-                            keep_history=False)
+        res = run_scenarios(
+            refs,
+            build_planner_factory("log_replay", PARAMS),
+            observation,
+            args.workers,
+            False,
+            config=load_sim_config(PARAMS),
+            scenario_cfg=load_scenario_config(PARAMS),
+            maps_root=roots.maps_root,
+            maps_version=data.maps_version,
+            on_history=MetricsEvaluator(load_section(MetricsConfig, "metrics", PARAMS)),
+            keep_history=False,
+        )
         table = results_table(res, [r.db_path.stem for r in refs], "log_replay", observation, "anchors")
-        print(f"\nlog replay, {observation}: CLS {100 * table['score'].mean():.2f} over {len(table)} scenarios, "
-              f"{int((table['status'] != 'ok').sum())} failed")
+        print(
+            f"\nlog replay, {observation}: CLS {100 * table['score'].mean():.2f} over {len(table)} scenarios, "
+            f"{int((table['status'] != 'ok').sum())} failed"
+        )
         for row in table[table["score"] < 1.0].itertuples():
-            lost = {n: round(float(getattr(row, n)), 3) for n in names
-                    if not np.isnan(getattr(row, n)) and getattr(row, n) < 1.0}
+            lost = {
+                n: round(float(getattr(row, n)), 3)
+                for n in names
+                if not np.isnan(getattr(row, n)) and getattr(row, n) < 1.0
+            }
             print(f"  {row.log_name} {row.token}: score {100 * row.score:.1f}; below 1: {lost}")
 
 

@@ -52,7 +52,11 @@ def _project_files() -> list[str]:
 
 def _learned_planners(repo: Path) -> list[str]:
     doc = yaml.safe_load((repo / "dvc.yaml").read_text())
-    return list(doc["stages"]["evaluate_learned"]["matrix"]["planner"])
+    return [
+        p
+        for stage in ("evaluate_learned", "evaluate_ablation", "evaluate_hybrid")
+        for p in doc["stages"][stage]["matrix"]["planner"]
+    ]
 
 
 def _seed_of(params: dict) -> tuple[int, int]:
@@ -87,8 +91,11 @@ def _copy_with_seed(dest: Path, seed: int) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    ap.add_argument("--reuse-workspace", action="store_true",
-                    help="use the workspace's results for its own seed instead of rerunning it")
+    ap.add_argument(
+        "--reuse-workspace",
+        action="store_true",
+        help="use the workspace's results for its own seed instead of rerunning it",
+    )
     args = ap.parse_args()
     if "changed" in _run(["dvc", "status"], REPO) or not (REPO / "reports" / "eval").exists():
         raise SystemExit("bench_seeds: the workspace pipeline is not up to date: run `make repro` first")
@@ -106,17 +113,25 @@ def main() -> None:
             t0 = time.perf_counter()
             _run(["dvc", "repro"], dest)
             results[seed] = _scores(dest, planners)
-            print(f"seed {seed}: dvc repro (training + learned evaluation) in {time.perf_counter() - t0:.0f} s",
-                  flush=True)
+            print(
+                f"seed {seed}: dvc repro (training + learned evaluation) in {time.perf_counter() - t0:.0f} s",
+                flush=True,
+            )
     seeds = list(results)
     print(f"\nCLS x 100 per training seed ({', '.join(map(str, seeds))}); mean +- sample std [min, max]")
-    print(f"{'planner':14s} {'split':7s} {'obs':3s} " + " ".join(f"{'s' + str(s):>6s}" for s in seeds)
-          + "    mean    std   range")
+    print(
+        f"{'planner':14s} {'split':7s} {'obs':3s} "
+        + " ".join(f"{'s' + str(s):>6s}" for s in seeds)
+        + "    mean    std   range"
+    )
     for key in results[seeds[0]]:
         v = np.array([results[s][key] for s in seeds])
         std = v.std(ddof=1) if len(v) > 1 else float("nan")
-        print(f"{key[0]:14s} {key[1]:7s} {key[2]:3s} " + " ".join(f"{x:6.1f}" for x in v)
-              + f"  {v.mean():6.1f}  {std:5.1f}  [{v.min():.1f}, {v.max():.1f}]")
+        print(
+            f"{key[0]:14s} {key[1]:7s} {key[2]:3s} "
+            + " ".join(f"{x:6.1f}" for x in v)
+            + f"  {v.mean():6.1f}  {std:5.1f}  [{v.min():.1f}, {v.max():.1f}]"
+        )
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
 from typing import Optional, Sequence
 
@@ -17,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "synth": ("cafe_ad.stages.synth", "write the synthetic nuPlan-format world"),
     "extract": ("cafe_ad.stages.extract", "scenario metadata and long-tail statistics"),
     "split": ("cafe_ad.stages.split", "train/val/test split, type ids and dominant-type mask"),
+    "curate": ("cafe_ad.stages.curate", "one curated training split (uniform, type_cap, balanced, dedup, hard)"),
     "sql": ("cafe_ad.stages.sql", "query every stage output with DuckDB"),
     "cache": ("cafe_ad.stages.cache", "build the feature cache (Parquet shards)"),
     "mine": ("cafe_ad.stages.mine", "Test14-hard / Test14-random splits (PDM-Closed mining)"),
@@ -41,7 +43,14 @@ def build_parser(command: Optional[str] = None) -> argparse.ArgumentParser:
     return parser
 
 
+def configure_logging() -> None:
+    """Library code logs (``logging.getLogger(__name__)``); the command line shows INFO and above
+    on stderr. A no-op when logging is already configured (pytest, a host program)."""
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(message)s")
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
+    configure_logging()
     argv = list(sys.argv[1:] if argv is None else argv)
     command = argv[0] if argv and argv[0] in COMMANDS else None
     args = build_parser(command).parse_args(argv)

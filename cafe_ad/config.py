@@ -19,6 +19,8 @@ from typing import Any, Mapping, TypeVar
 
 import yaml
 
+from cafe_ad.params_trace import plain, traced
+
 T = TypeVar("T")
 
 DEFAULT_PARAMS = Path("params.yaml")
@@ -48,9 +50,7 @@ def _type_ok(value: Any, tp: Any) -> bool:
         return True
     if origin is dict:
         kt, vt = typing.get_args(tp) or (Any, Any)
-        return isinstance(value, dict) and all(
-            _type_ok(k, kt) and _type_ok(v, vt) for k, v in value.items()
-        )
+        return isinstance(value, dict) and all(_type_ok(k, kt) and _type_ok(v, vt) for k, v in value.items())
     if tp is float:
         return isinstance(value, (int, float)) and not isinstance(value, bool)
     if tp is int:
@@ -62,6 +62,7 @@ def _type_ok(value: Any, tp: Any) -> bool:
 
 def _convert(value: Any, tp: Any) -> Any:
     """Normalise YAML values: lists become tuples (frozen), ints become floats where declared."""
+    value = plain(value)
     origin = typing.get_origin(tp)
     if tp is float and isinstance(value, int):
         return float(value)
@@ -77,6 +78,15 @@ def _convert(value: Any, tp: Any) -> Any:
             return tuple(_convert(v, a) for v, a in zip(value, args))
         return tuple(value)
     return value
+
+
+def _optional_dataclass(tp: Any) -> Any:
+    """``D`` for a field typed ``D | None`` with ``D`` a dataclass (its value given), else ``tp``."""
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if len(args) == 1 and dataclasses.is_dataclass(args[0]):
+            return args[0]
+    return tp
 
 
 def from_mapping(cls: type[T], data: Any, *, source: str = "<params>", prefix: str = "") -> T:
@@ -99,13 +109,12 @@ def from_mapping(cls: type[T], data: Any, *, source: str = "<params>", prefix: s
     kwargs = {}
     for name in fields:
         tp, value = hints[name], data[name]
+        tp = _optional_dataclass(tp) if value is not None else tp
         if dataclasses.is_dataclass(tp):
             kwargs[name] = from_mapping(tp, value, source=source, prefix=f"{prefix}{name}.")
             continue
         if not _type_ok(value, tp):
-            raise ParamsError(
-                f"{source}: '{prefix}{name}' should be {getattr(tp, '__name__', tp)}, got {value!r}"
-            )
+            raise ParamsError(f"{source}: '{prefix}{name}' should be {getattr(tp, '__name__', tp)}, got {value!r}")
         kwargs[name] = _convert(value, tp)
     obj = cls(**kwargs)
     check = getattr(obj, "validate", None)
@@ -117,17 +126,22 @@ def from_mapping(cls: type[T], data: Any, *, source: str = "<params>", prefix: s
     return obj
 
 
+# libyaml's safe loader when PyYAML was built with it: the same documents, ~8x faster on params.yaml
+# (which every stage and every simulation worker reads several times)
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 def read_yaml(path: Path) -> dict:
     path = Path(path)
     if not path.exists():
         raise ParamsError(f"{path}: params file not found")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.load(path.read_text(), Loader=_SAFE_LOADER)
     except yaml.YAMLError as err:
         raise ParamsError(f"{path}: not valid YAML: {err}") from None
     if not isinstance(data, dict):
         raise ParamsError(f"{path}: the top level must be a mapping")
-    return data
+    return traced(data)
 
 
 def deep_merge(base: Mapping, override: Mapping, *, source: str = "<profile>", prefix: str = "") -> dict:
@@ -149,6 +163,26 @@ def load_section(cls: type[T], section: str, path: Path = DEFAULT_PARAMS) -> T:
     if section not in data:
         raise ParamsError(f"{path}: missing section '{section}'")
     return from_mapping(cls, data[section], source=str(path), prefix=f"{section}.")
+
+
+def load_value(path: Path, dotted: str, tp: Any) -> Any:
+    """One value of a params file by its dotted key, checked against ``tp`` (what the ground floor
+    reads of a section whose typed class lives higher up, e.g. ``cache.out_dir``; the owning stage
+    still loads and validates the whole section)."""
+    return value_at(read_yaml(path), dotted, tp, path)
+
+
+def value_at(raw: Mapping, dotted: str, tp: Any, path: Path) -> Any:
+    """``load_value`` on a params file already read (``raw``; ``path`` names it in errors), for a
+    caller that reads several values of one file."""
+    node: Any = raw
+    for i, key in enumerate(dotted.split(".")):
+        if not isinstance(node, Mapping) or key not in node:
+            raise ParamsError(f"{path}: missing key '{'.'.join(dotted.split('.')[: i + 1])}'")
+        node = node[key]
+    if not _type_ok(node, tp):
+        raise ParamsError(f"{path}: '{dotted}' must be {getattr(tp, '__name__', tp)}, got {type(node).__name__}")
+    return plain(node)
 
 
 def apply_profile(params_path: Path, profile: str, profiles_dir: Path = PROFILES_DIR) -> None:

@@ -1,7 +1,8 @@
 """DuckDB over every stage output: one view per output that exists.
 
-``VIEWS`` is the registry: (view name, path glob relative to the root, reader). A later stage
-adds its output with one line. A view whose files do not exist yet is simply not created.
+``registered_views`` is the registry: (view name, path glob relative to the root, reader), the
+paths declared in ``cafe_ad.outputs``. A later stage adds its output with one line. A view whose
+files do not exist yet is simply not created.
 
 ``connect(attach_logs=True)`` also attaches every raw log database of the data root read-only
 through DuckDB's SQLite scanner, loaded offline from the ``duckdb-ext-sqlite`` package; each is a
@@ -19,13 +20,15 @@ from typing import Optional
 
 import duckdb
 
-from cafe_ad.scenarios import paths
+from cafe_ad import outputs
+from cafe_ad.config import DEFAULT_PARAMS, load_section
 
 
 @dataclass(frozen=True)
 class View:
-    """One registered output. ``reader``: 'parquet' or 'json'. ``scalar_only``: drop LIST/BLOB/
-    STRUCT columns (the feature cache: its metadata columns, not the tensors)."""
+    """One registered output. ``reader``: 'parquet', 'types_json', 'dominant_json' or 'curation'.
+    ``scalar_only``: drop LIST/BLOB/STRUCT columns (the feature cache: its metadata columns, not
+    the tensors)."""
 
     name: str
     glob: str
@@ -33,24 +36,23 @@ class View:
     scalar_only: bool = False
 
 
-VIEWS: tuple[View, ...] = (
-    View("scenarios", str(paths.SCENARIOS)),
-    View("logs", str(paths.LOGS)),
-    View("split", str(paths.SPLIT)),
-    View("types", str(paths.SCENARIO_TYPES), reader="types_json"),
-    View("dominant", str(paths.DOMINANT_TYPES), reader="dominant_json"),
-    View("features", "data/cache/*.parquet", scalar_only=True),
-    View("test14", "data/mine/test14_*.parquet"),
-    View("eval", "data/eval/*.parquet"),
-    View("relevance_channels", "data/analysis/relevance_channels.parquet"),
-    View("relevance_jaccard", "data/analysis/relevance_jaccard.parquet"),
-    View("relevance_stability", "data/analysis/relevance_stability.parquet"),
-    View("pruning_groups", "data/analysis/pruning_groups.parquet"),
-    View("pruning_agents", "data/analysis/pruning_agents.parquet"),
-    View("pruning_map", "data/analysis/pruning_map.parquet"),
-    View("stationary_progress", "data/analysis/stationary_progress.parquet"),
-    View("long_tail", "data/analysis/long_tail.parquet"),
-)
+def registered_views(cache_dir: Path, curate_dir: Path) -> tuple[View, ...]:
+    """Every output's view (paths from ``cafe_ad.outputs``; ``cache_dir`` = ``cache.out_dir``,
+    ``curate_dir`` = ``curate.out_dir``)."""
+    return (
+        View("scenarios", str(outputs.SCENARIOS)),
+        View("logs", str(outputs.LOGS)),
+        View("split", str(outputs.SPLIT)),
+        View("types", str(outputs.SCENARIO_TYPES), reader="types_json"),
+        View("dominant", str(outputs.DOMINANT_TYPES), reader="dominant_json"),
+        View("features", str(Path(cache_dir) / "*.parquet"), scalar_only=True),  # the index and failures
+        # every training candidate of every strategy: (strategy, token, type, in_split, ...)
+        View("curation", str(Path(curate_dir) / "*" / outputs.CURATED_CANDIDATES_FILE), reader="curation"),
+        View("test14", str(outputs.MINE_DIR / "test14_*.parquet")),
+        View("eval", str(outputs.EVAL_DIR / "*.parquet")),
+        *(View(name, str(outputs.analysis_table_path(name))) for name in outputs.ANALYSIS_TABLES),
+    )
+
 
 _NON_SCALAR = ("[]", "STRUCT", "MAP", "BLOB", "UNION", "[")
 SQLITE_EXTENSION_PACKAGE = "duckdb_ext"  # top-level module of the duckdb-ext-sqlite wheel
@@ -69,15 +71,24 @@ def _create_view(con: duckdb.DuckDBPyConnection, view: View, root: Path) -> bool
     src = _quote(pattern)
     if view.reader == "types_json":
         # {type: id} -> rows (scenario_type, type_id)
-        sql = (f"SELECT k AS scenario_type, CAST(j->>k AS INTEGER) AS type_id FROM "
-               f"(SELECT json(content) AS j FROM read_text({src})), unnest(json_keys(j)) AS t(k) ORDER BY type_id")
+        sql = (
+            f"SELECT k AS scenario_type, CAST(j->>k AS INTEGER) AS type_id FROM "
+            f"(SELECT json(content) AS j FROM read_text({src})), unnest(json_keys(j)) AS t(k) ORDER BY type_id"
+        )
     elif view.reader == "dominant_json":
         # the mask document -> rows (scenario_type, train_count, mean_count_per_type, dominant)
-        sql = (f"SELECT k AS scenario_type, CAST(j->'train_counts'->>k AS BIGINT) AS train_count, "
-               f"CAST(j->>'mean_count_per_type' AS DOUBLE) AS mean_count_per_type, "
-               f"list_contains(CAST(j->'dominant_types' AS VARCHAR[]), k) AS dominant FROM "
-               f"(SELECT json(content) AS j FROM read_text({src})), unnest(json_keys(j->'train_counts')) AS t(k) "
-               f"ORDER BY train_count DESC, scenario_type")
+        sql = (
+            f"SELECT k AS scenario_type, CAST(j->'train_counts'->>k AS BIGINT) AS train_count, "
+            f"CAST(j->>'mean_count_per_type' AS DOUBLE) AS mean_count_per_type, "
+            f"list_contains(CAST(j->'dominant_types' AS VARCHAR[]), k) AS dominant FROM "
+            f"(SELECT json(content) AS j FROM read_text({src})), unnest(json_keys(j->'train_counts')) AS t(k) "
+            f"ORDER BY train_count DESC, scenario_type"
+        )
+    elif view.reader == "curation":
+        sql = (
+            f"SELECT strategy, token, scenario_type AS type, in_split, log_name, proxy_score "
+            f"FROM read_parquet({src}, union_by_name=true)"
+        )
     else:
         cols = "*"
         if view.scalar_only:
@@ -120,13 +131,19 @@ def attach_log_dbs(con: duckdb.DuckDBPyConnection, db_files: list[Path]) -> None
         con.executemany("INSERT INTO log_dbs VALUES (?, ?)", rows)
 
 
-def connect(root: str | os.PathLike = ".", read_only: bool = True, *, attach_logs: bool = False,
-            db_files: Optional[list[Path]] = None) -> duckdb.DuckDBPyConnection:
+def connect(
+    root: str | os.PathLike = ".",
+    read_only: bool = True,
+    *,
+    attach_logs: bool = False,
+    db_files: Optional[list[Path]] = None,
+) -> duckdb.DuckDBPyConnection:
     """An in-memory DuckDB connection with a view per existing stage output under ``root``.
 
     ``read_only`` is kept for API symmetry: the connection is in-memory and the views read the
     files, never write them. ``attach_logs`` attaches the raw log DBs (``db_files`` or those of
-    the data root in ``root/params.yaml``).
+    the data root in ``root/params.yaml``). Folders that params choose (``cache.out_dir``) are
+    read from ``root/params.yaml``, or from the working directory's where the root has none.
     """
     root = Path(root)
     con = duckdb.connect(":memory:")
@@ -134,14 +151,14 @@ def connect(root: str | os.PathLike = ".", read_only: bool = True, *, attach_log
         con.execute("SET enable_progress_bar = false")
     except duckdb.InvalidInputException:
         pass  # inside Jupyter without ipywidgets DuckDB refuses the setting; the bar is off there anyway
-    for view in VIEWS:
+    params = root / DEFAULT_PARAMS if (root / DEFAULT_PARAMS).exists() else DEFAULT_PARAMS
+    for view in registered_views(outputs.cache_dir(params), outputs.curate_dir(params)):
         _create_view(con, view, root)
     if attach_logs:
         if db_files is None:
-            from cafe_ad.config import load_section
             from cafe_ad.nuplan.roots import DataConfig, resolve_roots
 
-            cfg = load_section(DataConfig, "data", root / "params.yaml")
+            cfg = load_section(DataConfig, "data", root / DEFAULT_PARAMS)
             if cfg.nuplan_root is None and not Path(cfg.synthetic_root).is_absolute():
                 cfg = DataConfig(None, str(root / cfg.synthetic_root), cfg.maps_version, cfg.db_glob)
             db_files = list(resolve_roots(cfg).db_files)

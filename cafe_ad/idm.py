@@ -51,13 +51,46 @@ class IdmLaw:
     clip_negative_speed: bool
 
 
-def devkit_law(min_gap_m: float, headway_s: float, accel_max_mps2: float, decel_max_mps2: float,
-               exponent: float, clip_negative_speed: bool) -> IdmLaw:
+def devkit_law(
+    min_gap_m: float,
+    headway_s: float,
+    accel_max_mps2: float,
+    decel_max_mps2: float,
+    exponent: float,
+    clip_negative_speed: bool,
+) -> IdmLaw:
     """The devkit's law: b is both the comfort deceleration and the clip, s = max(gap, s0)."""
-    return IdmLaw(min_gap_m=min_gap_m, headway_s=headway_s, accel_max_mps2=accel_max_mps2,
-                  decel_comfort_mps2=decel_max_mps2, decel_limit_mps2=decel_max_mps2, exponent=exponent,
-                  gap_floor_m=min_gap_m, target_floor_mps=_NO_TARGET_FLOOR, interaction_nonnegative=False,
-                  clip_negative_speed=clip_negative_speed)
+    return IdmLaw(
+        min_gap_m=min_gap_m,
+        headway_s=headway_s,
+        accel_max_mps2=accel_max_mps2,
+        decel_comfort_mps2=decel_max_mps2,
+        decel_limit_mps2=decel_max_mps2,
+        exponent=exponent,
+        gap_floor_m=min_gap_m,
+        target_floor_mps=_NO_TARGET_FLOOR,
+        interaction_nonnegative=False,
+        clip_negative_speed=clip_negative_speed,
+    )
+
+
+def desired_gap(
+    v: ArrayLike,
+    lead_v: ArrayLike,
+    min_gap_m: ArrayLike,
+    headway_s: ArrayLike,
+    accel_max_mps2: ArrayLike,
+    decel_comfort_mps2: ArrayLike,
+    interaction_nonnegative: bool,
+) -> np.ndarray:
+    """Treiber's desired gap s* (m) = s0 + v T + v (v - v_lead) / (2 sqrt(a b)), with the speed
+    term floored at 0 when ``interaction_nonnegative`` (see ``IdmLaw``)."""
+    v = np.asarray(v, dtype=np.float64)
+    root = 2.0 * np.sqrt(accel_max_mps2 * decel_comfort_mps2)
+    if interaction_nonnegative:
+        return min_gap_m + np.maximum(v * headway_s + v * (v - lead_v) / root, 0.0)
+    # written as the devkit sums it (s0 + vT first), so its floats are reproduced
+    return min_gap_m + v * headway_s + v * (v - lead_v) / root
 
 
 def idm_acceleration(v: ArrayLike, target_v: ArrayLike, gap: ArrayLike, lead_v: ArrayLike, law: IdmLaw) -> np.ndarray:
@@ -65,11 +98,9 @@ def idm_acceleration(v: ArrayLike, target_v: ArrayLike, gap: ArrayLike, lead_v: 
     ``gap`` (m) and lead speed ``lead_v`` (m/s) along the path."""
     v = np.asarray(v, dtype=np.float64)
     target = np.maximum(np.asarray(target_v, dtype=np.float64), law.target_floor_mps)
-    root = 2.0 * np.sqrt(law.accel_max_mps2 * law.decel_comfort_mps2)
-    if law.interaction_nonnegative:
-        s_star = law.min_gap_m + np.maximum(v * law.headway_s + v * (v - lead_v) / root, 0.0)
-    else:  # written as the devkit sums it (s0 + vT first), so its floats are reproduced
-        s_star = law.min_gap_m + v * law.headway_s + v * (v - lead_v) / root
+    s_star = desired_gap(
+        v, lead_v, law.min_gap_m, law.headway_s, law.accel_max_mps2, law.decel_comfort_mps2, law.interaction_nonnegative
+    )
     s = np.maximum(np.asarray(gap, dtype=np.float64), law.gap_floor_m)
     return law.accel_max_mps2 * (1.0 - (np.abs(v) / target) ** law.exponent - (s_star / s) ** 2)
 
@@ -79,8 +110,9 @@ def clip_acceleration(a: np.ndarray, law: IdmLaw) -> np.ndarray:
     return np.minimum(np.maximum(a, -np.asarray(law.decel_limit_mps2)), law.accel_max_mps2)
 
 
-def idm_step(progress: ArrayLike, v: ArrayLike, target_v: ArrayLike, gap: ArrayLike, lead_v: ArrayLike,
-             dt: float, law: IdmLaw) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def idm_step(
+    progress: ArrayLike, v: ArrayLike, target_v: ArrayLike, gap: ArrayLike, lead_v: ArrayLike, dt: float, law: IdmLaw
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One explicit-Euler step of ``dt`` seconds, the devkit's way: progress += v dt with the speed
     before the step, then v += a dt with the clipped acceleration a (and v >= 0 when the law clips).
 

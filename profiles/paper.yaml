@@ -34,3 +34,12 @@ mine:
   pool_per_type: 100
   keep_per_type: 20
   stationary_per_type: 20
+
+# Every curation strategy at the split's size; the hard proxy scores 2000 training candidates
+# with PDM-Closed (CLS-NR): ~11 CPU s each on the synthetic world, so ~6 CPU-hours (8 workers).
+curate:
+  strategies: [uniform, type_cap, balanced, dedup, hard]
+  type_cap: 4000
+  hard:
+    proxy_pool: 2000
+    workers: 8

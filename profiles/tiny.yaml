@@ -22,3 +22,9 @@ mine:                     # 2 scenarios per type mined, the worst 1 kept (and 1 
   pool_per_type: 2
   keep_per_type: 1
   stationary_per_type: 1
+curate:                   # every strategy, on 40 of the train logs' scenarios; `hard` scores 3 with PDM-Closed
+  strategies: [uniform, type_cap, balanced, dedup, hard]
+  size: 40
+  type_cap: 5
+  hard:
+    proxy_pool: 3

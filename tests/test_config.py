@@ -1,5 +1,6 @@
 """The strict params loader: unknown, missing and mistyped keys are errors naming file and key."""
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -36,7 +37,7 @@ def test_builds_nested_frozen_dataclasses_and_normalises_types():
     cfg = from_mapping(Outer, GOOD, source="p.yaml")
     assert cfg == Outer(3, None, Inner(1.0, ("a", "b")))
     assert isinstance(cfg.inner.ratio, float)
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         cfg.seed = 4  # frozen
 
 
@@ -89,3 +90,15 @@ def test_load_section_names_missing_section(tmp_path):
     p.write_text("other: {}\n")
     with pytest.raises(ParamsError, match="missing section 'inner'"):
         load_section(Inner, "inner", p)
+
+
+def test_load_value_reads_one_typed_key_and_names_what_is_wrong(tmp_path):
+    from cafe_ad.config import ParamsError, load_value
+
+    p = tmp_path / "params.yaml"
+    p.write_text("cache:\n  out_dir: data/cache\n  workers: 2\n")
+    assert load_value(p, "cache.out_dir", str) == "data/cache"
+    with pytest.raises(ParamsError, match=r"params.yaml: missing key 'cache.nope'"):
+        load_value(p, "cache.nope", str)
+    with pytest.raises(ParamsError, match=r"'cache.workers' must be str, got int"):
+        load_value(p, "cache.workers", str)

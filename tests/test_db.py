@@ -10,11 +10,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from tests.scenarios.logbuilder import Box, write_log, write_params
-
 from cafe_ad.cli import main
 from cafe_ad.db import connect, sqlite_extension_path, views
 from cafe_ad.scenarios.queries import QUERIES
+from tests.support.scenario_logs import write_params, write_tagged_logs
 
 Q = {q.name: q.sql for q in QUERIES}
 
@@ -23,14 +22,10 @@ Q = {q.name: q.sql for q in QUERIES}
 def root(tmp_path_factory) -> Path:
     r = tmp_path_factory.mktemp("outputs")
     logs = r / "root/nuplan-v1.1/splits/mini"
-    logs.mkdir(parents=True)
-    for i in range(5):
-        peds = [Box(f, "pedestrian", 5.0 + k, 3.0) for f in (44, 55) for k in range(i + 3)]
-        write_log(logs / f"log-{i}.db", speed=[0.0] * 60 + [4.0] * 60,
-                  tags={40 + k: (["stationary"] if k < 20 else ["high_magnitude_speed"]) + (["changing_lane"] if k == i else [])
-                        for k in range(0, 40, 2)} | {55: ["near_multiple_pedestrians"]}, objects=peds)
-    p = write_params(r / "params.yaml", r / "root", extract={"workers": 1},
-                     split={"test_log_fraction": 0.2, "val_log_fraction": 0.2})
+    write_tagged_logs(logs, 5)
+    p = write_params(
+        r / "params.yaml", r / "root", extract={"workers": 1}, split={"test_log_fraction": 0.2, "val_log_fraction": 0.2}
+    )
     assert main(["extract", "--params", str(p), "--out-root", str(r)]) == 0
     assert main(["split", "--params", str(p), "--out-root", str(r)]) == 0
     return r
@@ -62,8 +57,10 @@ def test_dominant_and_split_sizes(root: Path, tmp_path: Path) -> None:
     assert sorted(got["scenario_type"]) == dom["dominant_types"]
     split = pd.read_parquet(root / "data/split/split.parquet")
     sizes = _sql(root, "split_sizes", tmp_path).set_index("scenario_type")
-    assert sizes["train"].to_dict() == split[split["split"] == "train"]["scenario_type"].value_counts().reindex(
-        sizes.index, fill_value=0).to_dict()
+    assert (
+        sizes["train"].to_dict()
+        == split[split["split"] == "train"]["scenario_type"].value_counts().reindex(sizes.index, fill_value=0).to_dict()
+    )
     con = connect(root)
     types = con.sql("SELECT scenario_type, type_id FROM types").fetchall()
     assert dict(types) == json.loads((root / "data/split/scenario_types.json").read_text())
@@ -93,8 +90,10 @@ def test_sql_prints_an_aligned_table_and_writes_parquet(root: Path, tmp_path: Pa
 
 def test_features_view_keeps_scalar_columns(tmp_path: Path) -> None:
     (tmp_path / "data/cache").mkdir(parents=True)
-    pq.write_table(pa.table({"token": ["a", "b"], "n_agents": [3, 4], "points": [[1.0, 2.0], [3.0]]}),
-                   tmp_path / "data/cache/shard-0.parquet")
+    pq.write_table(
+        pa.table({"token": ["a", "b"], "n_agents": [3, 4], "points": [[1.0, 2.0], [3.0]]}),
+        tmp_path / "data/cache/shard-0.parquet",
+    )
     con = connect(tmp_path)
     cols = con.sql("SELECT * FROM features").columns
     assert cols == ["token", "n_agents"]

@@ -6,6 +6,7 @@ then reports the pipeline up to date. New stages join this test by being in dvc.
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -15,23 +16,32 @@ from pathlib import Path
 import pytest
 import yaml
 
+from cafe_ad.params_trace import TRACE_ENV, uncovered
 from tests.notebook_checks import problems
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 pytestmark = pytest.mark.e2e
+TRACE_FILE = "params_trace.jsonl"
+# params that say how a stage runs, not what it writes: the outputs are the same bytes whichever
+# executor runs them (tests/execution), so switching it must not rerun the pipeline
+HOW_NOT_WHAT = {"executor"}
 
 
 def _project_files() -> list[str]:
     out = subprocess.run(
         ["git", "ls-files", "--cached", "--others", "--exclude-standard"],
-        cwd=REPO, capture_output=True, text=True, check=True,
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        check=True,
     ).stdout.split("\n")
     return [f for f in out if f and (REPO / f).is_file()]
 
 
-def _run(cmd: list[str], cwd: Path) -> str:
-    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}"}
+def _run(cmd: list[str], cwd: Path, **extra_env: str) -> str:
+    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}", **extra_env}
+    env["PYTHONPATH"] = str(cwd)  # the copy's own cafe_ad, not the editable install's checkout
     for var in ("NUPLAN_DATA_ROOT", "NUPLAN_MAPS_ROOT", "NUPLAN_DB_FILES"):
         env.pop(var, None)  # the test runs on the synthetic world
     proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
@@ -59,7 +69,8 @@ def tiny_repo(tmp_path_factory) -> Path:
     shutil.rmtree(dest / "data", ignore_errors=True)
     _run(["dvc", "config", "--local", "core.no_scm", "true"], dest)  # the copy is not a git repo
     _run(["cafe-ad", "params", "--profile", "tiny"], dest)
-    _run(["dvc", "repro"], dest)
+    # every stage records what it reads of params.yaml (test_every_stage_declares_the_params_it_reads)
+    _run(["dvc", "repro"], dest, **{TRACE_ENV: str(dest / TRACE_FILE)})
     return dest
 
 
@@ -71,6 +82,25 @@ def test_every_stage_runs_and_writes_its_outputs(tiny_repo):
     assert not missing, f"declared outputs not written: {missing}"
     status = _run(["dvc", "status"], tiny_repo)
     assert "changed" not in status, status
+
+
+def test_every_stage_declares_the_params_it_reads(tiny_repo):
+    """DVC reruns a stage only for the params it declares: whatever a stage's process reads of
+    params.yaml must be covered by its ``params:`` in dvc.yaml (as dvc.lock records them)."""
+    lock = yaml.safe_load((tiny_repo / "dvc.lock").read_text())["stages"]
+    stage_of_cmd = {s["cmd"].removeprefix("python "): name for name, s in lock.items()}
+    read: dict[str, set[str]] = {}
+    for line in (tiny_repo / TRACE_FILE).read_text().splitlines():
+        rec = json.loads(line)
+        read.setdefault(stage_of_cmd.get(rec["argv"], rec["argv"]), set()).add(rec["key"])
+    assert set(read) <= set(lock), f"reads traced from processes that are no dvc.lock stage: {set(read) - set(lock)}"
+    assert {"split", "train@pluto", "evaluate@pdm_closed"} <= set(read)  # the trace did record
+    gaps = {
+        stage: sorted(uncovered(keys, set(lock[stage].get("params", {}).get("params.yaml", {})) | HOW_NOT_WHAT))
+        for stage, keys in read.items()
+    }
+    gaps = {stage: keys for stage, keys in gaps.items() if keys}
+    assert not gaps, f"stages that read params they do not declare in dvc.yaml: {gaps}"
 
 
 def test_sql_answers_over_stage_outputs(tiny_repo):
@@ -88,8 +118,9 @@ def test_notebooks_run_on_the_pipeline_outputs(tiny_repo, name):
     os.environ["CAFE_AD_ROOT"] = str(tiny_repo)
     os.environ.pop("MPLBACKEND", None)  # figures must show with Jupyter's own backend
     try:
-        nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
-                                resources={"metadata": {"path": str(tiny_repo)}}).execute()
+        nbclient.NotebookClient(
+            nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(tiny_repo)}}
+        ).execute()
     finally:
         os.environ.pop("CAFE_AD_ROOT", None)
     assert not problems(nb), problems(nb)
@@ -117,3 +148,28 @@ def test_scenario_browser_in_chromium(tiny_repo, tmp_path):
         assert not browser_checks.browser_errors(driver)
     finally:
         driver.quit()
+
+
+def test_curation_writes_every_strategy_and_its_report(tiny_repo):
+    """Each strategy of the tiny profile (all of them, ``hard`` with its PDM-Closed proxy) wrote its
+    folder with val/test the split stage's own, and reports/curation.md shows every one."""
+    import pandas as pd
+
+    from cafe_ad import outputs
+    from cafe_ad.config import load_section
+    from cafe_ad.curation.config import STRATEGIES, CurateConfig
+    from cafe_ad.curation.report import read_manifests
+
+    params = tiny_repo / "params.yaml"
+    cfg = load_section(CurateConfig, "curate", params)
+    assert cfg.strategies == STRATEGIES
+    split = pd.read_parquet(tiny_repo / outputs.SPLIT)
+    held = split[split["split"] != "train"][["token", "split"]].reset_index(drop=True)
+    for s in cfg.strategies:
+        table = pd.read_parquet(tiny_repo / cfg.out_dir / s / outputs.CURATED_SPLIT_FILE)
+        pd.testing.assert_frame_equal(table[table["split"] != "train"][["token", "split"]].reset_index(drop=True), held)
+    manifests = read_manifests(tiny_repo / cfg.out_dir, cfg.strategies)
+    assert list(manifests) == list(cfg.strategies)
+    assert manifests["hard"].proxy.scored >= 1  # the proxy simulated on the tiny world
+    text = (tiny_repo / outputs.CURATION_REPORT).read_text()
+    assert all(f"| {s} | {manifests[s].size} |" in text for s in cfg.strategies)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cafe_ad.idm import devkit_law, idm_acceleration, idm_step
 from cafe_ad.synth.traffic.idm import idm_accel
@@ -67,8 +68,9 @@ def test_devkit_and_treiber_forms_differ_only_where_the_interaction_term_is_nega
     devkit = devkit_law(2.0, 1.4, 1.4, 2.0, 4.0, True)
     v, v0, gap = np.array([5.0, 1.0]), 10.0, 30.0
     lead = np.array([6.0, 20.0])  # vT + v dv/(2 sqrt(2.8)): 7 - 1.494 > 0 ; 1.4 - 5.678 < 0
-    synth = idm_accel(v, v0, gap, lead, max_accel=1.4, comfort_decel=2.0, min_gap=2.0, headway=1.4, delta=4.0,
-                      max_decel=6.0)
+    synth = idm_accel(
+        v, v0, gap, lead, max_accel=1.4, comfort_decel=2.0, min_gap=2.0, headway=1.4, delta=4.0, max_decel=6.0
+    )
     dev = idm_acceleration(v, v0, gap, lead, devkit)
     assert synth[0] == pytest.approx(dev[0], abs=1e-12)
     # clamped: s* = s0 = 2 -> a = 1.4 (1 - 0.1^4 - (2/30)^2)
@@ -76,3 +78,14 @@ def test_devkit_and_treiber_forms_differ_only_where_the_interaction_term_is_nega
     # devkit: s* = 2 + 1.4 - 19 / (2 sqrt(2.8)) < 0, squared as it is
     s_star = 2.0 + 1.4 - 19.0 / (2.0 * np.sqrt(2.8))
     assert dev[1] == pytest.approx(1.4 * (1.0 - 1e-4 - (s_star / 30.0) ** 2), abs=1e-12)
+
+
+def test_desired_gap_is_treibers_and_floors_the_speed_term_when_asked():
+    from cafe_ad.idm import desired_gap
+
+    # s0 = 2, T = 1.5, a = 1, b = 4: 2 sqrt(ab) = 4
+    assert desired_gap(10.0, 0.0, 2.0, 1.5, 1.0, 4.0, False) == pytest.approx(2.0 + 15.0 + 100.0 / 4.0)
+    assert desired_gap(10.0, 10.0, 2.0, 1.5, 1.0, 4.0, False) == pytest.approx(17.0)  # same speed: s0 + vT
+    # a lead pulling away fast: the speed term goes negative, floored at 0 only when asked
+    assert desired_gap(2.0, 20.0, 2.0, 1.5, 1.0, 4.0, False) == pytest.approx(2.0 + 3.0 - 9.0)
+    assert desired_gap(2.0, 20.0, 2.0, 1.5, 1.0, 4.0, True) == pytest.approx(2.0)

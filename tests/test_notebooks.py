@@ -49,8 +49,9 @@ def test_notebook_runs_on_stage_outputs(name, stage_outputs, monkeypatch):
     monkeypatch.setenv("CAFE_AD_ROOT", str(stage_outputs))
     monkeypatch.delenv("MPLBACKEND", raising=False)  # figures must show with Jupyter's own backend
     nb = nbformat.read(REPO / "notebooks" / f"{name}.ipynb", as_version=4)
-    client = nbclient.NotebookClient(nb, timeout=TIMEOUT_S, kernel_name="python3",
-                                     resources={"metadata": {"path": str(stage_outputs)}})
+    client = nbclient.NotebookClient(
+        nb, timeout=TIMEOUT_S, kernel_name="python3", resources={"metadata": {"path": str(stage_outputs)}}
+    )
     try:
         client.execute()
     except NoSuchKernel:
@@ -64,8 +65,7 @@ def test_report_renders_executed_notebooks_to_html(stage_outputs, monkeypatch):
     from cafe_ad.analysis.notebooks import NotebooksConfig, render_notebooks
 
     monkeypatch.delenv("MPLBACKEND", raising=False)
-    cfg = NotebooksConfig(names=("long_tail",), out_dir="reports/notebooks", cell_timeout_s=TIMEOUT_S,
-                          kernel="python3")
+    cfg = NotebooksConfig(names=("long_tail",), out_dir="reports/notebooks", cell_timeout_s=TIMEOUT_S, kernel="python3")
     (done,) = render_notebooks(stage_outputs, cfg, REPO / "notebooks")
     assert done.path == stage_outputs / "reports/notebooks/long_tail.html"
     page = done.path.read_text()

@@ -7,8 +7,12 @@ from cafe_ad.nuplan.roots import DataConfig, resolve_roots
 
 
 def _cfg(tmp_path, real=None):
-    return DataConfig(nuplan_root=real, synthetic_root=str(tmp_path / "syn"), maps_version="nuplan-maps-v1.0",
-                      db_glob="nuplan-v1.1/splits/*/*.db")
+    return DataConfig(
+        nuplan_root=real,
+        synthetic_root=str(tmp_path / "syn"),
+        maps_version="nuplan-maps-v1.0",
+        db_glob="nuplan-v1.1/splits/*/*.db",
+    )
 
 
 def _make_db(root, split="mini", name="a.db"):
@@ -34,8 +38,11 @@ def test_params_root_beats_environment(tmp_path):
 def test_nuplan_variables_are_honoured(tmp_path):
     _make_db(tmp_path / "env")
     other = _make_db(tmp_path / "elsewhere", name="b.db")
-    env = {"NUPLAN_DATA_ROOT": str(tmp_path / "env"), "NUPLAN_MAPS_ROOT": str(tmp_path / "m"),
-           "NUPLAN_DB_FILES": str(other.parent)}
+    env = {
+        "NUPLAN_DATA_ROOT": str(tmp_path / "env"),
+        "NUPLAN_MAPS_ROOT": str(tmp_path / "m"),
+        "NUPLAN_DB_FILES": str(other.parent),
+    }
     roots = resolve_roots(_cfg(tmp_path), env=env)
     assert roots.data_root == tmp_path / "env" and roots.maps_root == tmp_path / "m"
     assert roots.db_files == (other,)

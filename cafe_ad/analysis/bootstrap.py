@@ -29,8 +29,12 @@ class Interval:
     n: int
 
     def as_dict(self, prefix: str = "") -> dict[str, float]:
-        return {f"{prefix}estimate": self.estimate, f"{prefix}low": self.low, f"{prefix}high": self.high,
-                f"{prefix}n": self.n}
+        return {
+            f"{prefix}estimate": self.estimate,
+            f"{prefix}low": self.low,
+            f"{prefix}high": self.high,
+            f"{prefix}n": self.n,
+        }
 
 
 _EMPTY = Interval(float("nan"), float("nan"), float("nan"), 0)
@@ -59,8 +63,14 @@ def mean_ci(values: np.ndarray, resamples: int, confidence: float, rng: np.rando
     return Interval(float(v.mean()), lo, hi, int(len(v)))
 
 
-def diff_ci(a: np.ndarray, b: np.ndarray, resamples: int, confidence: float, rng: np.random.Generator,
-            paired: Optional[bool] = None) -> Interval:
+def diff_ci(
+    a: np.ndarray,
+    b: np.ndarray,
+    resamples: int,
+    confidence: float,
+    rng: np.random.Generator,
+    paired: Optional[bool] = None,
+) -> Interval:
     """Interval of mean(b) - mean(a).
 
     ``paired``: resample pairs (a_i, b_i) together (same scenarios under two planners); needs

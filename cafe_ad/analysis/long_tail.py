@@ -14,9 +14,10 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 
+from cafe_ad.outputs import SCENARIO_TYPE
 from cafe_ad.sim.metrics.aggregate import SCORE
 
-COLUMNS = ["variant", "scenario_type", "score", "num_scenarios", "train_count", "train_share", "dominant"]
+COLUMNS = ["variant", SCENARIO_TYPE, "score", "num_scenarios", "train_count", "train_share", "dominant"]
 
 
 def counted_scores(table: pd.DataFrame, failed_as_zero: bool) -> pd.DataFrame:
@@ -32,22 +33,31 @@ def counted_scores(table: pd.DataFrame, failed_as_zero: bool) -> pd.DataFrame:
 
 def per_type_scores(table: pd.DataFrame, failed_as_zero: bool) -> pd.DataFrame:
     """scenario_type, score (mean), num_scenarios of one evaluation table."""
-    g = counted_scores(table, failed_as_zero).groupby("scenario_type", sort=True)[SCORE]
+    g = counted_scores(table, failed_as_zero).groupby(SCENARIO_TYPE, sort=True)[SCORE]
     return pd.DataFrame({"score": g.mean(), "num_scenarios": g.size()}).reset_index()
 
 
-def long_tail_table(tables: Mapping[str, pd.DataFrame], train_counts: Mapping[str, int],
-                    dominant_types: set[str] | list[str], failed_as_zero: bool) -> pd.DataFrame:
+def long_tail_table(
+    tables: Mapping[str, pd.DataFrame],
+    train_counts: Mapping[str, int],
+    dominant_types: set[str] | list[str],
+    failed_as_zero: bool,
+) -> pd.DataFrame:
     """One row per (variant, type) with the type's training count and share (COLUMNS)."""
     total = float(sum(train_counts.values()))
     dominant = set(dominant_types)
     frames = []
     for variant, table in sorted(tables.items()):
         s = per_type_scores(table, failed_as_zero)
-        counts = s["scenario_type"].map(lambda t: int(train_counts.get(t, 0)))
-        frames.append(s.assign(variant=variant, train_count=counts,
-                               train_share=counts / total if total else np.nan,
-                               dominant=s["scenario_type"].isin(dominant)))
+        counts = s[SCENARIO_TYPE].map(lambda t: int(train_counts.get(t, 0)))
+        frames.append(
+            s.assign(
+                variant=variant,
+                train_count=counts,
+                train_share=counts / total if total else np.nan,
+                dominant=s[SCENARIO_TYPE].isin(dominant),
+            )
+        )
     if not frames:
         return pd.DataFrame(columns=COLUMNS)
     return pd.concat(frames, ignore_index=True)[COLUMNS]
@@ -61,8 +71,13 @@ def score_gaps(table: pd.DataFrame) -> dict[str, dict[str, float]]:
         rare = g.loc[~g["dominant"], "score"]
         d = float(dom.mean()) if len(dom) else float("nan")
         r = float(rare.mean()) if len(rare) else float("nan")
-        out[str(variant)] = {"dominant": d, "rare": r, "gap": d - r,
-                             "num_dominant_types": int(len(dom)), "num_rare_types": int(len(rare))}
+        out[str(variant)] = {
+            "dominant": d,
+            "rare": r,
+            "gap": d - r,
+            "num_dominant_types": int(len(dom)),
+            "num_rare_types": int(len(rare)),
+        }
     return out
 
 

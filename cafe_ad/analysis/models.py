@@ -5,9 +5,8 @@ Discovery is by file name, so it works with any checkpoint writer: every ``*.pt`
 ``epoch_N``, ``epoch-N``) is the checkpoint of epoch N, the others are candidates for the final
 model (``model.*`` first, then ``final.*``, ``last.*``, then by name). Without one, the highest epoch is the final model.
 
-Loading: a pickled ``CafeModel`` (or a dict with a 'model' entry, the format the learned planner
-reads, ``cafe_ad.sim.planners.learned.resolve_model``) is used as is; any other checkpoint goes
-through ``cafe_ad.training.inference.load_planner``.
+Loading: an exported model (``cafe_ad.model.export``: state dict and configurations, the format
+the learned planner reads) or a Lightning checkpoint (``cafe_ad.training.inference.load_planner``).
 """
 
 from __future__ import annotations
@@ -16,6 +15,8 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Optional
+
+from cafe_ad.features.config import FeatureConfig, feature_differences
 
 CHECKPOINT_SUFFIXES = (".pt", ".ckpt", ".pth")
 FINAL_STEMS = ("model", "final", "last")  # preferred names of the final model, in this order
@@ -39,8 +40,9 @@ class CheckpointSet:
 def find_checkpoints(train_dir: Path, variant: str) -> CheckpointSet:
     """The checkpoints below ``train_dir/variant`` (an empty set when the folder is missing)."""
     root = Path(train_dir) / variant
-    files = sorted(p for p in root.rglob("*") if p.is_file() and p.suffix in CHECKPOINT_SUFFIXES) \
-        if root.is_dir() else []
+    files = (
+        sorted(p for p in root.rglob("*") if p.is_file() and p.suffix in CHECKPOINT_SUFFIXES) if root.is_dir() else []
+    )
     epochs, others = [], []
     for p in files:
         m = EPOCH_PATTERN.search(p.stem)
@@ -51,36 +53,30 @@ def find_checkpoints(train_dir: Path, variant: str) -> CheckpointSet:
     return CheckpointSet(variant, final, tuple(epochs))
 
 
-def _as_model(obj: Any) -> Any:
-    """The ``CafeModel`` inside whatever a loader returned (a model, a planner or a dict)."""
-    from torch import nn
+def load_model(path: Path, device: str, cache_features: Optional[FeatureConfig] = None) -> Any:
+    """The ``CafeModel`` of a checkpoint, in eval mode on ``device``: an exported ``model.pt``
+    (``cafe_ad.model.export``, whatever the file's suffix) or a Lightning checkpoint of the train
+    stage (``cafe_ad.training.inference.load_planner``).
 
-    if isinstance(obj, dict) and "model" in obj:
-        obj = obj["model"]
-    if not isinstance(obj, nn.Module) and isinstance(getattr(obj, "model", None), nn.Module):
-        obj = obj.model
-    if not isinstance(obj, nn.Module) or not hasattr(obj, "variant"):
-        raise ValueError(f"not a CafeModel checkpoint: got {type(obj).__name__}")
-    return obj
-
-
-def load_model(path: Path, device: str) -> Any:
-    """The ``CafeModel`` of a checkpoint, in eval mode on ``device``.
-
-    A pickled model (or {'model': model}) is used directly; anything else (e.g. a Lightning
-    checkpoint of weights) goes through the training package's ``load_planner``.
-    """
+    An exported model carries the features it was trained on: with ``cache_features`` (what the
+    analysed samples were built with) given, a model whose features differ is refused
+    (ValueError naming the fields), since its outputs on those samples would mean nothing."""
     import torch
 
-    obj = torch.load(Path(path), map_location=device, weights_only=False)
+    from cafe_ad.model.export import FORMAT, load_exported
+
+    obj = torch.load(Path(path), map_location="cpu", weights_only=False)
+    if isinstance(obj, dict) and obj.get("format") == FORMAT:
+        exported = load_exported(Path(path), device)
+        diff = feature_differences(exported.feature_config, cache_features) if cache_features is not None else []
+        if diff:
+            raise ValueError(f"{path}: trained on features other than the cache's (cache: {', '.join(diff)} differ)")
+        return exported.model
     try:
-        model = _as_model(obj)
-    except ValueError:
-        try:
-            from cafe_ad.training.inference import load_planner
-        except ImportError:
-            raise ValueError(f"{path}: not a pickled CafeModel, and cafe_ad.training.inference is not "
-                             "available to read it") from None
-        model, _cfg = load_planner(Path(path), device)
-        model = _as_model(model)
+        from cafe_ad.training.inference import load_planner
+    except ImportError:
+        raise ValueError(
+            f"{path}: not an exported model, and cafe_ad.training.inference is not available to read it"
+        ) from None
+    model, _cfg = load_planner(Path(path), device)
     return model.to(device).eval()

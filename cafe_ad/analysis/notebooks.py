@@ -63,8 +63,9 @@ def execute_notebook(path: Path, root: Path, cfg: NotebooksConfig):
     previous = os.environ.get(ROOT_ENV)
     os.environ[ROOT_ENV] = str(Path(root).resolve())  # the kernel inherits this process's environment
     try:
-        nbclient.NotebookClient(nb, timeout=cfg.cell_timeout_s, kernel_name=cfg.kernel,
-                                resources={"metadata": {"path": str(root)}}).execute()
+        nbclient.NotebookClient(
+            nb, timeout=cfg.cell_timeout_s, kernel_name=cfg.kernel, resources={"metadata": {"path": str(root)}}
+        ).execute()
     finally:
         if previous is None:
             os.environ.pop(ROOT_ENV, None)
@@ -80,8 +81,10 @@ def to_html(nb, title: str) -> str:
     from nbconvert import HTMLExporter
 
     body, _ = HTMLExporter(template_name=TEMPLATE).from_notebook_node(nb)
-    return (f'<!doctype html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
-            f"<style>{STYLE}</style></head><body>\n{body}\n</body></html>\n")
+    return (
+        f'<!doctype html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
+        f"<style>{STYLE}</style></head><body>\n{body}\n</body></html>\n"
+    )
 
 
 def render_notebooks(root: Path, cfg: NotebooksConfig, source_dir: Path = NOTEBOOKS_DIR) -> list[RenderedNotebook]:

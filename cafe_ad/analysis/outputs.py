@@ -1,5 +1,5 @@
-"""Fixed names of the analyze and report stage outputs (relative to the repository root), and
-their writers. dvc.yaml lists the same names; ``cafe_ad.db`` builds DuckDB views over them.
+"""The analyze stage's tables and figures and their writers. The folders and documents are
+declared in ``cafe_ad.outputs`` (tested against dvc.yaml); ``cafe_ad.db`` builds a view per table.
 
 Parquet tables (``data/analysis/``), one row per:
 - relevance_channels: (variant, checkpoint, scenario type, pi_o, channel) -- relevance.channel_table
@@ -19,22 +19,14 @@ from typing import Any
 import pandas as pd
 
 from cafe_ad.io import write_json, write_parquet
+from cafe_ad.outputs import ANALYSIS_DIR, README  # noqa: F401  (re-exported)
+from cafe_ad.outputs import ANALYSIS_FIGURES_DIR as FIGURES_DIR  # noqa: F401
+from cafe_ad.outputs import ANALYSIS_SUMMARY as SUMMARY
+from cafe_ad.outputs import ANALYSIS_TABLES as TABLES  # noqa: F401  (re-exported)
+from cafe_ad.outputs import analysis_figure_path as figure_path  # noqa: F401
+from cafe_ad.outputs import analysis_table_path as table_path
 
-ANALYSIS_DIR = Path("data/analysis")
-FIGURES_DIR = Path("reports/analysis")
-SUMMARY = Path("reports/analysis.json")  # DVC metrics: what was computed, what was missing, key numbers
-README = Path("reports/README.md")
-
-TABLES = ("relevance_channels", "relevance_jaccard", "relevance_stability", "pruning_groups",
-          "pruning_agents", "pruning_map", "stationary_progress", "long_tail")
 FINAL_EPOCH = -1  # ``epoch`` of a final checkpoint whose name carries no epoch
-
-
-def table_path(name: str) -> Path:
-    """``data/analysis/<name>.parquet`` for one of TABLES."""
-    if name not in TABLES:
-        raise ValueError(f"unknown analysis table {name!r}; known: {', '.join(TABLES)}")
-    return ANALYSIS_DIR / f"{name}.parquet"
 
 
 def write_table(out_root: Path, name: str, frame: pd.DataFrame) -> Path:
@@ -48,11 +40,6 @@ def read_table(root: Path, name: str) -> pd.DataFrame | None:
     """One analysis table, or None when the analyze stage did not write it."""
     path = Path(root) / table_path(name)
     return pd.read_parquet(path) if path.exists() else None
-
-
-def figure_path(name: str) -> Path:
-    """``reports/analysis/<name>.png``."""
-    return FIGURES_DIR / f"{name}.png"
 
 
 def write_summary(out_root: Path, summary: dict[str, Any]) -> Path:

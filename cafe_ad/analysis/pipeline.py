@@ -8,6 +8,7 @@ planners): each analysis checks its inputs, writes what it can, and adds a ``mis
 from __future__ import annotations
 
 import json
+import logging
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +23,10 @@ from cafe_ad.analysis.models import find_checkpoints, load_model
 from cafe_ad.analysis.outputs import ANALYSIS_DIR, FIGURES_DIR, FINAL_EPOCH, figure_path, write_summary, write_table
 from cafe_ad.analysis.render import KeptIndices, render_bev
 from cafe_ad.analysis.samples import batches, draw_sample, load_samples, read_index
+from cafe_ad.features.config import FeatureConfig
+from cafe_ad.outputs import SCENARIO_TYPE
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -33,6 +38,8 @@ class AnalyzeInputs:
         cache_dir: the feature cache. scenarios: extract-stage metadata. dominant: the split
         stage's dominant-type document. static_types: ``extract.static_types``.
         current_index: H, the current frame of a feature track. failed_as_zero: evaluate's rule.
+        cache_features: the features the cached samples were built with; an exported model
+            trained on others is refused (None: not checked).
     """
 
     train_dir: Path
@@ -43,6 +50,7 @@ class AnalyzeInputs:
     static_types: tuple[str, ...]
     current_index: int
     failed_as_zero: bool
+    cache_features: Optional[FeatureConfig] = None
 
 
 @dataclass
@@ -54,7 +62,7 @@ class Summary:
     results: dict[str, Any] = field(default_factory=dict)
 
     def miss(self, analysis: str, what: str, reason: str) -> None:
-        print(f"analyze: {analysis}: skipped {what}: {reason}")
+        log.info("analyze: %s: skipped %s: %s", analysis, what, reason)
         self.missing.append({"analysis": analysis, "input": str(what), "reason": reason})
 
     def document(self) -> dict[str, Any]:
@@ -117,9 +125,12 @@ class Analyzer:
             return None
         self._samples = load_samples(cache, rows)
         self.summary.results["sample"] = {
-            "num_samples": len(rows), "num_types": int(rows["scenario_type"].nunique()),
-            "splits": list(self.cfg.sample.splits), "per_type": self.cfg.sample.per_type,
-            "seed": self.cfg.sample.seed}
+            "num_samples": len(rows),
+            "num_types": int(rows[SCENARIO_TYPE].nunique()),
+            "splits": list(self.cfg.sample.splits),
+            "per_type": self.cfg.sample.per_type,
+            "seed": self.cfg.sample.seed,
+        }
         return self._samples
 
     def eval_table(self, analysis: str, planner: str, run) -> Optional[pd.DataFrame]:
@@ -135,6 +146,14 @@ class Analyzer:
             self.summary.miss(analysis, self._p(self.inputs.train_dir) / variant, "no checkpoint of this variant")
             return None
         return ck
+
+    def model(self, analysis: str, path: Path):
+        """The model of a checkpoint, or None (recorded as missing) when it cannot be analysed."""
+        try:
+            return load_model(path, self.cfg.device, self.inputs.cache_features)
+        except ValueError as err:
+            self.summary.miss(analysis, path, str(err))
+            return None
 
     # -- relevance ----------------------------------------------------------------------------
     def run_relevance(self) -> None:
@@ -152,13 +171,19 @@ class Analyzer:
                 continue
             per_epoch = []
             final_path = ck.final
-            for epoch, path in [*ck.epochs, *([] if ck.final in {p for _, p in ck.epochs} else [(FINAL_EPOCH, ck.final)])]:
-                model = load_model(path, self.cfg.device)
+            for epoch, path in [
+                *ck.epochs,
+                *([] if ck.final in {p for _, p in ck.epochs} else [(FINAL_EPOCH, ck.final)]),
+            ]:
+                model = self.model("relevance", path)
+                if model is None:
+                    break
                 if getattr(model, "classifier", None) is None:
                     self.summary.miss("relevance", path, f"variant {variant!r} has no scenario classifier")
                     break
-                contrib = relevance.collect_contributions(model, batches(samples, self.cfg.sample.batch_size),
-                                                          self.cfg.device)
+                contrib = relevance.collect_contributions(
+                    model, batches(samples, self.cfg.sample.batch_size), self.cfg.device
+                )
                 t = relevance.channel_table(contrib, types, ids, dominant, rc.quantiles)
                 t.insert(0, "variant", variant)
                 t.insert(1, "checkpoint", path.name)
@@ -174,15 +199,31 @@ class Analyzer:
             jaccards.append(j.assign(variant=variant))
             stab = relevance.stability_table(per_epoch, rc.quantiles)
             stabilities.append(stab.assign(variant=variant))
-            result[variant] = {"checkpoint": final_path.name, "epochs": [e for e, _ in per_epoch],
-                               "overlap": relevance.overlap_summary(final[0], rc.quantiles),
-                               "mean_stability_vs_last": (stab[stab["reference"] == "last"].groupby("quantile")
-                                                          ["jaccard"].mean().rename(lambda q: f"{q:g}").to_dict())}
+            result[variant] = {
+                "checkpoint": final_path.name,
+                "epochs": [e for e, _ in per_epoch],
+                "overlap": relevance.overlap_summary(final[0], rc.quantiles),
+                "mean_stability_vs_last": (
+                    stab[stab["reference"] == "last"]
+                    .groupby("quantile")["jaccard"]
+                    .mean()
+                    .rename(lambda q: f"{q:g}")
+                    .to_dict()
+                ),
+            }
             q = rc.heatmap_quantile
-            plots.contribution_heatmap(final[0], q, self._figure(f"relevance_contribution_{variant}"),
-                                       f"{variant}: channel contribution per scenario type (* dominant)")
-            plots.jaccard_heatmap(j, q, self._figure(f"relevance_jaccard_{variant}"),
-                                  f"{variant}: Jaccard of relevant channels at pi_o = {q:g}")
+            plots.contribution_heatmap(
+                final[0],
+                q,
+                self._figure(f"relevance_contribution_{variant}"),
+                f"{variant}: channel contribution per scenario type (* dominant)",
+            )
+            plots.jaccard_heatmap(
+                j,
+                q,
+                self._figure(f"relevance_jaccard_{variant}"),
+                f"{variant}: Jaccard of relevant channels at pi_o = {q:g}",
+            )
         if channels:
             self._write("relevance_channels", pd.concat(channels, ignore_index=True))
             self._write("relevance_jaccard", pd.concat(jaccards, ignore_index=True))
@@ -200,7 +241,9 @@ class Analyzer:
             ck = self.checkpoints("pruning", variant)
             if ck is None:
                 continue
-            model = load_model(ck.final, self.cfg.device)
+            model = self.model("pruning", ck.final)
+            if model is None:
+                continue
             if not model.variant.apt:
                 self.summary.miss("pruning", ck.final, f"variant {variant!r} has no APT-Encoder")
                 continue
@@ -213,13 +256,21 @@ class Analyzer:
                 agents.append(pruning.agent_rows(tr, batch, self.inputs.current_index).assign(variant=variant, batch=i))
                 maps.append(pruning.map_rows(tr, batch).assign(variant=variant, batch=i))
             fr = pruning.kept_fractions(pd.concat([g for g in groups if g["variant"].iat[0] == variant]))
-            overall = fr[fr["scenario_type"] == "all"]
-            result[variant] = {"checkpoint": ck.final.name, "kept_fraction_valid": {
-                f"layer{int(r.layer)}_{r.group}": float(r.kept_fraction_valid) for r in overall.itertuples()}}
+            overall = fr[fr[SCENARIO_TYPE] == "all"]
+            result[variant] = {
+                "checkpoint": ck.final.name,
+                "kept_fraction_valid": {
+                    f"layer{int(r.layer)}_{r.group}": float(r.kept_fraction_valid) for r in overall.itertuples()
+                },
+            }
             if not example_done:  # one example picture, from the first variant analysed
                 example_done = True
-                self._pruning_example(variant, traces, pd.concat(
-                    [a for a in agents if a["variant"].iat[0] == variant], ignore_index=True), samples)
+                self._pruning_example(
+                    variant,
+                    traces,
+                    pd.concat([a for a in agents if a["variant"].iat[0] == variant], ignore_index=True),
+                    samples,
+                )
         if not groups:
             self.summary.results["pruning"] = result
             return
@@ -228,20 +279,35 @@ class Analyzer:
         self._write("pruning_agents", a)
         self._write("pruning_map", m)
         first = a["variant"].iat[0]
-        plots.kept_fraction_bars(pruning.kept_fractions(g[g["variant"] == first]), self._figure("pruning_kept_fraction"),
-                                 f"{first}: kept fraction per APT layer and group")
-        plots.kept_pruned_distance(a[a["variant"] == first], self.cfg.pruning.distance_bins_m,
-                                   self._figure("pruning_agent_distance"), f"{first}: kept vs pruned agents")
-        plots.route_pruned_bars(pruning.route_pruning(m[m["variant"] == first]), self._figure("pruning_map_route"),
-                                f"{first}: map polygons pruned, on vs off route")
+        plots.kept_fraction_bars(
+            pruning.kept_fractions(g[g["variant"] == first]),
+            self._figure("pruning_kept_fraction"),
+            f"{first}: kept fraction per APT layer and group",
+        )
+        plots.kept_pruned_distance(
+            a[a["variant"] == first],
+            self.cfg.pruning.distance_bins_m,
+            self._figure("pruning_agent_distance"),
+            f"{first}: kept vs pruned agents",
+        )
+        plots.route_pruned_bars(
+            pruning.route_pruning(m[m["variant"] == first]),
+            self._figure("pruning_map_route"),
+            f"{first}: map polygons pruned, on vs off route",
+        )
         self.summary.results["pruning"] = result
 
     def _pruning_example(self, variant: str, traces: list, agents: pd.DataFrame, samples: list) -> Optional[dict]:
         """Render the sample whose nearest pruned agent is closest: a distractor (not lead, not
         interacting) dropped by the last pruning layer."""
         last = agents["layer"].max() if len(agents) else None
-        cand = agents[(agents["layer"] == last) & agents["rank"].ge(0) & ~agents["kept"]
-                      & ~agents["is_lead"] & ~agents["is_interacting"]]
+        cand = agents[
+            (agents["layer"] == last)
+            & agents["rank"].ge(0)
+            & ~agents["kept"]
+            & ~agents["is_lead"]
+            & ~agents["is_interacting"]
+        ]
         if cand.empty:
             self.summary.miss("examples", "pruning", "no pruned distractor agent in the sample")
             return None
@@ -250,11 +316,21 @@ class Analyzer:
         batch, k = divmod(pos, self.cfg.sample.batch_size)
         tr, sample = traces[batch], samples[pos]
         kept = KeptIndices(*(pruning.final_kept(tr, g, k) for g in pruning.Group))
-        render_bev(sample, self._figure("example_pruning"), self.cfg.render, self.inputs.current_index, kept=kept,
-                   title=f"{variant}: {sample.meta.scenario_type} {sample.meta.token}, pruned agent at "
-                         f"{row['distance_m']:.1f} m")
-        info = {"variant": variant, "token": sample.meta.token, "agent_index": int(row["index"]),
-                "distance_m": float(row["distance_m"])}
+        render_bev(
+            sample,
+            self._figure("example_pruning"),
+            self.cfg.render,
+            self.inputs.current_index,
+            kept=kept,
+            title=f"{variant}: {sample.meta.scenario_type} {sample.meta.token}, pruned agent at "
+            f"{row['distance_m']:.1f} m",
+        )
+        info = {
+            "variant": variant,
+            "token": sample.meta.token,
+            "agent_index": int(row["index"]),
+            "distance_m": float(row["distance_m"]),
+        }
         self.summary.results.setdefault("examples", {})["pruning"] = info
         return info
 
@@ -276,17 +352,25 @@ class Analyzer:
         parts = [stationary.progress_summary(tables, self.cfg.bootstrap)]
         labels = list(run.planners)
         if len(labels) >= 2 and labels[0] in tables and labels[1] in tables:
-            parts.append(stationary.paired_difference(tables[labels[0]], tables[labels[1]], labels[0], labels[1],
-                                                      self.cfg.bootstrap))
+            parts.append(
+                stationary.paired_difference(
+                    tables[labels[0]], tables[labels[1]], labels[0], labels[1], self.cfg.bootstrap
+                )
+            )
         table = pd.concat(parts, ignore_index=True)
         self._write("stationary_progress", table)
-        overall = table[table["scenario_type"] == stationary.ALL_TYPES]
+        overall = table[table[SCENARIO_TYPE] == stationary.ALL_TYPES]
         self.summary.results["stationary"] = {
             f"{r.planner}|{r.metric}": {"estimate": r.estimate, "low": r.low, "high": r.high, "n": int(r.n)}
-            for r in overall.itertuples()}
+            for r in overall.itertuples()
+        }
         for metric in stationary.METRICS:
-            plots.progress_bars(table[~table["planner"].str.contains(" - ")], metric,
-                                self._figure(f"stationary_{metric}"), f"stationary scenarios, expert moves: {metric}")
+            plots.progress_bars(
+                table[~table["planner"].str.contains(" - ")],
+                metric,
+                self._figure(f"stationary_{metric}"),
+                f"stationary scenarios, expert moves: {metric}",
+            )
         self._stationary_examples(tables)
 
     def _stationary_examples(self, tables: dict[str, pd.DataFrame]) -> None:
@@ -304,11 +388,18 @@ class Analyzer:
             ck = self.checkpoints("examples", variant)
             if ck is None:
                 continue
-            model = load_model(ck.final, self.cfg.device)
+            model = self.model("examples", ck.final)
+            if model is None:
+                continue
             plan, _ = model.plan(collate_samples([sample]).to(self.cfg.device))
-            render_bev(sample, self._figure(f"example_stationary_{variant}"), self.cfg.render,
-                       self.inputs.current_index, plan=plan[0].cpu().numpy(),
-                       title=f"{variant}: {sample.meta.scenario_type} {sample.meta.token}")
+            render_bev(
+                sample,
+                self._figure(f"example_stationary_{variant}"),
+                self.cfg.render,
+                self.inputs.current_index,
+                plan=plan[0].cpu().numpy(),
+                title=f"{variant}: {sample.meta.scenario_type} {sample.meta.token}",
+            )
             self.summary.results.setdefault("examples", {})[f"stationary_{variant}"] = {"token": sample.meta.token}
 
     def run_long_tail(self) -> None:
@@ -319,13 +410,17 @@ class Analyzer:
         tables = {v: t for v, p in run.planners.items() if (t := self.eval_table("long_tail", p, run)) is not None}
         if not tables:
             return
-        table = long_tail.long_tail_table(tables, dom["train_counts"], dom["dominant_types"],
-                                          self.inputs.failed_as_zero)
+        table = long_tail.long_tail_table(
+            tables, dom["train_counts"], dom["dominant_types"], self.inputs.failed_as_zero
+        )
         self._write("long_tail", table)
         gaps = long_tail.score_gaps(table)
         self.summary.results["long_tail"] = {
-            "gaps": gaps, "baseline": self.cfg.baseline_variant, "compared": self.cfg.compared_variant,
-            "gap_change": long_tail.gap_change(gaps, self.cfg.baseline_variant, self.cfg.compared_variant)}
+            "gaps": gaps,
+            "baseline": self.cfg.baseline_variant,
+            "compared": self.cfg.compared_variant,
+            "gap_change": long_tail.gap_change(gaps, self.cfg.baseline_variant, self.cfg.compared_variant),
+        }
         plots.long_tail_scatter(table, self._figure("long_tail_score"))
 
 

@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from cafe_ad.io import atomic_path  # noqa: E402
+from cafe_ad.outputs import SCENARIO_TYPE
 
 DPI = 120
 INCH_PER_ROW = 0.22  # heatmaps grow with the number of types so labels stay legible
@@ -48,7 +49,7 @@ def contribution_heatmap(channels: pd.DataFrame, quantile: float, path: Path, ti
         ax.scatter(xx, yy, s=2, c="black", marker=".")
         fig.colorbar(im, ax=ax, label="C (mean over samples)")
         ax.set_yticks(range(k))
-        ax.set_yticklabels(_type_labels(types["scenario_type"], types["dominant"]), fontsize=6)
+        ax.set_yticklabels(_type_labels(types[SCENARIO_TYPE], types["dominant"]), fontsize=6)
     ax.set_xlabel(f"channel (dots: relevant at pi_o = {quantile:g})")
     ax.set_title(title, fontsize=9)
     return save(fig, path)
@@ -80,9 +81,16 @@ def long_tail_scatter(table: pd.DataFrame, path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(WIDTH_IN, HEIGHT_IN))
     for i, (variant, g) in enumerate(table.groupby("variant", sort=True)):
         colours = np.where(g["dominant"], DOMINANT_COLOUR, RARE_COLOUR)
-        ax.scatter(np.maximum(g["train_count"], 1), 100 * g["score"], c=colours, alpha=0.75,
-                   marker=VARIANT_MARKERS[i % len(VARIANT_MARKERS)], label=variant, edgecolors="black",
-                   linewidths=0.3)
+        ax.scatter(
+            np.maximum(g["train_count"], 1),
+            100 * g["score"],
+            c=colours,
+            alpha=0.75,
+            marker=VARIANT_MARKERS[i % len(VARIANT_MARKERS)],
+            label=variant,
+            edgecolors="black",
+            linewidths=0.3,
+        )
     ax.set_xscale("log")
     ax.set_xlabel("training scenarios of the type (log; 0 drawn at 1)")
     ax.set_ylabel("closed-loop score of the type (x100)")
@@ -94,7 +102,7 @@ def long_tail_scatter(table: pd.DataFrame, path: Path) -> Path:
 
 def kept_fraction_bars(fractions: pd.DataFrame, path: Path, title: str) -> Path:
     """Mean kept fraction of valid tokens per layer and group (all types)."""
-    t = fractions[fractions["scenario_type"] == "all"]
+    t = fractions[fractions[SCENARIO_TYPE] == "all"]
     fig, ax = plt.subplots(figsize=(WIDTH_IN * 0.7, HEIGHT_IN * 0.8))
     groups = sorted(t["group"].unique()) if len(t) else []
     layers = sorted(t["layer"].unique()) if len(t) else []
@@ -133,12 +141,17 @@ def kept_pruned_distance(agents: pd.DataFrame, bins: Sequence[float], path: Path
 
 def route_pruned_bars(route: pd.DataFrame, path: Path, title: str) -> Path:
     """Pruned share of on-route vs off-route map polygons per pruning layer (all types)."""
-    t = route[route["scenario_type"] == "all"]
+    t = route[route[SCENARIO_TYPE] == "all"]
     fig, ax = plt.subplots(figsize=(WIDTH_IN * 0.7, HEIGHT_IN * 0.8))
     for k, (on, colour) in enumerate(((True, DOMINANT_COLOUR), (False, RARE_COLOUR))):
         g = t[t["on_route"] == on]
-        ax.bar(g["layer"].to_numpy() + 0.4 * k, g["pruned_rate"].to_numpy(), 0.4, color=colour,
-               label="on route" if on else "off route")
+        ax.bar(
+            g["layer"].to_numpy() + 0.4 * k,
+            g["pruned_rate"].to_numpy(),
+            0.4,
+            color=colour,
+            label="on route" if on else "off route",
+        )
     ax.set_xlabel("pruning layer")
     ax.set_ylabel("pruned share of polygons alive at the layer")
     ax.set_title(title, fontsize=9)
@@ -148,7 +161,7 @@ def route_pruned_bars(route: pd.DataFrame, path: Path, title: str) -> Path:
 
 def progress_bars(summary: pd.DataFrame, metric: str, path: Path, title: str) -> Path:
     """Mean of ``metric`` per planner over all stationary scenarios, with the bootstrap interval."""
-    t = summary[(summary["scenario_type"] == "all") & (summary["metric"] == metric)]
+    t = summary[(summary[SCENARIO_TYPE] == "all") & (summary["metric"] == metric)]
     fig, ax = plt.subplots(figsize=(WIDTH_IN * 0.6, HEIGHT_IN * 0.8))
     x = np.arange(len(t))
     est = t["estimate"].to_numpy()

@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from cafe_ad.model.apt import EGO_POSITION
+from cafe_ad.outputs import SCENARIO_TYPE
 
 
 class Group(enum.IntEnum):
@@ -94,9 +95,9 @@ def trace_from_captures(captures: list[LayerCapture], sizes: tuple[int, int, int
         starts = np.cumsum([1, *n_now[:-1]])
         layer_rank, layer_kept = [], []
         for g, (start, n) in enumerate(zip(starts, n_now)):
-            pad = cap.key_padding[:, start:start + n]
+            pad = cap.key_padding[:, start : start + n]
             rank = np.full((b, sizes[g]), -1, np.int64)
-            rank[rows, cur[g]] = within_group_rank(cap.ego_attention[:, start:start + n], pad)
+            rank[rows, cur[g]] = within_group_rank(cap.ego_attention[:, start : start + n], pad)
             kept = np.zeros((b, sizes[g]), bool)
             new = np.take_along_axis(cur[g], cap.local[g], axis=1)
             kept[rows, new] = True
@@ -104,12 +105,17 @@ def trace_from_captures(captures: list[LayerCapture], sizes: tuple[int, int, int
             layer_kept.append(kept)
             cur[g] = new
         if valid is None:  # the first pruning layer sees every token in original order
-            valid = tuple(~cap.key_padding[:, s:s + n] for s, n in zip(starts, n_now))
+            valid = tuple(~cap.key_padding[:, s : s + n] for s, n in zip(starts, n_now))
         ranks.append(tuple(layer_rank))
         kepts.append(tuple(layer_kept))
         group_sizes.append(tuple(n_now))
-    return PruningTrace(tuple(c.block for c in captures), valid or tuple(np.zeros((b, n), bool) for n in sizes),
-                        tuple(ranks), tuple(kepts), tuple(group_sizes))
+    return PruningTrace(
+        tuple(c.block for c in captures),
+        valid or tuple(np.zeros((b, n), bool) for n in sizes),
+        tuple(ranks),
+        tuple(kepts),
+        tuple(group_sizes),
+    )
 
 
 @contextlib.contextmanager
@@ -120,6 +126,7 @@ def capture_pruning(model) -> Iterator[list[LayerCapture]]:
     handles = []
     blocks = model.encoder.blocks
     for i in sorted(model.encoder.prune_after):
+
         def on_attention(_module, args, output, i=i):
             probs = output[1].detach().mean(dim=1)  # (B, N, N) head average
             pending[i] = (probs[:, EGO_POSITION].cpu().double().numpy(), args[1].detach().cpu().numpy())
@@ -148,15 +155,19 @@ def trace_batch(model, batch) -> PruningTrace:
     if not model.variant.apt:
         raise ValueError(f"variant {model.variant.name!r} has no APT-Encoder")
     model.eval()
-    sizes = (batch.agents.position.shape[1] - 1, batch.map.point_position.shape[1],
-             batch.static_objects.position.shape[1])
+    sizes = (
+        batch.agents.position.shape[1] - 1,
+        batch.map.point_position.shape[1],
+        batch.static_objects.position.shape[1],
+    )
     with torch.no_grad(), capture_pruning(model) as captures:
         model(batch, prune=True)
     return trace_from_captures(list(captures), sizes)
 
 
-def _token_frame(trace: PruningTrace, group: Group, ident: dict[str, np.ndarray],
-                 attrs: dict[str, np.ndarray]) -> pd.DataFrame:
+def _token_frame(
+    trace: PruningTrace, group: Group, ident: dict[str, np.ndarray], attrs: dict[str, np.ndarray]
+) -> pd.DataFrame:
     """Rows of the valid tokens of ``group`` for every layer; ``ident`` (B,), ``attrs`` (B, n)."""
     valid = trace.valid[group]
     b_idx, t_idx = np.nonzero(valid)
@@ -172,18 +183,23 @@ def _token_frame(trace: PruningTrace, group: Group, ident: dict[str, np.ndarray]
 
 def _ident(batch) -> dict[str, np.ndarray]:
     m = batch.meta
-    return {"token": np.asarray(m.token, object), "scenario_type": np.asarray(m.scenario_type, object),
-            "dominant": m.dominant.cpu().numpy().astype(bool)}
+    return {
+        "token": np.asarray(m.token, object),
+        SCENARIO_TYPE: np.asarray(m.scenario_type, object),
+        "dominant": m.dominant.cpu().numpy().astype(bool),
+    }
 
 
 def agent_rows(trace: PruningTrace, batch, current_index: int) -> pd.DataFrame:
     """One row per valid agent and layer: distance_m, category, is_lead, is_interacting, rank, kept."""
     ag, causal = batch.agents, batch.causal
     pos = ag.position[:, 1:, current_index].cpu().numpy().astype(np.float64)
-    attrs = {"distance_m": np.hypot(pos[..., 0], pos[..., 1]),
-             "category": ag.category[:, 1:].cpu().numpy(),
-             "is_lead": causal.leading_agent_mask[:, 1:].cpu().numpy().astype(bool),
-             "is_interacting": causal.interaction_label[:, 1:].cpu().numpy() != 0}
+    attrs = {
+        "distance_m": np.hypot(pos[..., 0], pos[..., 1]),
+        "category": ag.category[:, 1:].cpu().numpy(),
+        "is_lead": causal.leading_agent_mask[:, 1:].cpu().numpy().astype(bool),
+        "is_interacting": causal.interaction_label[:, 1:].cpu().numpy() != 0,
+    }
     return _token_frame(trace, Group.AGENT, _ident(batch), attrs)
 
 
@@ -191,9 +207,11 @@ def map_rows(trace: PruningTrace, batch) -> pd.DataFrame:
     """One row per valid map polygon and layer: polygon_type, on_route, distance_m, rank, kept."""
     mp = batch.map
     centre = mp.polygon_center[..., :2].cpu().numpy().astype(np.float64)
-    attrs = {"polygon_type": mp.polygon_type.cpu().numpy(),
-             "on_route": mp.polygon_on_route.cpu().numpy().astype(bool),
-             "distance_m": np.hypot(centre[..., 0], centre[..., 1])}
+    attrs = {
+        "polygon_type": mp.polygon_type.cpu().numpy(),
+        "on_route": mp.polygon_on_route.cpu().numpy().astype(bool),
+        "distance_m": np.hypot(centre[..., 0], centre[..., 1]),
+    }
     return _token_frame(trace, Group.MAP, _ident(batch), attrs)
 
 
@@ -213,12 +231,22 @@ def group_rows(trace: PruningTrace, batch) -> pd.DataFrame:
             size = trace.group_size[l][g]
             n_kept = kept.sum(axis=1)
             with np.errstate(invalid="ignore", divide="ignore"):
-                frames.append(pd.DataFrame({
-                    **ident, "layer": l, "block": block, "group": GROUP_NAMES[g], "padded_in": size,
-                    "kept": n_kept, "valid_in": valid_in, "valid_kept": valid_kept,
-                    "kept_fraction_padded": n_kept / size if size else np.nan,
-                    "kept_fraction_valid": np.where(valid_in > 0, valid_kept / np.maximum(valid_in, 1), np.nan),
-                }))
+                frames.append(
+                    pd.DataFrame(
+                        {
+                            **ident,
+                            "layer": l,
+                            "block": block,
+                            "group": GROUP_NAMES[g],
+                            "padded_in": size,
+                            "kept": n_kept,
+                            "valid_in": valid_in,
+                            "valid_kept": valid_kept,
+                            "kept_fraction_padded": n_kept / size if size else np.nan,
+                            "kept_fraction_valid": np.where(valid_in > 0, valid_kept / np.maximum(valid_in, 1), np.nan),
+                        }
+                    )
+                )
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
@@ -226,7 +254,7 @@ def kept_fractions(groups: pd.DataFrame) -> pd.DataFrame:
     """Mean kept fractions per (scenario_type, layer, group) and over all types ('all')."""
     keys = ["layer", "group"]
     cols = {"kept_fraction_valid": "mean", "kept_fraction_padded": "mean", "token": "nunique"}
-    per_type = groups.groupby(["scenario_type", *keys], sort=True).agg(cols).reset_index()
+    per_type = groups.groupby([SCENARIO_TYPE, *keys], sort=True).agg(cols).reset_index()
     overall = groups.groupby(keys, sort=True).agg(cols).reset_index().assign(scenario_type="all")
     return pd.concat([per_type, overall], ignore_index=True).rename(columns={"token": "num_samples"})
 
@@ -235,9 +263,14 @@ def kept_vs_pruned(agents: pd.DataFrame) -> pd.DataFrame:
     """Per (scenario_type, layer, kept) among the tokens alive at the layer: count, mean distance,
     lead and interacting rates, mean rank (also over all types: 'all')."""
     alive = agents[agents["rank"] >= 0]
-    cols = dict(count=("index", "size"), distance_m=("distance_m", "mean"), lead_rate=("is_lead", "mean"),
-                interacting_rate=("is_interacting", "mean"), mean_rank=("rank", "mean"))
-    per_type = alive.groupby(["scenario_type", "layer", "kept"], sort=True).agg(**cols).reset_index()
+    cols = dict(
+        count=("index", "size"),
+        distance_m=("distance_m", "mean"),
+        lead_rate=("is_lead", "mean"),
+        interacting_rate=("is_interacting", "mean"),
+        mean_rank=("rank", "mean"),
+    )
+    per_type = alive.groupby([SCENARIO_TYPE, "layer", "kept"], sort=True).agg(**cols).reset_index()
     overall = alive.groupby(["layer", "kept"], sort=True).agg(**cols).reset_index().assign(scenario_type="all")
     return pd.concat([per_type, overall], ignore_index=True)
 
@@ -246,7 +279,7 @@ def route_pruning(maps: pd.DataFrame) -> pd.DataFrame:
     """Per (scenario_type, layer, on_route): alive polygons, pruned share (also 'all' types)."""
     alive = maps[maps["rank"] >= 0].assign(pruned=lambda d: ~d["kept"])
     cols = dict(count=("index", "size"), pruned_rate=("pruned", "mean"), distance_m=("distance_m", "mean"))
-    per_type = alive.groupby(["scenario_type", "layer", "on_route"], sort=True).agg(**cols).reset_index()
+    per_type = alive.groupby([SCENARIO_TYPE, "layer", "on_route"], sort=True).agg(**cols).reset_index()
     overall = alive.groupby(["layer", "on_route"], sort=True).agg(**cols).reset_index().assign(scenario_type="all")
     return pd.concat([per_type, overall], ignore_index=True)
 

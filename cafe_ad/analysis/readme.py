@@ -16,6 +16,7 @@ import pandas as pd
 from cafe_ad.analysis import long_tail, outputs
 from cafe_ad.analysis.config import ReportConfig
 from cafe_ad.analysis.tables import TABLE1_COLUMNS, TABLE2_COLUMNS, build_table, frame_table, markdown_table
+from cafe_ad.outputs import SCENARIO_TYPE
 from cafe_ad.sim.metrics.config import MetricsConfig
 
 SPLIT_TITLES = {"hard": "Test14-hard", "random": "Test14-random"}
@@ -62,15 +63,24 @@ def _long_tail(inputs: ReportInputs) -> str:
     table = inputs.analysis_tables.get("long_tail")
     if table is not None:
         gaps = long_tail.score_gaps(table)
-        frame = pd.DataFrame([{"variant": v, **{k: g[k] for k in ("dominant", "rare", "gap")},
-                               "dominant types": g["num_dominant_types"], "rare types": g["num_rare_types"]}
-                              for v, g in gaps.items()])
-        out += ["Mean per-type score (x1) over dominant and rare types; gap = dominant - rare:", "",
-                frame_table(frame)]
+        frame = pd.DataFrame(
+            [
+                {
+                    "variant": v,
+                    **{k: g[k] for k in ("dominant", "rare", "gap")},
+                    "dominant types": g["num_dominant_types"],
+                    "rare types": g["num_rare_types"],
+                }
+                for v, g in gaps.items()
+            ]
+        )
+        out += ["Mean per-type score (x1) over dominant and rare types; gap = dominant - rare:", "", frame_table(frame)]
         lt = (inputs.analysis or {}).get("long_tail", {})
         if lt.get("gap_change") is not None:
-            out += ["", f"Gap change {lt['compared']} - {lt['baseline']}: {lt['gap_change']:+.4f} "
-                        "(negative: the gap narrows)."]
+            out += [
+                "",
+                f"Gap change {lt['compared']} - {lt['baseline']}: {lt['gap_change']:+.4f} (negative: the gap narrows).",
+            ]
     out += ["", _missing(inputs, "long_tail")]
     return "\n".join(out)
 
@@ -79,9 +89,14 @@ def _relevance(inputs: ReportInputs) -> str:
     out = ["## Scenario-relevant channels (CSFI)", ""]
     res = (inputs.analysis or {}).get("relevance", {})
     for variant, r in res.items():
-        out += [f"### {variant} (`{r['checkpoint']}`)", "",
-                _figure(inputs, f"relevance_contribution_{variant}", f"{variant} contributions"), "",
-                _figure(inputs, f"relevance_jaccard_{variant}", f"{variant} Jaccard"), ""]
+        out += [
+            f"### {variant} (`{r['checkpoint']}`)",
+            "",
+            _figure(inputs, f"relevance_contribution_{variant}", f"{variant} contributions"),
+            "",
+            _figure(inputs, f"relevance_jaccard_{variant}", f"{variant} Jaccard"),
+            "",
+        ]
         frame = pd.DataFrame([{"pi_o": q, **v} for q, v in r["overlap"].items()])
         out += ["Mean Jaccard overlap of the relevant sets:", "", frame_table(frame), ""]
     out.append(_missing(inputs, "relevance"))
@@ -89,12 +104,20 @@ def _relevance(inputs: ReportInputs) -> str:
 
 
 def _pruning(inputs: ReportInputs) -> str:
-    out = ["## APT token pruning", "",
-           _figure(inputs, "pruning_kept_fraction", "kept fraction per layer and group"), "",
-           _figure(inputs, "pruning_agent_distance", "kept vs pruned agents by distance"), "",
-           _figure(inputs, "pruning_map_route", "on-route vs off-route pruning"), ""]
+    out = [
+        "## APT token pruning",
+        "",
+        _figure(inputs, "pruning_kept_fraction", "kept fraction per layer and group"),
+        "",
+        _figure(inputs, "pruning_agent_distance", "kept vs pruned agents by distance"),
+        "",
+        _figure(inputs, "pruning_map_route", "on-route vs off-route pruning"),
+        "",
+    ]
     for variant, r in (inputs.analysis or {}).get("pruning", {}).items():
-        frame = pd.DataFrame([{"layer_group": k, "kept_fraction_valid": v} for k, v in r["kept_fraction_valid"].items()])
+        frame = pd.DataFrame(
+            [{"layer_group": k, "kept_fraction_valid": v} for k, v in r["kept_fraction_valid"].items()]
+        )
         out += [f"{variant} (`{r['checkpoint']}`):", "", frame_table(frame), ""]
     out.append(_missing(inputs, "pruning"))
     return "\n".join(out)
@@ -104,17 +127,28 @@ def _stationary(inputs: ReportInputs) -> str:
     out = ["## Progress on stationary scenarios where the expert moves off", ""]
     t = inputs.analysis_tables.get("stationary_progress")
     if t is not None:
-        allt = t[t["scenario_type"] == "all"][["planner", "metric", "estimate", "low", "high", "n"]]
-        out += ["Mean over the scenarios with a 95 % percentile-bootstrap interval (differences are paired):", "",
-                frame_table(allt), ""]
-    out += [_figure(inputs, "stationary_ego_progress_along_expert_route", "progress"), "",
-            _missing(inputs, "stationary")]
+        allt = t[t[SCENARIO_TYPE] == "all"][["planner", "metric", "estimate", "low", "high", "n"]]
+        out += [
+            "Mean over the scenarios with a 95 % percentile-bootstrap interval (differences are paired):",
+            "",
+            frame_table(allt),
+            "",
+        ]
+    out += [
+        _figure(inputs, "stationary_ego_progress_along_expert_route", "progress"),
+        "",
+        _missing(inputs, "stationary"),
+    ]
     return "\n".join(out)
 
 
 def _examples(inputs: ReportInputs) -> str:
-    out = ["## Examples (bird's-eye view)", "",
-           _figure(inputs, "example_pruning", "pruning drops a distractor (red: pruned tokens)"), ""]
+    out = [
+        "## Examples (bird's-eye view)",
+        "",
+        _figure(inputs, "example_pruning", "pruning drops a distractor (red: pruned tokens)"),
+        "",
+    ]
     for name in sorted(n for n in inputs.figures if n.startswith("example_stationary_")):
         out += [_figure(inputs, name, name.removeprefix("example_stationary_") + " on a stationary scenario"), ""]
     out.append(_missing(inputs, "examples"))
@@ -129,31 +163,77 @@ def _last_line(text: object) -> str:
 def _failures(inputs: ReportInputs) -> str:
     """Every failed simulation of the evaluation tables, with the last line of its error."""
     rule = "scored 0" if inputs.failed_as_zero else "left out of the scores (the devkit's aggregate)"
-    rows = [{"run": stem, "scenario_type": r.scenario_type, "token": r.token, "error": _last_line(r.traceback)}
-            for stem, t in sorted(inputs.eval_tables.items()) if "status" in t
-            for r in t[t["status"] != "ok"].itertuples()]
+    rows = [
+        {"run": stem, SCENARIO_TYPE: r.scenario_type, "token": r.token, "error": _last_line(r.traceback)}
+        for stem, t in sorted(inputs.eval_tables.items())
+        if "status" in t
+        for r in t[t["status"] != "ok"].itertuples()
+    ]
     out = ["## Failed simulations", ""]
     if not rows:
         return "\n".join(out + ["None: every simulation ran to its end."])
-    return "\n".join(out + [f"{len(rows)} simulations failed; they are {rule} (`evaluate.failed_scenarios`).", "",
-                            frame_table(pd.DataFrame(rows))])
+    return "\n".join(
+        out
+        + [
+            f"{len(rows)} simulations failed; they are {rule} (`evaluate.failed_scenarios`).",
+            "",
+            frame_table(pd.DataFrame(rows)),
+        ]
+    )
 
 
 def build_readme(cfg: ReportConfig, inputs: ReportInputs) -> str:
     """The README text."""
-    parts = ["# CAFE-AD reproduction: results", "", "_Generated by `dvc repro` (stage `report`); do not edit._", "",
-             inputs.data_line, ""]
+    parts = [
+        "# CAFE-AD reproduction: results",
+        "",
+        "_Generated by `dvc repro` (stage `report`); do not edit._",
+        "",
+        inputs.data_line,
+        "",
+    ]
     for split in cfg.table1_splits:
-        lines = build_table(cfg.table1_rows, TABLE1_COLUMNS, split, inputs.eval_tables, inputs.metrics_cfg,
-                            inputs.failed_as_zero, cfg.metrics_observation)
+        lines = build_table(
+            cfg.table1_rows,
+            TABLE1_COLUMNS,
+            split,
+            inputs.eval_tables,
+            inputs.metrics_cfg,
+            inputs.failed_as_zero,
+            cfg.metrics_observation,
+        )
         parts += [f"## Table I: {SPLIT_TITLES.get(split, split)}", "", markdown_table(lines, TABLE1_COLUMNS), ""]
-    lines = build_table(cfg.table2_rows, TABLE2_COLUMNS, cfg.table2_split, inputs.eval_tables, inputs.metrics_cfg,
-                        inputs.failed_as_zero, cfg.metrics_observation)
-    parts += [f"## Table II: APT x CSFI ablation ({SPLIT_TITLES.get(cfg.table2_split, cfg.table2_split)})", "",
-              markdown_table(lines, TABLE2_COLUMNS, "Variant"), "",
-              f"Scores and metric columns x100; metric columns from the {cfg.metrics_observation} run.", ""]
-    parts += [_failures(inputs), "", _long_tail(inputs), "", _relevance(inputs), "", _pruning(inputs), "", _stationary(inputs), "",
-              _examples(inputs), ""]
+    lines = build_table(
+        cfg.table2_rows,
+        TABLE2_COLUMNS,
+        cfg.table2_split,
+        inputs.eval_tables,
+        inputs.metrics_cfg,
+        inputs.failed_as_zero,
+        cfg.metrics_observation,
+    )
+    parts += [
+        f"## Table II: APT x CSFI ablation ({SPLIT_TITLES.get(cfg.table2_split, cfg.table2_split)})",
+        "",
+        markdown_table(lines, TABLE2_COLUMNS, "Variant"),
+        "",
+        f"Scores and metric columns x100; metric columns from the {cfg.metrics_observation} run.",
+        "",
+    ]
+    parts += [
+        _failures(inputs),
+        "",
+        _long_tail(inputs),
+        "",
+        _relevance(inputs),
+        "",
+        _pruning(inputs),
+        "",
+        _stationary(inputs),
+        "",
+        _examples(inputs),
+        "",
+    ]
     return "\n".join(parts)
 
 
@@ -165,7 +245,7 @@ def figures_relative_to(readme: Path, root: Path) -> dict[str, str]:
 
 
 def data_line(synthetic: bool, data_root: str, sizes: Mapping[str, Any], seeds: Mapping[str, Any]) -> str:
-    """"Computed on ...": the world, the sizes and the seeds."""
+    """ "Computed on ...": the world, the sizes and the seeds."""
     world = "the synthetic nuPlan-format world" if synthetic else "real nuPlan data"
     size = ", ".join(f"{k} {v}" for k, v in sizes.items() if v is not None) or "sizes unknown"
     seed = ", ".join(f"{k} {v}" for k, v in seeds.items())

@@ -18,6 +18,8 @@ from typing import Iterable, Sequence
 import numpy as np
 import pandas as pd
 
+from cafe_ad.outputs import SCENARIO_TYPE
+
 # numpy's default quantile interpolation is the same as torch.quantile's ('linear')
 QUANTILE_METHOD = "linear"
 
@@ -97,8 +99,13 @@ def group_overlap(jaccard: np.ndarray, dominant: np.ndarray) -> dict[str, float]
     }
 
 
-def channel_table(contrib: Contributions, type_names: Sequence[str], type_ids: Sequence[int],
-                  dominant: Sequence[bool], quantiles: Iterable[float]) -> pd.DataFrame:
+def channel_table(
+    contrib: Contributions,
+    type_names: Sequence[str],
+    type_ids: Sequence[int],
+    dominant: Sequence[bool],
+    quantiles: Iterable[float],
+) -> pd.DataFrame:
     """Long table: one row per (type, quantile, channel) of the types present in the sample.
 
     Columns: scenario_type, type_id, dominant, num_samples, quantile, channel, contribution
@@ -115,17 +122,21 @@ def channel_table(contrib: Contributions, type_names: Sequence[str], type_ids: S
         fraction, _ = type_means(per_sample, contrib.type_id, ids)
         rel = relevant_mask(np.nan_to_num(means), q)
         k = int(present.sum())
-        frames.append(pd.DataFrame({
-            "scenario_type": np.repeat(np.asarray(type_names, object)[present], d),
-            "type_id": np.repeat(ids[present], d),
-            "dominant": np.repeat(np.asarray(dominant, bool)[present], d),
-            "num_samples": np.repeat(counts[present], d),
-            "quantile": np.full(k * d, float(q)),
-            "channel": np.tile(np.arange(d), k),
-            "contribution": means[present].ravel(),
-            "relevant": rel[present].ravel(),
-            "sample_fraction": fraction[present].ravel(),
-        }))
+        frames.append(
+            pd.DataFrame(
+                {
+                    SCENARIO_TYPE: np.repeat(np.asarray(type_names, object)[present], d),
+                    "type_id": np.repeat(ids[present], d),
+                    "dominant": np.repeat(np.asarray(dominant, bool)[present], d),
+                    "num_samples": np.repeat(counts[present], d),
+                    "quantile": np.full(k * d, float(q)),
+                    "channel": np.tile(np.arange(d), k),
+                    "contribution": means[present].ravel(),
+                    "relevant": rel[present].ravel(),
+                    "sample_fraction": fraction[present].ravel(),
+                }
+            )
+        )
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
@@ -135,7 +146,7 @@ def masks_of(table: pd.DataFrame, quantile: float) -> tuple[list[str], np.ndarra
     types = t.drop_duplicates("type_id")
     k = len(types)
     masks = t["relevant"].to_numpy(bool).reshape(k, -1) if k else np.zeros((0, 0), bool)
-    return types["scenario_type"].tolist(), types["dominant"].to_numpy(bool), masks
+    return types[SCENARIO_TYPE].tolist(), types["dominant"].to_numpy(bool), masks
 
 
 def jaccard_table(table: pd.DataFrame, quantiles: Iterable[float]) -> pd.DataFrame:
@@ -148,13 +159,23 @@ def jaccard_table(table: pd.DataFrame, quantiles: Iterable[float]) -> pd.DataFra
         j = jaccard_matrix(masks)
         k = len(types)
         a, b = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
-        frames.append(pd.DataFrame({
-            "quantile": np.full(k * k, float(q)), "type_a": np.asarray(types, object)[a.ravel()],
-            "type_b": np.asarray(types, object)[b.ravel()], "dominant_a": dom[a.ravel()],
-            "dominant_b": dom[b.ravel()], "jaccard": j.ravel(),
-        }))
-    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
-        columns=["quantile", "type_a", "type_b", "dominant_a", "dominant_b", "jaccard"])
+        frames.append(
+            pd.DataFrame(
+                {
+                    "quantile": np.full(k * k, float(q)),
+                    "type_a": np.asarray(types, object)[a.ravel()],
+                    "type_b": np.asarray(types, object)[b.ravel()],
+                    "dominant_a": dom[a.ravel()],
+                    "dominant_b": dom[b.ravel()],
+                    "jaccard": j.ravel(),
+                }
+            )
+        )
+    return (
+        pd.concat(frames, ignore_index=True)
+        if frames
+        else pd.DataFrame(columns=["quantile", "type_a", "type_b", "dominant_a", "dominant_b", "jaccard"])
+    )
 
 
 def overlap_summary(table: pd.DataFrame, quantiles: Iterable[float]) -> dict[str, dict[str, float]]:
@@ -192,7 +213,7 @@ def stability_table(tables: Sequence[tuple[int, pd.DataFrame]], quantiles: Itera
                     continue
                 j = paired_jaccard(np.stack([cur[t] for t in common]), np.stack([other[t] for t in common]))
                 rows += [(float(q), t, epoch, ref_epoch, ref, float(v)) for t, v in zip(common, j)]
-    return pd.DataFrame(rows, columns=["quantile", "scenario_type", "epoch_a", "epoch_b", "reference", "jaccard"])
+    return pd.DataFrame(rows, columns=["quantile", SCENARIO_TYPE, "epoch_a", "epoch_b", "reference", "jaccard"])
 
 
 def collect_contributions(model, batches: Iterable, device: str) -> Contributions:

@@ -27,9 +27,16 @@ from cafe_ad.io import atomic_path  # noqa: E402
 from cafe_ad.nuplan.vehicle import PACIFICA, VehicleParameters  # noqa: E402
 
 COLOURS = {
-    "lane": "#9e9e9e", "connector": "#bdbdbd", "crosswalk": "#e0e0e0", "route": "#c5e1a5",
-    "kept": "#1f77b4", "pruned": "#d62728", "static": "#8c564b", "ego": "#ff7f0e",
-    "expert": "#2ca02c", "plan": "#9467bd",
+    "lane": "#9e9e9e",
+    "connector": "#bdbdbd",
+    "crosswalk": "#e0e0e0",
+    "route": "#c5e1a5",
+    "kept": "#1f77b4",
+    "pruned": "#d62728",
+    "static": "#8c564b",
+    "ego": "#ff7f0e",
+    "expert": "#2ca02c",
+    "plan": "#9467bd",
 }
 PRUNED_ALPHA = 0.45  # pruned tokens fade a little so kept ones stand out
 TITLE_AXES_FRACTION = 0.93  # the axes leave the top 7 % of the picture to the title
@@ -90,19 +97,30 @@ def _draw_map(ax, sample: FeatureSample, kept: Optional[np.ndarray]) -> None:
         for flag, colour, alpha in ((True, COLOURS["kept"], 0.5), (False, COLOURS["pruned"], PRUNED_ALPHA)):
             sel = [i for i in np.flatnonzero(keep == flag) if valid[i].sum() >= 2]
             segs = [sides[i, MapSide.CENTER][valid[i]] for i in sel]
-            ax.add_collection(LineCollection(segs, colors=colour, linewidths=0.8, alpha=alpha,
-                                             linestyles="dashed", zorder=3))
+            ax.add_collection(
+                LineCollection(segs, colors=colour, linewidths=0.8, alpha=alpha, linestyles="dashed", zorder=3)
+            )
 
 
-def _draw_boxes(ax, corners: np.ndarray, centre: np.ndarray, heading: np.ndarray, length: np.ndarray,
-                colour: str, alpha: float, zorder: int) -> None:
+def _draw_boxes(
+    ax,
+    corners: np.ndarray,
+    centre: np.ndarray,
+    heading: np.ndarray,
+    length: np.ndarray,
+    colour: str,
+    alpha: float,
+    zorder: int,
+) -> None:
     if not len(corners):
         return
-    ax.add_collection(PolyCollection(list(corners), facecolors=colour, edgecolors="black", linewidths=0.4,
-                                     alpha=alpha, zorder=zorder))
+    ax.add_collection(
+        PolyCollection(list(corners), facecolors=colour, edgecolors="black", linewidths=0.4, alpha=alpha, zorder=zorder)
+    )
     tip = centre + (length / 2.0)[:, None] * np.stack([np.cos(heading), np.sin(heading)], axis=-1)
-    ax.add_collection(LineCollection(list(np.stack([centre, tip], axis=1)), colors="black", linewidths=0.6,
-                                     zorder=zorder + 1))
+    ax.add_collection(
+        LineCollection(list(np.stack([centre, tip], axis=1)), colors="black", linewidths=0.6, zorder=zorder + 1)
+    )
 
 
 def _draw_agents(ax, sample: FeatureSample, current_index: int, kept: Optional[np.ndarray]) -> None:
@@ -114,8 +132,16 @@ def _draw_agents(ax, sample: FeatureSample, current_index: int, kept: Optional[n
     width, length = ag.shape[1:, current_index, 0].astype(np.float64), ag.shape[1:, current_index, 1].astype(np.float64)
     for flag, colour, alpha in ((True, COLOURS["kept"], 0.8), (False, COLOURS["pruned"], PRUNED_ALPHA)):
         sel = now & (keep == flag)
-        _draw_boxes(ax, box_corners(pos[sel], head[sel], length[sel], width[sel]), pos[sel], head[sel],
-                    length[sel], colour, alpha, zorder=5)
+        _draw_boxes(
+            ax,
+            box_corners(pos[sel], head[sel], length[sel], width[sel]),
+            pos[sel],
+            head[sel],
+            length[sel],
+            colour,
+            alpha,
+            zorder=5,
+        )
 
 
 def _draw_static(ax, sample: FeatureSample, kept: Optional[np.ndarray]) -> None:
@@ -126,8 +152,16 @@ def _draw_static(ax, sample: FeatureSample, kept: Optional[np.ndarray]) -> None:
     for flag, alpha in ((True, 0.9), (False, PRUNED_ALPHA)):
         sel = st.valid_mask & (keep == flag)
         colour = COLOURS["static"] if flag else COLOURS["pruned"]
-        _draw_boxes(ax, box_corners(pos[sel], head[sel], length[sel], width[sel]), pos[sel], head[sel],
-                    length[sel], colour, alpha, zorder=4)
+        _draw_boxes(
+            ax,
+            box_corners(pos[sel], head[sel], length[sel], width[sel]),
+            pos[sel],
+            head[sel],
+            length[sel],
+            colour,
+            alpha,
+            zorder=4,
+        )
 
 
 def _draw_ego(ax, vehicle: VehicleParameters) -> None:
@@ -137,9 +171,16 @@ def _draw_ego(ax, vehicle: VehicleParameters) -> None:
     _draw_boxes(ax, corners, c, zero, np.array([vehicle.length]), COLOURS["ego"], 0.95, zorder=7)
 
 
-def render_bev(sample: FeatureSample, path: Path, cfg: RenderConfig, current_index: int,
-               plan: Optional[np.ndarray] = None, kept: Optional[KeptIndices] = None,
-               title: Optional[str] = None, vehicle: VehicleParameters = PACIFICA) -> Path:
+def render_bev(
+    sample: FeatureSample,
+    path: Path,
+    cfg: RenderConfig,
+    current_index: int,
+    plan: Optional[np.ndarray] = None,
+    kept: Optional[KeptIndices] = None,
+    title: Optional[str] = None,
+    vehicle: VehicleParameters = PACIFICA,
+) -> Path:
     """Write the PNG of ``sample`` at its current frame (``current_index`` = H).
 
     Args:
@@ -156,7 +197,7 @@ def render_bev(sample: FeatureSample, path: Path, cfg: RenderConfig, current_ind
     _draw_agents(ax, sample, current_index, kept.agent)
     _draw_ego(ax, vehicle)
     ego = sample.agents
-    fut = ego.position[0, current_index + 1:][ego.valid_mask[0, current_index + 1:]]
+    fut = ego.position[0, current_index + 1 :][ego.valid_mask[0, current_index + 1 :]]
     if len(fut):
         ax.plot(fut[:, 0], fut[:, 1], color=COLOURS["expert"], linewidth=2.0, zorder=8)
     if plan is not None and len(plan):
@@ -168,8 +209,11 @@ def render_bev(sample: FeatureSample, path: Path, cfg: RenderConfig, current_ind
     ax.set_aspect("equal", adjustable="box")
     ax.set_xticks([])
     ax.set_yticks([])
-    handles = [Patch(color=COLOURS["ego"], label="ego"), Patch(color=COLOURS["kept"], label="agent (kept)"),
-               Line2D([], [], color=COLOURS["expert"], label="expert future")]
+    handles = [
+        Patch(color=COLOURS["ego"], label="ego"),
+        Patch(color=COLOURS["kept"], label="agent (kept)"),
+        Line2D([], [], color=COLOURS["expert"], label="expert future"),
+    ]
     if plan is not None:
         handles.append(Line2D([], [], color=COLOURS["plan"], linestyle="--", label="plan"))
     if any(k is not None for k in (kept.agent, kept.map, kept.static)):

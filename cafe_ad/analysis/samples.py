@@ -17,16 +17,17 @@ import pyarrow.parquet as pq
 from cafe_ad.analysis.config import SampleConfig
 from cafe_ad.features.containers import FeatureSample
 from cafe_ad.features.store import INDEX_FILE, FeatureStore, table_to_samples
+from cafe_ad.outputs import SCENARIO_TYPE
 
 
 def draw_sample(index: pd.DataFrame, cfg: SampleConfig) -> pd.DataFrame:
     """Rows of the cache index (token, scenario_type, split, shard, row, ...) in the sample."""
-    pool = index[index["split"].isin(list(cfg.splits))].sort_values(["scenario_type", "token"], kind="stable")
+    pool = index[index["split"].isin(list(cfg.splits))].sort_values([SCENARIO_TYPE, "token"], kind="stable")
     rng = np.random.default_rng(cfg.seed)
     keys = rng.random(len(pool))  # one uniform key per row: the per_type smallest keys are a uniform draw
-    ranked = pool.assign(_key=keys).sort_values(["scenario_type", "_key"], kind="stable")
-    chosen = ranked.groupby("scenario_type", sort=True).head(cfg.per_type)
-    return chosen.drop(columns="_key").sort_values(["scenario_type", "token"], kind="stable").reset_index(drop=True)
+    ranked = pool.assign(_key=keys).sort_values([SCENARIO_TYPE, "_key"], kind="stable")
+    chosen = ranked.groupby(SCENARIO_TYPE, sort=True).head(cfg.per_type)
+    return chosen.drop(columns="_key").sort_values([SCENARIO_TYPE, "token"], kind="stable").reset_index(drop=True)
 
 
 def read_index(cache_dir: Path) -> pd.DataFrame:
@@ -53,4 +54,4 @@ def batches(samples: Sequence[FeatureSample], batch_size: int) -> Iterator:
     from cafe_ad.features.dataset import collate_samples
 
     for i in range(0, len(samples), batch_size):
-        yield collate_samples(samples[i:i + batch_size])
+        yield collate_samples(samples[i : i + batch_size])

@@ -19,12 +19,13 @@ import pandas as pd
 
 from cafe_ad.analysis.bootstrap import diff_ci, mean_ci
 from cafe_ad.analysis.config import BootstrapConfig
+from cafe_ad.outputs import SCENARIO_TYPE
 
 PROGRESS = "ego_progress_along_expert_route"
 MAKING_PROGRESS = "ego_is_making_progress"
 METRICS = (PROGRESS, MAKING_PROGRESS)
 ALL_TYPES = "all"
-COLUMNS = ["planner", "scenario_type", "metric", "estimate", "low", "high", "n", "n_failed"]
+COLUMNS = ["planner", SCENARIO_TYPE, "metric", "estimate", "low", "high", "n", "n_failed"]
 
 
 def select_stationary(table: pd.DataFrame, scenarios: pd.DataFrame, static_types: Sequence[str]) -> pd.DataFrame:
@@ -33,12 +34,12 @@ def select_stationary(table: pd.DataFrame, scenarios: pd.DataFrame, static_types
     ``scenarios``: extract-stage metadata with columns token, expert_moves (one value per frame).
     """
     moves = scenarios[["token", "expert_moves"]].drop_duplicates("token")
-    sel = table[table["scenario_type"].isin(list(static_types))].merge(moves, on="token", how="inner")
+    sel = table[table[SCENARIO_TYPE].isin(list(static_types))].merge(moves, on="token", how="inner")
     return sel[sel["expert_moves"].fillna(False).astype(bool)].drop(columns="expert_moves").reset_index(drop=True)
 
 
 def _groups(table: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
-    return [(ALL_TYPES, table)] + [(str(t), g) for t, g in table.groupby("scenario_type", sort=True)]
+    return [(ALL_TYPES, table)] + [(str(t), g) for t, g in table.groupby(SCENARIO_TYPE, sort=True)]
 
 
 def progress_summary(tables: Mapping[str, pd.DataFrame], cfg: BootstrapConfig) -> pd.DataFrame:
@@ -54,16 +55,23 @@ def progress_summary(tables: Mapping[str, pd.DataFrame], cfg: BootstrapConfig) -
     return pd.DataFrame(rows, columns=COLUMNS)
 
 
-def paired_difference(base: pd.DataFrame, other: pd.DataFrame, base_label: str, other_label: str,
-                      cfg: BootstrapConfig) -> pd.DataFrame:
+def paired_difference(
+    base: pd.DataFrame, other: pd.DataFrame, base_label: str, other_label: str, cfg: BootstrapConfig
+) -> pd.DataFrame:
     """mean(other) - mean(base) on the scenarios both ran, per type and overall, paired by token."""
-    both = base.merge(other, on=["token", "scenario_type"], suffixes=("_a", "_b"))
+    both = base.merge(other, on=["token", SCENARIO_TYPE], suffixes=("_a", "_b"))
     rows = []
     for stype, g in _groups(both):
         for metric in METRICS:
             rng = np.random.default_rng([cfg.seed, len(rows), 1])
-            ci = diff_ci(g[f"{metric}_a"].to_numpy(np.float64), g[f"{metric}_b"].to_numpy(np.float64),
-                         cfg.resamples, cfg.confidence, rng, paired=True)
+            ci = diff_ci(
+                g[f"{metric}_a"].to_numpy(np.float64),
+                g[f"{metric}_b"].to_numpy(np.float64),
+                cfg.resamples,
+                cfg.confidence,
+                rng,
+                paired=True,
+            )
             failed = int(((g["status_a"] != "ok") | (g["status_b"] != "ok")).sum())
             rows.append([f"{other_label} - {base_label}", stype, metric, ci.estimate, ci.low, ci.high, ci.n, failed])
     return pd.DataFrame(rows, columns=COLUMNS)

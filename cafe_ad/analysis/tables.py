@@ -35,7 +35,7 @@ class Source(enum.Enum):
 
 
 @dataclass(frozen=True)
-class Column:
+class ReportColumn:
     """A table column: header, source run and the key (``score`` or a metric name)."""
 
     header: str
@@ -45,22 +45,22 @@ class Column:
 
 SCORE_KEY = "score"
 TABLE1_COLUMNS = (
-    Column("R-Score", Source.REACTIVE, SCORE_KEY),
-    Column("Collisions", Source.METRICS, "no_ego_at_fault_collisions"),
-    Column("TTC", Source.METRICS, "time_to_collision_within_bound"),
-    Column("Drivable", Source.METRICS, "drivable_area_compliance"),
-    Column("Comfort", Source.METRICS, "ego_is_comfortable"),
-    Column("Progress", Source.METRICS, "ego_progress_along_expert_route"),
-    Column("Speed", Source.METRICS, "speed_limit_compliance"),
-    Column("NR-Score", Source.NONREACTIVE, SCORE_KEY),
-    Column("OLS", Source.OPEN_LOOP, SCORE_KEY),
+    ReportColumn("R-Score", Source.REACTIVE, SCORE_KEY),
+    ReportColumn("Collisions", Source.METRICS, "no_ego_at_fault_collisions"),
+    ReportColumn("TTC", Source.METRICS, "time_to_collision_within_bound"),
+    ReportColumn("Drivable", Source.METRICS, "drivable_area_compliance"),
+    ReportColumn("Comfort", Source.METRICS, "ego_is_comfortable"),
+    ReportColumn("Progress", Source.METRICS, "ego_progress_along_expert_route"),
+    ReportColumn("Speed", Source.METRICS, "speed_limit_compliance"),
+    ReportColumn("NR-Score", Source.NONREACTIVE, SCORE_KEY),
+    ReportColumn("OLS", Source.OPEN_LOOP, SCORE_KEY),
 )
 TABLE2_COLUMNS = (
-    Column("R-Score", Source.REACTIVE, SCORE_KEY),
-    Column("Collisions", Source.METRICS, "no_ego_at_fault_collisions"),
-    Column("Comfort", Source.METRICS, "ego_is_comfortable"),
-    Column("Progress", Source.METRICS, "ego_progress_along_expert_route"),
-    Column("NR-Score", Source.NONREACTIVE, SCORE_KEY),
+    ReportColumn("R-Score", Source.REACTIVE, SCORE_KEY),
+    ReportColumn("Collisions", Source.METRICS, "no_ego_at_fault_collisions"),
+    ReportColumn("Comfort", Source.METRICS, "ego_is_comfortable"),
+    ReportColumn("Progress", Source.METRICS, "ego_progress_along_expert_route"),
+    ReportColumn("NR-Score", Source.NONREACTIVE, SCORE_KEY),
 )
 
 
@@ -83,9 +83,15 @@ def _observation(source: Source, metrics_observation: str) -> str:
     return metrics_observation if source is Source.METRICS else source.value
 
 
-def build_table(rows: Sequence[TableRow], columns: Sequence[Column], split: str,
-                tables: Mapping[str, pd.DataFrame], cfg: MetricsConfig, failed_as_zero: bool,
-                metrics_observation: str) -> list[TableLine]:
+def build_table(
+    rows: Sequence[TableRow],
+    columns: Sequence[ReportColumn],
+    split: str,
+    tables: Mapping[str, pd.DataFrame],
+    cfg: MetricsConfig,
+    failed_as_zero: bool,
+    metrics_observation: str,
+) -> list[TableLine]:
     """The lines of one table on ``split`` from the available evaluation ``tables``."""
     out = []
     for row in rows:
@@ -121,7 +127,7 @@ def format_cell(value: Optional[float]) -> str:
     return "nan" if math.isnan(value) else f"{value:.{DECIMALS}f}"
 
 
-def markdown_table(lines: Sequence[TableLine], columns: Sequence[Column], first_header: str = "Planner") -> str:
+def markdown_table(lines: Sequence[TableLine], columns: Sequence[ReportColumn], first_header: str = "Planner") -> str:
     """The lines as a GitHub markdown table with a notes column."""
     head = [first_header, *(c.header for c in columns), "Notes"]
     out = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] + [":---:"] * len(columns) + ["---"]) + "|"]

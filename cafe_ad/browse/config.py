@@ -46,11 +46,11 @@ class BrowseConfig:
     @property
     def xy_scale(self) -> int:
         """Coordinates are written as integers: metres times this."""
-        return 10 ** self.xy_decimals
+        return 10**self.xy_decimals
 
     @property
     def heading_scale(self) -> int:
-        return 10 ** self.heading_decimals
+        return 10**self.heading_decimals
 
 
 def load_browse_config(params: Path = DEFAULT_PARAMS) -> BrowseConfig:

@@ -10,15 +10,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Optional, Sequence
+from typing import Iterable, Mapping, Optional, Sequence
 
 import numpy as np
 import pandas as pd
 
+from cafe_ad.outputs import SCENARIO_TYPE
 from cafe_ad.sim.metrics.aggregate import SCORE
 
 STATUS_OK = "ok"  # cafe_ad.sim.runner.STATUS_OK: the results tables' status of a scored run
-INDEX_COLUMNS = ("planner", "split", "observation", "scenario_type", "token", "log_name", "status", SCORE)
+INDEX_COLUMNS = ("planner", "split", "observation", SCENARIO_TYPE, "token", "log_name", "status", SCORE)
 PAGES_DIR = "scenarios"
 
 
@@ -83,33 +84,57 @@ def select_pages(results: pd.DataFrame, available: Iterable[PageKey], max_pages:
     return chosen
 
 
-def index_rows(results: pd.DataFrame, metrics: Sequence[str], fail_below: float,
-               pages: Iterable[PageKey]) -> list[dict]:
-    """The index table as JSON records: the index columns, the failing metrics and the page link
-    (None where the scenario has no page). Sorted by planner, split, observation, type, token."""
+def index_rows(
+    results: pd.DataFrame, metrics: Mapping[str, Sequence[str]], fail_below: float, pages: Iterable[PageKey]
+) -> list[dict]:
+    """The index table as JSON records: the index columns, the failing metrics (of those that the
+    row's observation model scores: ``metrics[observation]``) and the page link (None where the
+    scenario has no page). Sorted by planner, split, observation, type, token."""
     pages = set(pages)
-    table = results.sort_values(["planner", "split", "observation", "scenario_type", "token"], kind="stable")
-    failing = failing_metrics(table, metrics, fail_below)
+    table = results.sort_values(["planner", "split", "observation", SCENARIO_TYPE, "token"], kind="stable").reset_index(
+        drop=True
+    )
+    failing: list[list[str]] = [[] for _ in range(len(table))]
+    for observation, group in table.groupby("observation", sort=False):
+        for i, fails in zip(group.index, failing_metrics(group, metrics.get(str(observation), ()), fail_below)):
+            failing[i] = fails
     rows = []
     for row, fails in zip(table.itertuples(index=False), failing):
         key = page_key(row)
         score = getattr(row, SCORE)
-        rows.append({"planner": row.planner, "split": row.split, "observation": row.observation,
-                     "scenario_type": row.scenario_type, "token": row.token, "log_name": row.log_name,
-                     "status": row.status, "score": None if pd.isna(score) else round(float(score), 4),
-                     "failing": fails, "page": key.relative_path if key in pages else None})
+        rows.append(
+            {
+                "planner": row.planner,
+                "split": row.split,
+                "observation": row.observation,
+                SCENARIO_TYPE: row.scenario_type,
+                "token": row.token,
+                "log_name": row.log_name,
+                "status": row.status,
+                "score": None if pd.isna(score) else round(float(score), 4),
+                "failing": fails,
+                "page": key.relative_path if key in pages else None,
+            }
+        )
     return rows
 
 
 def metric_breakdown(results: pd.DataFrame, key: PageKey, metrics: Sequence[str]) -> dict[str, dict]:
     """planner -> {"status", "score", "metrics": [score or None per metric]} for one page's scenario
-    (the first split's row: every split holds the same simulation)."""
-    sel = results[(results["observation"] == key.observation) & (results["token"] == key.token)
-                  & (results["scenario_type"] == key.scenario_type)].drop_duplicates("planner")
+    (the first split's row: every split holds the same simulation); ``metrics``: those the page's
+    observation model scores."""
+    sel = results[
+        (results["observation"] == key.observation)
+        & (results["token"] == key.token)
+        & (results[SCENARIO_TYPE] == key.scenario_type)
+    ].drop_duplicates("planner")
     out = {}
     for row in sel.to_dict("records"):  # records: metric columns need not be identifiers
-        out[str(row["planner"])] = {"status": row["status"], "score": _opt(row.get(SCORE)),
-                                    "metrics": [_opt(row.get(m)) for m in metrics]}
+        out[str(row["planner"])] = {
+            "status": row["status"],
+            "score": _opt(row.get(SCORE)),
+            "metrics": [_opt(row.get(m)) for m in metrics],
+        }
     return out
 
 

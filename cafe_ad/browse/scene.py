@@ -20,16 +20,21 @@ import numpy as np
 import shapely
 
 from cafe_ad.browse.config import BrowseConfig
+from cafe_ad.constants import US_PER_S
 from cafe_ad.nuplan.map_api import MapAPI
 from cafe_ad.nuplan.map_layers import Layer
 from cafe_ad.nuplan.schema import TrafficLightStatusType
 from cafe_ad.nuplan.vehicle import PACIFICA, VehicleParameters
+from cafe_ad.outputs import SCENARIO_TYPE
 from cafe_ad.sim.history_store import StoredHistory
 
-US_PER_S = 1e6
 # one character per frame of a light's status, in TrafficLightStatusType order (player.js reads it)
-LIGHT_CHARS = {TrafficLightStatusType.GREEN: "G", TrafficLightStatusType.YELLOW: "Y",
-               TrafficLightStatusType.RED: "R", TrafficLightStatusType.UNKNOWN: "U"}
+LIGHT_CHARS = {
+    TrafficLightStatusType.GREEN: "G",
+    TrafficLightStatusType.YELLOW: "Y",
+    TrafficLightStatusType.RED: "R",
+    TrafficLightStatusType.UNKNOWN: "U",
+}
 NO_LIGHT = "-"  # the connector has no light entry at that frame
 
 
@@ -89,8 +94,12 @@ def scene_bounds(histories: Sequence[StoredHistory], margin_m: float) -> tuple[f
     """(xmin, ymin, xmax, ymax) of every planner's ego path and the expert's, plus ``margin_m``."""
     xs = np.concatenate([np.r_[h.ego_x, h.expert_x] for h in histories]).astype(np.float64)
     ys = np.concatenate([np.r_[h.ego_y, h.expert_y] for h in histories]).astype(np.float64)
-    return (float(np.nanmin(xs) - margin_m), float(np.nanmin(ys) - margin_m),
-            float(np.nanmax(xs) + margin_m), float(np.nanmax(ys) + margin_m))
+    return (
+        float(np.nanmin(xs) - margin_m),
+        float(np.nanmin(ys) - margin_m),
+        float(np.nanmax(xs) + margin_m),
+        float(np.nanmax(ys) + margin_m),
+    )
 
 
 def _simplified(xy: np.ndarray, tol: float) -> np.ndarray:
@@ -99,8 +108,9 @@ def _simplified(xy: np.ndarray, tol: float) -> np.ndarray:
     return np.asarray(shapely.simplify(shapely.LineString(xy), tol).coords)
 
 
-def map_layers(map_api: MapAPI, bounds: tuple[float, float, float, float], route: Sequence[str],
-               q: Quantizer, tol: float) -> tuple[dict, list[str]]:
+def map_layers(
+    map_api: MapAPI, bounds: tuple[float, float, float, float], route: Sequence[str], q: Quantizer, tol: float
+) -> tuple[dict, list[str]]:
     """The drawn map within ``bounds`` and the ids of the connectors drawn as light lanes.
 
     Returns ({"lanes": lane boundaries, "connectors": connector centerlines, "route": centerlines
@@ -122,7 +132,9 @@ def map_layers(map_api: MapAPI, bounds: tuple[float, float, float, float], route
                 out["light_lanes"].append(q.line(center))
                 light_ids.append(lane_id)
         else:
-            out["lanes"] += [q.line(_simplified(b, tol)) for b in (info.left_boundary, info.right_boundary) if len(b) > 1]
+            out["lanes"] += [
+                q.line(_simplified(b, tol)) for b in (info.left_boundary, info.right_boundary) if len(b) > 1
+            ]
         if info.roadblock_id in route and len(center) > 1:
             out["route"].append(q.line(center))
     crosswalks = map_api.crosswalks()
@@ -145,13 +157,20 @@ def _tracks(h: StoredHistory, frames: np.ndarray, bounds, q: Quantizer) -> list[
         seen = np.flatnonzero(valid[:, u])
         first, last = int(seen[0]), int(seen[-1]) + 1
         cols = slice(first, last)
-        out.append({"c": int(h.track_category[u]),
-                    "l": round(float(np.nanmedian(h.track_length[frames][seen, u])), 1),
-                    "w": round(float(np.nanmedian(h.track_width[frames][seen, u])), 1), "f": first,
-                    "n": last - first, "x": delta(q.xs(x[cols, u]), True), "y": delta(q.ys(y[cols, u]), True),
-                    "h": delta(q.headings(h.track_heading[frames][cols, u]), True),
-                    "vx": delta(q.velocities(h.track_vx[frames][cols, u]), True),
-                    "vy": delta(q.velocities(h.track_vy[frames][cols, u]), True)})
+        out.append(
+            {
+                "c": int(h.track_category[u]),
+                "l": round(float(np.nanmedian(h.track_length[frames][seen, u])), 1),
+                "w": round(float(np.nanmedian(h.track_width[frames][seen, u])), 1),
+                "f": first,
+                "n": last - first,
+                "x": delta(q.xs(x[cols, u]), True),
+                "y": delta(q.ys(y[cols, u]), True),
+                "h": delta(q.headings(h.track_heading[frames][cols, u]), True),
+                "vx": delta(q.velocities(h.track_vx[frames][cols, u]), True),
+                "vy": delta(q.velocities(h.track_vy[frames][cols, u]), True),
+            }
+        )
     return out
 
 
@@ -162,16 +181,22 @@ def _lights(h: StoredHistory, frames: np.ndarray, light_ids: Sequence[str]) -> d
     grid = np.full((len(light_ids), len(frames)), NO_LIGHT, dtype="<U1")
     for f, c, s in zip(h.light_frame.tolist(), h.light_connector.tolist(), h.light_status.tolist()):
         if f in pos and c in col:
-            grid[col[c], pos[f]] = LIGHT_CHARS.get(TrafficLightStatusType(s), LIGHT_CHARS[TrafficLightStatusType.UNKNOWN])
+            grid[col[c], pos[f]] = LIGHT_CHARS.get(
+                TrafficLightStatusType(s), LIGHT_CHARS[TrafficLightStatusType.UNKNOWN]
+            )
     return {str(i): "".join(row) for i, row in enumerate(grid) if (row != NO_LIGHT).any()}
 
 
 def _planner(h: StoredHistory, frames: np.ndarray, q: Quantizer) -> dict:
-    plans = [delta_line(q.line(np.stack([h.plan_x[f], h.plan_y[f]], axis=-1)[~np.isnan(h.plan_x[f])]))
-             for f in frames]
-    return {"n": len(frames), "x": delta(q.xs(h.ego_x[frames]), True), "y": delta(q.ys(h.ego_y[frames]), True),
-            "h": delta(q.headings(h.ego_heading[frames]), True), "v": delta(q.velocities(h.ego_vx[frames]), True),
-            "plan": plans}
+    plans = [delta_line(q.line(np.stack([h.plan_x[f], h.plan_y[f]], axis=-1)[~np.isnan(h.plan_x[f])])) for f in frames]
+    return {
+        "n": len(frames),
+        "x": delta(q.xs(h.ego_x[frames]), True),
+        "y": delta(q.ys(h.ego_y[frames]), True),
+        "h": delta(q.headings(h.ego_heading[frames]), True),
+        "v": delta(q.velocities(h.ego_vx[frames]), True),
+        "plan": plans,
+    }
 
 
 class Interned:
@@ -189,9 +214,15 @@ class Interned:
         return self._index[text]
 
 
-def build_scene(histories: dict[str, StoredHistory], map_api: MapAPI, cfg: BrowseConfig,
-                breakdown: dict[str, dict], metric_names: Sequence[str],
-                vehicle: VehicleParameters = PACIFICA, title: Optional[str] = None) -> dict:
+def build_scene(
+    histories: dict[str, StoredHistory],
+    map_api: MapAPI,
+    cfg: BrowseConfig,
+    breakdown: dict[str, dict],
+    metric_names: Sequence[str],
+    vehicle: VehicleParameters = PACIFICA,
+    title: Optional[str] = None,
+) -> dict:
     """The page data of one scenario: ``histories`` per planner (same scenario and observation),
     the metric ``breakdown`` per planner (``index.metric_breakdown``) and its ``metric_names``."""
     first = next(iter(histories.values()))
@@ -209,15 +240,28 @@ def build_scene(histories: dict[str, StoredHistory], map_api: MapAPI, cfg: Brows
     n_expert = len(first.expert_x)
     return {
         "title": title or f"{first.scenario_type} {first.token}",
-        "scenario": {"token": first.token, "log_name": first.log_name, "scenario_type": first.scenario_type,
-                     "observation": first.observation_kind, "map_name": first.map_name},
+        "scenario": {
+            "token": first.token,
+            "log_name": first.log_name,
+            SCENARIO_TYPE: first.scenario_type,
+            "observation": first.observation_kind,
+            "map_name": first.map_name,
+        },
         "scale": {"xy": cfg.xy_scale, "heading": cfg.heading_scale},
         "view": q.xs([bounds[0], bounds[2]]) + q.ys([bounds[1], bounds[3]]),  # xmin, xmax, ymin, ymax
         "ego_size": [vehicle.length, vehicle.width, vehicle.rear_axle_to_center],
-        "expert": {"x": delta(q.xs(first.expert_x), True), "y": delta(q.ys(first.expert_y), True),
-                   "h": delta(q.headings(first.expert_heading), True),
-                   "stride": cfg.frame_stride, "frames": n_expert},
-        "map": layers, "planners": planners, "tracks": tracks.values, "light_sets": light_sets.values,
+        "expert": {
+            "x": delta(q.xs(first.expert_x), True),
+            "y": delta(q.ys(first.expert_y), True),
+            "h": delta(q.headings(first.expert_heading), True),
+            "stride": cfg.frame_stride,
+            "frames": n_expert,
+        },
+        "map": layers,
+        "planners": planners,
+        "tracks": tracks.values,
+        "light_sets": light_sets.values,
         "metrics": {"names": list(metric_names), "by_planner": breakdown, "expert": cfg.expert_planner},
-        "defaults": {"second": cfg.second_planner}, "canvas_px": cfg.canvas_px,
+        "defaults": {"second": cfg.second_planner},
+        "canvas_px": cfg.canvas_px,
     }

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from cafe_ad.features.containers import STATE_DIM, AgentCategory, AgentFeatures, StateIndex
-from cafe_ad.features.transforms import global_to_local, rotate, wrap_angle
+from cafe_ad.features.transforms import global_to_local, rotate
+from cafe_ad.geometry import wrap_angle
 from cafe_ad.nuplan.containers import EgoStates, TrackedObjects
 from cafe_ad.nuplan.schema import TrackedObjectType
-
 from cafe_ad.nuplan.vehicle import PACIFICA
 
 # Chrysler Pacifica (metres), from the one shared home.
@@ -85,8 +85,9 @@ class LogFrames:
         return rows, t
 
 
-def ego_current_state(ego: EgoStates, frames: np.ndarray, frame_ok: np.ndarray, history: int,
-                      dt_s: float, min_speed_mps: float) -> np.ndarray:
+def ego_current_state(
+    ego: EgoStates, frames: np.ndarray, frame_ok: np.ndarray, history: int, dt_s: float, min_speed_mps: float
+) -> np.ndarray:
     """(7,) float64 ``StateIndex`` state at window index ``history`` (the current frame).
 
     yaw rate = wrap(psi_t - psi_{t-1}) / dt over the previous feature frame; steering =
@@ -104,8 +105,9 @@ def ego_current_state(ego: EgoStates, frames: np.ndarray, frame_ok: np.ndarray, 
     return state
 
 
-def build_agents(log: LogFrames, frames: np.ndarray, frame_ok: np.ndarray, history: int,
-                 radius_m: float, max_agents: int) -> tuple[AgentFeatures, np.ndarray]:
+def build_agents(
+    log: LogFrames, frames: np.ndarray, frame_ok: np.ndarray, history: int, radius_m: float, max_agents: int
+) -> tuple[AgentFeatures, np.ndarray]:
     """Ego (row 0) plus the ``max_agents`` nearest agents, in the current ego frame.
 
     Returns:

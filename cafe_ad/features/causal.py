@@ -13,10 +13,16 @@ import shapely
 from cafe_ad.features.agents import EGO_WIDTH_M
 from cafe_ad.features.config import CausalConfig
 from cafe_ad.features.containers import (
-    AgentFeatures, CausalFeatures, MapFeatures, MapSide, PolygonType, ProjectionIndex, TrafficLightStatus,
+    AgentFeatures,
+    CausalFeatures,
+    MapFeatures,
+    MapSide,
+    PolygonType,
+    ProjectionIndex,
 )
 from cafe_ad.features.reference_lines import ReferencePaths
 from cafe_ad.features.transforms import rotate
+from cafe_ad.nuplan.schema import TrafficLightStatusType
 
 NO_EGO_PATH = -1
 
@@ -44,21 +50,30 @@ def interaction_labels(agents: AgentFeatures, history: int, distance_m: float) -
     """
     pos = agents.position.astype(np.float64)[:, history + 1 :]  # (A, F, 2)
     ok = agents.valid_mask[:, history + 1 :]
-    d = np.linalg.norm(pos[0][None, :, None, :] - pos[1:, None, :, :], axis=-1)  # (N, Fe, Fa)
-    d = np.where(ok[0][None, :, None] & ok[1:, None, :], d, np.inf)
-    n, f = d.shape[0], d.shape[-1]
-    labels = np.zeros(n + 1, dtype=np.int16)
-    if n == 0 or f == 0:
+    labels = np.zeros(pos.shape[0], dtype=np.int16)
+    # Only the agents with a valid future frame can be close to a valid ego frame; in simulation
+    # no future is known and the (A, F, F) distance table is skipped altogether.
+    agent_rows = np.flatnonzero(ok[1:].any(axis=1)) + 1
+    if not ok[0].any() or len(agent_rows) == 0:
         return labels
+    d = np.linalg.norm(pos[0][None, :, None, :] - pos[agent_rows, None, :, :], axis=-1)  # (N, Fe, Fa)
+    d = np.where(ok[0][None, :, None] & ok[agent_rows, None, :], d, np.inf)
+    n, f = d.shape[0], d.shape[-1]
     flat = d.reshape(n, -1).argmin(axis=1)
     t_ego, t_agent = np.divmod(flat, f)
     close = d.reshape(n, -1)[np.arange(n), flat] < distance_m
-    labels[1:] = np.where(close, t_ego - t_agent, 0)
+    labels[agent_rows] = np.where(close, t_ego - t_agent, 0)
     return labels
 
 
-def build_causal(agents: AgentFeatures, map_feats: MapFeatures, ref: ReferencePaths, ego_speed_mps: float,
-                 history: int, cfg: CausalConfig) -> CausalFeatures:
+def build_causal(
+    agents: AgentFeatures,
+    map_feats: MapFeatures,
+    ref: ReferencePaths,
+    ego_speed_mps: float,
+    history: int,
+    cfg: CausalConfig,
+) -> CausalFeatures:
     """Causal labels of one sample (ego frame)."""
     A, M = agents.position.shape[0], map_feats.polygon_type.shape[0]
     leading = np.zeros(A, dtype=bool)
@@ -74,9 +89,11 @@ def build_causal(agents: AgentFeatures, map_feats: MapFeatures, ref: ReferencePa
         path_len = float(path.length) if path is not None else 0.0
         if path is not None and A > 1:
             now = agents.valid_mask[1:, history]
-            boxes = box_polygons(agents.position[1:, history].astype(np.float64),
-                                 agents.heading[1:, history].astype(np.float64),
-                                 agents.shape[1:, history].astype(np.float64))
+            boxes = box_polygons(
+                agents.position[1:, history].astype(np.float64),
+                agents.heading[1:, history].astype(np.float64),
+                agents.shape[1:, history].astype(np.float64),
+            )
             hit = shapely.intersects(boxes, path.buffer(EGO_WIDTH_M / 2.0)) & now
             arc = shapely.line_locate_point(path, shapely.points(agents.position[1:, history]))
             hit &= arc > 0.0
@@ -86,8 +103,12 @@ def build_causal(agents: AgentFeatures, map_feats: MapFeatures, ref: ReferencePa
             center = map_feats.point_position[:, MapSide.CENTER, 0].astype(np.float64)
             arc_m = shapely.line_locate_point(path, shapely.points(center))
             on_path = np.isin(map_feats.polygon_id, np.array(ref.lane_ids[r], dtype=np.int64))
-            red = (on_path & (map_feats.polygon_type == PolygonType.LANE_CONNECTOR)
-                   & (map_feats.polygon_tl_status == TrafficLightStatus.RED) & (arc_m <= cfg.red_light_lookahead_m))
+            red = (
+                on_path
+                & (map_feats.polygon_type == PolygonType.LANE_CONNECTOR)
+                & (map_feats.polygon_tl_status == TrafficLightStatusType.RED)
+                & (arc_m <= cfg.red_light_lookahead_m)
+            )
         if len(pts):
             arc_pts = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
             start = ego_speed_mps**2 / (2.0 * cfg.braking_decel_mps2) + cfg.free_path_margin_m

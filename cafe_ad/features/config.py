@@ -5,6 +5,7 @@ No defaults here: every value and its reason lives in params.yaml.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 
@@ -150,3 +151,21 @@ class FeatureConfig:
             raise ValueError("reference_line.num_points >= 2 and spacing_m > 0 are required")
         if self.cost_map.size_px < 1 or self.cost_map.resolution_m <= 0:
             raise ValueError("cost_map.size_px >= 1 and resolution_m > 0 are required")
+
+
+# where and how the cache stores and serves its samples, not what a sample holds
+STORAGE_FIELDS = frozenset({"split_path", "splits", "out_dir", "shard_size", "row_group_size", "workers", "seed"})
+
+
+def feature_differences(a: FeatureConfig, b: FeatureConfig) -> list[str]:
+    """The fields (dotted, nested configs flattened) in which two feature configurations build
+    different samples; [] when a model trained on ``a`` can read samples built with ``b``."""
+
+    def flat(d: dict, prefix: str = "") -> dict:
+        out = {}
+        for k, v in d.items():
+            out.update(flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {f"{prefix}{k}": v})
+        return out
+
+    fa, fb = flat(dataclasses.asdict(a)), flat(dataclasses.asdict(b))
+    return sorted(k for k in fa if k.split(".")[0] not in STORAGE_FIELDS and fa[k] != fb.get(k))

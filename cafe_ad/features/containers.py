@@ -55,15 +55,6 @@ class PolygonType(enum.IntEnum):
     CROSSWALK = 2
 
 
-class TrafficLightStatus(enum.IntEnum):
-    """``map.polygon_tl_status`` (devkit ``TrafficLightStatusType``: GREEN 0 ... UNKNOWN 3)."""
-
-    GREEN = 0
-    YELLOW = 1
-    RED = 2
-    UNKNOWN = 3
-
-
 class StaticCategory(enum.IntEnum):
     """``static_objects.category`` (PLUTO's static-object type order)."""
 
@@ -181,7 +172,7 @@ class MapFeatures:
         polygon_center: (M, 3) float32, centerline point P//2 and its orientation.
         polygon_type: (M,) int8 ``PolygonType``.
         polygon_on_route: (M,) bool, the polygon's roadblock is in the route.
-        polygon_tl_status: (M,) int8 ``TrafficLightStatus`` (UNKNOWN without a light).
+        polygon_tl_status: (M,) int8 ``nuplan.schema.TrafficLightStatusType`` (UNKNOWN without a light).
         polygon_has_speed_limit: (M,) bool.
         polygon_speed_limit: (M,) float32 m/s, 0 where unknown.
         valid_mask: (M, P) bool, centerline point inside |x|, |y| < radius.
@@ -369,9 +360,7 @@ def sample_from_arrays(meta: SampleMeta, arrays: dict[str, np.ndarray]) -> Featu
     groups = {}
     for group, cls in ARRAY_GROUPS:
         groups[group] = cls(**{f.name: arrays[f"{group}.{f.name}"] for f in dataclasses.fields(cls)})
-    return FeatureSample(
-        meta=meta, current_state=arrays["current_state"], cost_map=arrays.get("cost_map"), **groups
-    )
+    return FeatureSample(meta=meta, current_state=arrays["current_state"], cost_map=arrays.get("cost_map"), **groups)
 
 
 def validate_sample(sample: FeatureSample) -> None:

@@ -40,12 +40,18 @@ def parked_agents(agents: AgentFeatures, cfg: CostMapConfig) -> np.ndarray:
     return out
 
 
-def build_cost_map(api: MapAPI, origin: np.ndarray, yaw: float, agents: AgentFeatures,
-                   static: StaticFeatures, history: int, cfg: CostMapConfig) -> np.ndarray:
+def build_cost_map(
+    api: MapAPI,
+    origin: np.ndarray,
+    yaw: float,
+    agents: AgentFeatures,
+    static: StaticFeatures,
+    history: int,
+    cfg: CostMapConfig,
+) -> np.ndarray:
     """(G, G) float32 signed distance map (see the module docstring)."""
     half_diag = cfg.size_px * cfg.resolution_m / np.sqrt(2.0)
-    found = api.objects_within(float(origin[0]), float(origin[1]), half_diag,
-                               [Layer.LANES, Layer.LANE_CONNECTORS])
+    found = api.objects_within(float(origin[0]), float(origin[1]), half_diag, [Layer.LANES, Layer.LANE_CONNECTORS])
     polys = [api.lane(i).polygon for i in found[Layer.LANES]]
     polys += [api.lane_connector(i).polygon for i in found[Layer.LANE_CONNECTORS]]
     polys = [p for p in polys if p is not None]

@@ -3,9 +3,12 @@ padding collate.
 
 Epoch order: the row groups of every shard are permuted with ``(seed, epoch)``, and the rows of
 each row group are permuted inside it; this gives one global sequence of samples. DDP rank ``r``
-of ``W`` takes the contiguous slice ``[r * n // W, (r + 1) * n // W)`` (disjoint and covering),
-and each DataLoader worker a contiguous sub-slice of that, so every row group is read whole
-(``ParquetFile.read_row_group``) at most once per worker and epoch.
+of ``W`` takes a contiguous slice of the samples of the wanted splits: ``[r * n // W, (r + 1) * n // W)``
+(disjoint and covering) or, with ``equal_ranks`` (training: every DDP step all-reduces one batch
+of every rank, so the ranks must have as many batches), ``n // W`` each, the last ``n mod W``
+left out of that epoch. Each DataLoader worker takes a contiguous sub-slice of its rank's, so
+every row group is read whole (``ParquetFile.read_row_group``) at most once per worker and epoch.
+One process (W = 1) reads the epoch order as it is and skips the other splits' rows as it goes.
 """
 
 from __future__ import annotations
@@ -18,7 +21,14 @@ import torch
 from torch.utils.data import IterableDataset, get_worker_info
 
 from cafe_ad.features.containers import (
-    AgentBatch, BatchMeta, CausalBatch, FeatureBatch, FeatureSample, MapBatch, ReferenceLineBatch, StaticBatch,
+    AgentBatch,
+    BatchMeta,
+    CausalBatch,
+    FeatureBatch,
+    FeatureSample,
+    MapBatch,
+    ReferenceLineBatch,
+    StaticBatch,
 )
 from cafe_ad.features.store import FeatureStore, RowGroupRef
 
@@ -47,22 +57,48 @@ class ShardedFeatureDataset(IterableDataset):
         store: the cache. seed: shuffle seed (``cache.seed``). shuffle: permute per epoch.
         rank, world_size: DDP position (0, 1 without DDP).
         splits: keep only samples whose ``split`` is in it (None: all).
+        equal_ranks: every rank gets the same number of samples (see the module docstring).
     Call ``set_epoch(e)`` before each epoch for a fresh order.
     """
 
-    def __init__(self, store: FeatureStore, seed: int, shuffle: bool, rank: int = 0, world_size: int = 1,
-                 splits: Optional[Sequence[str]] = None):
+    def __init__(
+        self,
+        store: FeatureStore,
+        seed: int,
+        shuffle: bool,
+        rank: int = 0,
+        world_size: int = 1,
+        splits: Optional[Sequence[str]] = None,
+        equal_ranks: bool = False,
+    ):
         if not 0 <= rank < world_size:
             raise ValueError(f"rank {rank} is not in [0, {world_size})")
         self.store, self.seed, self.shuffle = store, seed, shuffle
-        self.rank, self.world_size = rank, world_size
+        self.rank, self.world_size, self.equal_ranks = rank, world_size, equal_ranks
         self.splits = None if splits is None else frozenset(splits)
         self.refs: list[RowGroupRef] = store.row_groups()
-        # row groups holding none of ``splits`` are skipped unread (the cache writes one log per
-        # row group, so most are split-pure); the epoch order is still drawn over every group, so
-        # the samples yielded and their order are those of reading everything and filtering
-        self.wanted = np.array([self.splits is None or not self.splits.isdisjoint(store.row_group_splits(r))
-                                for r in self.refs], dtype=bool)
+        sizes = np.array([r.num_rows for r in self.refs], dtype=np.int64)
+        self._offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        # several ranks split the wanted samples themselves, so they need every row's split:
+        # (total rows,) bool, row ``row`` of group ``g`` at ``_offsets[g] + row``
+        self._row_wanted: Optional[np.ndarray] = None
+        if world_size > 1:
+            per_group = [
+                np.isin(store.row_splits(r), list(self.splits))
+                if self.splits is not None
+                else np.ones(r.num_rows, bool)
+                for r in self.refs
+            ]
+            self._row_wanted = np.concatenate(per_group) if per_group else np.zeros(0, bool)
+            self.wanted = np.array([w.any() for w in per_group], dtype=bool)
+        else:
+            # row groups holding none of ``splits`` are skipped unread (the cache writes one log per
+            # row group, so most are split-pure); the epoch order is still drawn over every group,
+            # so the samples yielded and their order are those of reading everything and filtering
+            self.wanted = np.array(
+                [self.splits is None or not self.splits.isdisjoint(store.row_group_splits(r)) for r in self.refs],
+                dtype=bool,
+            )
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -70,10 +106,17 @@ class ShardedFeatureDataset(IterableDataset):
 
     def _rank_order(self) -> np.ndarray:
         order = epoch_order([r.num_rows for r in self.refs], self.seed, self.epoch, self.shuffle)
+        if self._row_wanted is None:
+            return order
+        if len(order):
+            order = order[self._row_wanted[self._offsets[order[:, 0]] + order[:, 1]]]
+        if self.equal_ranks:
+            per_rank = len(order) // self.world_size
+            return order[self.rank * per_rank : (self.rank + 1) * per_rank]
         return order[contiguous_slice(len(order), self.rank, self.world_size)]
 
     def __len__(self) -> int:
-        """Samples of this rank (before the split filter)."""
+        """Samples of this rank (one process: before the split filter)."""
         return len(self._rank_order())
 
     def __iter__(self) -> Iterator[FeatureSample]:
@@ -132,8 +175,10 @@ def collate_samples(samples: Sequence[FeatureSample]) -> FeatureBatch:
         raise ValueError("cannot collate an empty batch")
     metas = [s.meta for s in samples]
     meta = BatchMeta(
-        token=[m.token for m in metas], log_name=[m.log_name for m in metas],
-        scenario_type=[m.scenario_type for m in metas], split=[m.split for m in metas],
+        token=[m.token for m in metas],
+        log_name=[m.log_name for m in metas],
+        scenario_type=[m.scenario_type for m in metas],
+        split=[m.split for m in metas],
         type_id=torch.tensor([m.type_id for m in metas], dtype=torch.int64),
         dominant=torch.tensor([m.dominant for m in metas], dtype=torch.bool),
         origin=torch.tensor([[m.origin_x, m.origin_y, m.origin_yaw] for m in metas], dtype=torch.float64),

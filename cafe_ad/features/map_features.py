@@ -11,11 +11,12 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from cafe_ad.features.containers import MapFeatures, MapSide, PolygonType, StaticCategory, StaticFeatures, TrafficLightStatus
-from cafe_ad.features.transforms import global_to_local, heading_of, ragged_resample, wrap_angle
+from cafe_ad.features.containers import MapFeatures, MapSide, PolygonType, StaticCategory, StaticFeatures
+from cafe_ad.features.transforms import global_to_local, heading_of, ragged_resample
+from cafe_ad.geometry import wrap_angle
 from cafe_ad.nuplan.containers import TrackedObjects
 from cafe_ad.nuplan.map_api import LaneInfo, MapAPI
-from cafe_ad.nuplan.schema import TrackedObjectType
+from cafe_ad.nuplan.schema import TrackedObjectType, TrafficLightStatusType
 
 NO_ROADBLOCK = -1
 
@@ -93,7 +94,11 @@ def _align(side: np.ndarray, centerline: np.ndarray) -> np.ndarray:
 
 def _lane_sides(lane: LaneInfo) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     c = np.asarray(lane.centerline, dtype=np.float64)
-    return c, _align(np.asarray(lane.left_boundary, np.float64), c), _align(np.asarray(lane.right_boundary, np.float64), c)
+    return (
+        c,
+        _align(np.asarray(lane.left_boundary, np.float64), c),
+        _align(np.asarray(lane.right_boundary, np.float64), c),
+    )
 
 
 def _crosswalk_sides(geometry: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
@@ -110,7 +115,7 @@ def _crosswalk_sides(geometry: np.ndarray) -> list[tuple[np.ndarray, np.ndarray,
             continue
         e01 = np.linalg.norm(ring[1] - ring[0])
         e12 = np.linalg.norm(ring[2] - ring[1])
-        a, b = ((ring[[0, 1]], ring[[3, 2]]) if e01 >= e12 else (ring[[1, 2]], ring[[0, 3]]))
+        a, b = (ring[[0, 1]], ring[[3, 2]]) if e01 >= e12 else (ring[[1, 2]], ring[[0, 3]])
         out.append(((a + b) / 2, a, b))
     return out
 
@@ -129,7 +134,7 @@ def build_map_features(
     Args:
         polys: the map's resampled polylines. origin: (2,) global ego xy. yaw: ego heading.
         route_roadblocks: (R,) int64 route roadblock ids.
-        tl_connector_ids / tl_status: (C,) lane-connector fids and their ``TrafficLightStatus``
+        tl_connector_ids / tl_status: (C,) lane-connector fids and their ``TrafficLightStatusType``
             at the current frame.
     """
     near = np.linalg.norm(polys.center - origin, axis=1) <= radius_m * np.sqrt(2.0) + polys.extent
@@ -144,7 +149,7 @@ def build_map_features(
     center = np.concatenate([pos[:, MapSide.CENTER, mid], orient[:, MapSide.CENTER, mid, None]], axis=-1)
 
     ptype = polys.polygon_type[idx]
-    status = np.full(len(idx), TrafficLightStatus.UNKNOWN, dtype=np.int8)
+    status = np.full(len(idx), TrafficLightStatusType.UNKNOWN, dtype=np.int8)
     if len(tl_connector_ids):
         order = np.argsort(tl_connector_ids, kind="stable")
         sorted_ids = tl_connector_ids[order]

@@ -21,7 +21,8 @@ import numpy as np
 from cafe_ad.features.config import ReferenceLineConfig
 from cafe_ad.features.containers import PolygonType, ReferenceLineFeatures
 from cafe_ad.features.map_features import MapPolylines
-from cafe_ad.features.transforms import global_to_local, heading_of, polyline_arclength, project_to_polyline, wrap_angle
+from cafe_ad.features.transforms import global_to_local, heading_of, polyline_arclength, project_to_polyline
+from cafe_ad.geometry import wrap_angle
 from cafe_ad.nuplan.map_api import MapAPI
 
 
@@ -60,8 +61,9 @@ def _foot(line: np.ndarray, point: np.ndarray) -> tuple[float, float, float]:
     return s, abs(float(lat[0, 0])), float(heading_of(line[seg + 1] - line[seg]))
 
 
-def _start_lanes(api: MapAPI, polys: MapPolylines, origin: np.ndarray, yaw: float,
-                 route: np.ndarray, cfg: ReferenceLineConfig) -> list[tuple[int, float]]:
+def _start_lanes(
+    api: MapAPI, polys: MapPolylines, origin: np.ndarray, yaw: float, route: np.ndarray, cfg: ReferenceLineConfig
+) -> list[tuple[int, float]]:
     """(lane fid, ego arc length on it) of every start lane, sorted by fid."""
     lane_like = polys.polygon_type != PolygonType.CROSSWALK
     near = np.linalg.norm(polys.center - origin, axis=1) <= cfg.start_radius_m + polys.extent
@@ -108,9 +110,16 @@ def _sample_path(api: MapAPI, path: list[int], start_s: float, cfg: ReferenceLin
     return np.stack([np.interp(s, cum, line[:, 0]), np.interp(s, cum, line[:, 1])], axis=1)
 
 
-def build_reference_lines(api: MapAPI, polys: MapPolylines, origin: np.ndarray, yaw: float,
-                          route_roadblocks: np.ndarray, future_xy: np.ndarray, future_ok: np.ndarray,
-                          cfg: ReferenceLineConfig) -> ReferencePaths:
+def build_reference_lines(
+    api: MapAPI,
+    polys: MapPolylines,
+    origin: np.ndarray,
+    yaw: float,
+    route_roadblocks: np.ndarray,
+    future_xy: np.ndarray,
+    future_ok: np.ndarray,
+    cfg: ReferenceLineConfig,
+) -> ReferencePaths:
     """Reference lines of one sample (ego frame) and the expert's future projection.
 
     Args:
@@ -128,7 +137,7 @@ def build_reference_lines(api: MapAPI, polys: MapPolylines, origin: np.ndarray, 
     lengths = np.array([len(l) for l in lines]) * cfg.spacing_m
     long_enough = lengths > cfg.prefer_length_ratio * lengths.max()
     keep: list[int] = []
-    for i in (np.nonzero(long_enough)[0] if long_enough.any() else range(len(lines))):
+    for i in np.nonzero(long_enough)[0] if long_enough.any() else range(len(lines)):
         if len(keep) >= cfg.max_lines:
             break
         if not any(_near_duplicate(lines[i], lines[j], cfg.duplicate_distance_m) for j in keep):

@@ -30,6 +30,7 @@ import pyarrow.parquet as pq
 
 from cafe_ad.features.containers import FIELD_SPECS, FeatureSample, SampleMeta, sample_arrays, sample_from_arrays
 from cafe_ad.io import atomic_path
+from cafe_ad.outputs import SCENARIO_TYPE
 
 SHARDS_DIR = "shards"
 INDEX_FILE = "index.parquet"
@@ -41,7 +42,7 @@ META_SCHEMA = pa.schema(
     [
         ("token", pa.string()),
         ("log_name", pa.string()),
-        ("scenario_type", pa.string()),
+        (SCENARIO_TYPE, pa.string()),
         ("type_id", pa.int32()),
         ("dominant", pa.bool_()),
         ("split", pa.string()),
@@ -183,8 +184,12 @@ class FeatureStore:
 
     def row_group_splits(self, ref: RowGroupRef) -> frozenset[str]:
         """The ``split`` values in one row group (its split column only is read)."""
+        return frozenset(self.row_splits(ref).tolist())
+
+    def row_splits(self, ref: RowGroupRef) -> np.ndarray:
+        """(num_rows,) object: the ``split`` of every row of one row group (that column only is read)."""
         col = pq.ParquetFile(ref.shard).read_row_group(ref.row_group, columns=["split"]).column("split")
-        return frozenset(col.unique().to_pylist())
+        return np.asarray(col.to_pylist(), dtype=object)
 
     def read_shard(self, path: Path) -> list[FeatureSample]:
         return table_to_samples(pq.read_table(path))

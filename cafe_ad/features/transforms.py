@@ -9,13 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-TWO_PI = 2.0 * np.pi
-
-
-def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Wrap radians to [-pi, pi)."""
-    a = np.asarray(angle, dtype=np.float64)
-    return (a + np.pi) % TWO_PI - np.pi
+from cafe_ad.geometry import wrap_angle
 
 
 def rotate(vectors: np.ndarray, yaw: float | np.ndarray) -> np.ndarray:
@@ -97,9 +91,7 @@ def polyline_arclength(points: np.ndarray) -> np.ndarray:
     return np.concatenate([zeros, np.cumsum(seg, axis=-1)], axis=-1)
 
 
-def project_to_polyline(
-    polyline: np.ndarray, valid: np.ndarray, queries: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+def project_to_polyline(polyline: np.ndarray, valid: np.ndarray, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Project points onto polylines: arc length of the foot point and signed lateral offset.
 
     Args:

@@ -45,12 +45,12 @@ HISTORY_CHANNELS = len(HistoryChannel)
 CONV_KERNEL = 3  # PLUTO's stem, downsampling and FPN kernels
 
 
-def history_features(agents: AgentBatch, history_steps: int) -> torch.Tensor:
-    """(B, A, H-1, 9) difference features of the first ``history_steps`` frames of every agent."""
-    pos = agents.position[:, :, :history_steps]
-    vel = agents.velocity[:, :, :history_steps]
-    head = agents.heading[:, :, :history_steps]
-    valid = agents.valid_mask[:, :, :history_steps]
+def history_features(agents: AgentBatch, history_frames: int) -> torch.Tensor:
+    """(B, A, H-1, 9) difference features of the first ``history_frames`` frames of every agent."""
+    pos = agents.position[:, :, :history_frames]
+    vel = agents.velocity[:, :, :history_frames]
+    head = agents.heading[:, :, :history_frames]
+    valid = agents.valid_mask[:, :, :history_frames]
     pair = (valid[:, :, 1:] & valid[:, :, :-1]).unsqueeze(-1)  # (B, A, H-1, 1)
     dpsi = head[:, :, 1:] - head[:, :, :-1]
     feats = torch.cat(
@@ -58,7 +58,7 @@ def history_features(agents: AgentBatch, history_steps: int) -> torch.Tensor:
             pos[:, :, 1:] - pos[:, :, :-1],
             vel[:, :, 1:] - vel[:, :, :-1],
             torch.stack([dpsi.cos(), dpsi.sin()], dim=-1),
-            agents.shape[:, :, 1:history_steps],
+            agents.shape[:, :, 1:history_frames],
             pair.float(),
         ],
         dim=-1,
@@ -102,9 +102,7 @@ class AgentHistoryEncoder(nn.Module):
             _Level(i, d, n, h, cfg.mlp_ratio, downsample=k > 0)
             for k, (i, d, n, h) in enumerate(zip(in_dims, cfg.level_dims, cfg.level_depths, cfg.level_heads))
         )
-        self.lateral = nn.ModuleList(
-            nn.Conv1d(d, dim, CONV_KERNEL, padding=CONV_KERNEL // 2) for d in cfg.level_dims
-        )
+        self.lateral = nn.ModuleList(nn.Conv1d(d, dim, CONV_KERNEL, padding=CONV_KERNEL // 2) for d in cfg.level_dims)
         self.fpn_out = nn.Conv1d(dim, dim, CONV_KERNEL, padding=CONV_KERNEL // 2)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -127,14 +125,14 @@ class AgentEncoder(nn.Module):
     key-padding mask. A = 1 (no agent but the ego) gives (B, 0, D).
     """
 
-    def __init__(self, cfg: AgentEncoderConfig, dim: int, history_steps: int) -> None:
+    def __init__(self, cfg: AgentEncoderConfig, dim: int, history_frames: int) -> None:
         super().__init__()
-        self.history_steps, self.dim = history_steps, dim
+        self.history_frames, self.dim = history_frames, dim
         self.history = AgentHistoryEncoder(cfg, dim)
         self.category = nn.Embedding(len(AgentCategory), dim)
 
     def forward(self, agents: AgentBatch) -> torch.Tensor:
-        feats = history_features(agents, self.history_steps)[:, 1:]  # (B, N, H-1, 9)
+        feats = history_features(agents, self.history_frames)[:, 1:]  # (B, N, H-1, 9)
         b, n, t, c = feats.shape
         # explicit D: a batch without non-ego agents (n = 0) has no elements to infer it from
         tokens = self.history(feats.reshape(b * n, t, c).transpose(1, 2)).view(b, n, self.dim)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from cafe_ad.config import DEFAULT_PARAMS, load_section
+from cafe_ad.config import DEFAULT_PARAMS, ParamsError, from_mapping, load_section, read_yaml
 
 
 @dataclass(frozen=True)
@@ -135,8 +135,11 @@ class ModelConfig:
         encoder_depth, decoder_depth: blocks (paper 4 / 4).
         num_modes: longitudinal modes M (paper 12).
         reference_line_length_m: the reference lines' length; mode interval = length / M.
-        history_steps: history frames incl. the current one (PLUTO 21 -> 20 difference steps).
+        history_frames: history frames incl. the current one (PLUTO 21 -> 20 difference steps);
+            the index of the first future frame.
         future_steps: predicted frames (80 at 10 Hz).
+            Both are the ``cache:`` section's horizons (``FeatureConfig.history_steps + 1``,
+            ``FeatureConfig.future_steps``), filled in by ``load_model_config``, never restated.
         fourier_frequencies: learned frequencies per scalar of the Fourier embedding (64).
         mlp_ratio: encoder/decoder FFN hidden / dim (4).
         drop_path: the last encoder block's stochastic-depth rate (linspace from 0; 0.2).
@@ -158,7 +161,7 @@ class ModelConfig:
     decoder_depth: int
     num_modes: int
     reference_line_length_m: float
-    history_steps: int
+    history_frames: int
     future_steps: int
     fourier_frequencies: int
     mlp_ratio: float
@@ -186,6 +189,20 @@ class ModelConfig:
             raise ValueError(f"apt.prune_after_blocks {bad} outside 0..encoder_depth-1")
 
 
+DERIVED = ("history_frames", "future_steps")  # from the cache: section, not written in model:
+
+
 def load_model_config(path: Path = DEFAULT_PARAMS) -> ModelConfig:
-    """Read ``model:`` from ``path`` (strict: unknown, missing or mistyped keys raise)."""
-    return load_section(ModelConfig, "model", path)
+    """Read ``model:`` from ``path`` (strict: unknown, missing or mistyped keys raise), with its
+    horizons from ``cache:``: the model sees the frames the features hold."""
+    from cafe_ad.features.config import FeatureConfig
+
+    feat = load_section(FeatureConfig, "cache", path)
+    data = read_yaml(path)
+    if "model" not in data:
+        raise ParamsError(f"{path}: missing section 'model'")
+    restated = sorted(set(DERIVED) & set(data["model"]))
+    if restated:
+        raise ParamsError(f"{path}: model.{restated[0]} follows from the cache: section's horizons; remove it")
+    derived = {"history_frames": feat.history_steps + 1, "future_steps": feat.future_steps}
+    return from_mapping(ModelConfig, {**data["model"], **derived}, source=str(path), prefix="model.")

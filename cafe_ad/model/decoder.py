@@ -64,7 +64,9 @@ class DecoderLayer(nn.Module):
         self.r_attn, self.m_attn, self.cross = attn(), attn(), attn()
         self.norms = nn.ModuleList(nn.LayerNorm(dim) for _ in range(4))
         hidden = int(dim * mlp_ratio)
-        self.ffn = nn.Sequential(nn.Linear(dim, hidden), nn.ReLU(inplace=True), nn.Dropout(dropout), nn.Linear(hidden, dim))
+        self.ffn = nn.Sequential(
+            nn.Linear(dim, hidden), nn.ReLU(inplace=True), nn.Dropout(dropout), nn.Linear(hidden, dim)
+        )
         self.dropout = nn.Dropout(dropout)
 
     def forward(
@@ -147,9 +149,7 @@ class PlanningDecoder(nn.Module):
         b, r, d = r_emb.shape
         m = self.mode_embedding.num_embeddings
         q = self.query(
-            torch.cat(
-                [r_emb.unsqueeze(2).expand(b, r, m, d), self.mode_embedding.weight.expand(b, r, m, d)], dim=-1
-            )
+            torch.cat([r_emb.unsqueeze(2).expand(b, r, m, d), self.mode_embedding.weight.expand(b, r, m, d)], dim=-1)
         )
         return LineQueries(q, ~lines.valid_mask.any(dim=-1))
 

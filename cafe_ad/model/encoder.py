@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import torch
 from torch import nn
 
 from cafe_ad.features.containers import FeatureBatch
+from cafe_ad.geometry import wrap_angle
 from cafe_ad.model.agent_encoder import AgentEncoder
 from cafe_ad.model.apt import Block, KeptTokens, PruneRequest, TokenGroups
 from cafe_ad.model.config import ModelConfig
@@ -18,11 +18,6 @@ from cafe_ad.model.map_encoder import MapEncoder
 from cafe_ad.model.static_encoder import StaticEncoder
 
 POSE_DIM = 3  # (x, y, heading) of every token's positional embedding
-
-
-def wrap_angle(angle: torch.Tensor) -> torch.Tensor:
-    """Radians to [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)
@@ -83,10 +78,10 @@ class SceneEncoder(nn.Module):
     def __init__(self, cfg: ModelConfig, qkv_bias: bool) -> None:
         super().__init__()
         d, f = cfg.dim, cfg.fourier_frequencies
-        self.current_index = cfg.history_steps - 1
+        self.current_index = cfg.history_frames - 1
         self.prune_after = frozenset(cfg.apt.prune_after_blocks)
         self.ego = StateAttentionEncoder(d, cfg.num_heads, cfg.state_dropout)
-        self.agents = AgentEncoder(cfg.agent_encoder, d, cfg.history_steps)
+        self.agents = AgentEncoder(cfg.agent_encoder, d, cfg.history_frames)
         self.map = MapEncoder(d, cfg.points_hidden, f)
         self.static = StaticEncoder(d, f)
         self.pose = FourierEmbedding(POSE_DIM, d, f)
@@ -112,9 +107,7 @@ class SceneEncoder(nn.Module):
         poses = torch.cat([poses[..., :2], wrap_angle(poses[..., 2:])], dim=-1)
         x = x + self.pose(poses)
         ego_pad = torch.zeros_like(ag.valid_mask[:, :1, t])
-        key_padding = torch.cat(
-            [ego_pad, ~ag.valid_mask[:, 1:, t], ~mp.valid_mask.any(dim=-1), ~st.valid_mask], dim=1
-        )
+        key_padding = torch.cat([ego_pad, ~ag.valid_mask[:, 1:, t], ~mp.valid_mask.any(dim=-1), ~st.valid_mask], dim=1)
         groups = TokenGroups(ag.position.shape[1] - 1, mp.point_position.shape[1], st.position.shape[1])
         return x, key_padding, groups
 

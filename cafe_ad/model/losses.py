@@ -53,16 +53,19 @@ class LossTerms:
 
     def as_floats(self) -> dict[str, float]:
         """For logging."""
-        return {k: float(getattr(self, k).detach()) for k in ("reg", "cls", "pred", "contrast", "collision", "ref_free", "total")}
+        return {
+            k: float(getattr(self, k).detach())
+            for k in ("reg", "cls", "pred", "contrast", "collision", "ref_free", "total")
+        }
 
 
-def future_state(agents: AgentBatch, history_steps: int, future_steps: int) -> tuple[torch.Tensor, torch.Tensor]:
+def future_state(agents: AgentBatch, history_frames: int, future_steps: int) -> tuple[torch.Tensor, torch.Tensor]:
     """(B, A, T, 6) [dx, dy, cos, sin, vx, vy] targets of every agent row and (B, A, T) valid."""
     target = agents.target
     psi = target[..., PoseIndex.HEADING]
-    vel = agents.velocity[:, :, history_steps : history_steps + future_steps]
+    vel = agents.velocity[:, :, history_frames : history_frames + future_steps]
     state = torch.cat([target[..., : PoseIndex.Y + 1], psi.cos()[..., None], psi.sin()[..., None], vel], dim=-1)
-    return state, agents.valid_mask[:, :, history_steps : history_steps + future_steps]
+    return state, agents.valid_mask[:, :, history_frames : history_frames + future_steps]
 
 
 def assign_modes(
@@ -116,7 +119,7 @@ def planner_loss(
 ) -> LossTerms:
     """All terms of the objective. ``cost_map_resolution_m`` is the cache's (None: no cost maps)."""
     n = 2 * triplet.size if triplet is not None else batch.batch_size  # supervised rows
-    h, t = cfg.history_steps, cfg.future_steps
+    h, t = cfg.history_frames, cfg.future_steps
     agents = out.kept.gather_agents(batch.agents)
     state, valid = future_state(agents, h, t)
     state, valid = state[:n], valid[:n]

@@ -5,9 +5,10 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from cafe_ad.features.containers import MapBatch, MapSide, PolygonType, TrafficLightStatus
+from cafe_ad.features.containers import MapBatch, MapSide, PolygonType
 from cafe_ad.model.embedding import FourierEmbedding
 from cafe_ad.model.layers import masked_max, mlp
+from cafe_ad.nuplan.schema import TrafficLightStatusType
 
 MAP_POINT_CHANNELS = 10  # centre - polygon centre 2, vector 2, cos/sin 2, left - centre 2, right - centre 2
 ON_ROUTE_VALUES = 2  # off route / on route
@@ -63,7 +64,7 @@ class MapEncoder(nn.Module):
         self.points = PointsEncoder(MAP_POINT_CHANNELS, points_hidden, dim)
         self.polygon_type = nn.Embedding(len(PolygonType), dim)
         self.on_route = nn.Embedding(ON_ROUTE_VALUES, dim)
-        self.traffic_light = nn.Embedding(len(TrafficLightStatus), dim)
+        self.traffic_light = nn.Embedding(len(TrafficLightStatusType), dim)
         self.speed_limit = FourierEmbedding(1, dim, n_frequencies)
         self.unknown_speed_limit = nn.Parameter(torch.zeros(dim))
 

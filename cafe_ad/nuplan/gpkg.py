@@ -51,16 +51,12 @@ FLAG_LITTLE_ENDIAN = 0b0000_0001
 FLAG_ENVELOPE_XY = 0b0000_0010  # envelope contents indicator 1: [minx, maxx, miny, maxy]
 FLAG_EMPTY = 0b0001_0000
 ENVELOPE_DOUBLES = {0: 0, 1: 4, 2: 6, 3: 6, 4: 8}  # indicator -> number of float64 values
-_HEADER_DTYPE = np.dtype(
-    [("magic", "S2"), ("version", "u1"), ("flags", "u1"), ("srs_id", "<i4"), ("env", "<f8", (4,))]
-)
+_HEADER_DTYPE = np.dtype([("magic", "S2"), ("version", "u1"), ("flags", "u1"), ("srs_id", "<i4"), ("env", "<f8", (4,))])
 
 # The three spatial reference systems every GeoPackage must define (§1.1.2.1.2, Req 11).
 _UNDEFINED_SRS = (
-    ("Undefined cartesian SRS", -1, "NONE", -1, "undefined",
-     "undefined cartesian coordinate reference system"),
-    ("Undefined geographic SRS", 0, "NONE", 0, "undefined",
-     "undefined geographic coordinate reference system"),
+    ("Undefined cartesian SRS", -1, "NONE", -1, "undefined", "undefined cartesian coordinate reference system"),
+    ("Undefined geographic SRS", 0, "NONE", 0, "undefined", "undefined geographic coordinate reference system"),
 )
 WGS84_EPSG = 4326
 
@@ -276,13 +272,8 @@ def _extent(geometry: np.ndarray) -> tuple[float | None, ...]:
 
 
 def _write_meta(con: sqlite3.Connection, meta: Mapping[str, str]) -> None:
-    con.execute(
-        f'CREATE TABLE "{META_TABLE}" ("{FID_COLUMN}" INTEGER PRIMARY KEY NOT NULL, '
-        '"key" TEXT, "value" TEXT)'
-    )
-    con.executemany(
-        f'INSERT INTO "{META_TABLE}" (key, value) VALUES (?, ?)', sorted(meta.items())
-    )
+    con.execute(f'CREATE TABLE "{META_TABLE}" ("{FID_COLUMN}" INTEGER PRIMARY KEY NOT NULL, "key" TEXT, "value" TEXT)')
+    con.executemany(f'INSERT INTO "{META_TABLE}" (key, value) VALUES (?, ?)', sorted(meta.items()))
     con.execute(
         "INSERT INTO gpkg_contents (table_name, data_type, identifier, description, last_change) "
         "VALUES (?, 'attributes', ?, '', ?)",

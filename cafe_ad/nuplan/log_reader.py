@@ -24,30 +24,43 @@ import numpy as np
 import pandas as pd
 
 from cafe_ad.nuplan.containers import (
-    EgoStates, LogInfo, SceneInfo, ScenarioRows, TagRows, TrackedObjects, TrafficLights,
+    EgoStates,
+    LogInfo,
+    ScenarioRows,
+    SceneInfo,
+    TagRows,
+    TrackedObjects,
+    TrafficLights,
 )
 from cafe_ad.nuplan.errors import NuPlanFormatError
 from cafe_ad.nuplan.log_writer import ROADBLOCK_SEPARATOR, quaternion_to_yaw
 from cafe_ad.nuplan.schema import (
-    AGENT_TYPES, CATEGORY_TYPES, MERGED_POINT_CLOUD, REQUIRED_TABLES, TABLES, TRAFFIC_LIGHT_STRINGS,
+    AGENT_TYPES,
+    CATEGORY_TYPES,
+    MERGED_POINT_CLOUD,
+    REQUIRED_TABLES,
+    TABLES,
+    TRAFFIC_LIGHT_STRINGS,
 )
 from cafe_ad.nuplan.tokens import to_blob
+from cafe_ad.outputs import SCENARIO_TYPE
 
 _EGO_COLS = "ep.x, ep.y, ep.qw, ep.qx, ep.qy, ep.qz, ep.vx, ep.vy, ep.acceleration_x, ep.acceleration_y"
 _MERGED_LIDARS = f"SELECT token FROM lidar WHERE channel = '{MERGED_POINT_CLOUD}'"
 _UNKNOWN_CATEGORY = -1
 _MISSING_FRAME = -1  # timestamp of a requested token that is not a lidar_pc
-_NO_TRACK = -2       # category of a box whose track (or its category row) is missing
+_NO_TRACK = -2  # category of a box whose track (or its category row) is missing
 # Read-only logs are memory-mapped: pages come straight from the OS cache instead of being
 # copied into SQLite's own (~25% faster bulk reads); the size is an upper bound, not a reservation.
 _MMAP_BYTES = 1 << 34
 _CATEGORY_CASE = (
-    "CASE c.name " + " ".join(f"WHEN '{n}' THEN {int(t)}" for n, t in CATEGORY_TYPES.items())
+    "CASE c.name "
+    + " ".join(f"WHEN '{n}' THEN {int(t)}" for n, t in CATEGORY_TYPES.items())
     + f" ELSE {_UNKNOWN_CATEGORY} END"
 )
 _STATUS_CASE = (  # the devkit's CASE: green/yellow/red, anything else UNKNOWN
-    "CASE " + " ".join(f"WHEN tl.status = '{s}' THEN {int(v)}" for s, v in TRAFFIC_LIGHT_STRINGS.items()
-                       if s != "unknown")
+    "CASE "
+    + " ".join(f"WHEN tl.status = '{s}' THEN {int(v)}" for s, v in TRAFFIC_LIGHT_STRINGS.items() if s != "unknown")
     + f" ELSE {int(TRAFFIC_LIGHT_STRINGS['unknown'])} END"
 )
 
@@ -70,11 +83,12 @@ def check_sqlite_header(path: Path) -> None:
         raise NuPlanFormatError(path, f"truncated SQLite database: {size} bytes, shorter than its header")
     page_size = int.from_bytes(head[16:18], "big")
     page_size = 65536 if page_size == _PAGE_SIZE_65536 else page_size
-    change_counter, n_pages, valid_for = (int.from_bytes(head[i:i + 4], "big") for i in (24, 28, 92))
+    change_counter, n_pages, valid_for = (int.from_bytes(head[i : i + 4], "big") for i in (24, 28, 92))
     # The in-header page count is trustworthy only when version-valid-for equals the change counter.
     if n_pages and valid_for == change_counter and size < n_pages * page_size:
-        raise NuPlanFormatError(path, f"truncated SQLite database: header declares {n_pages * page_size} "
-                                      f"bytes, the file has {size}")
+        raise NuPlanFormatError(
+            path, f"truncated SQLite database: header declares {n_pages * page_size} bytes, the file has {size}"
+        )
 
 
 def _hex(col: str) -> str:
@@ -104,11 +118,18 @@ def _to_arrays(rows: list[tuple], spec: Sequence[tuple[str, str]]) -> dict[str, 
     return {name: np.ascontiguousarray(table[name]) for name, _ in spec}
 
 
-_SCENARIO_SPEC = (("token", _OBJ), ("timestamp_us", _I64), ("map_name", _OBJ), ("scenario_type", _OBJ))
-_EGO_SPEC = (("token", _OBJ), ("timestamp_us", _I64), *((k, _F64) for k in
-             ("x", "y", "qw", "qx", "qy", "qz", "vx", "vy", "ax", "ay")))
-_BOX_SPEC = (("frame", _I64), ("token", _OBJ), ("track_token", _OBJ),
-             *((k, _F64) for k in ("x", "y", "z", "yaw", "width", "length", "height", "vx", "vy")))
+_SCENARIO_SPEC = (("token", _OBJ), ("timestamp_us", _I64), ("map_name", _OBJ), (SCENARIO_TYPE, _OBJ))
+_EGO_SPEC = (
+    ("token", _OBJ),
+    ("timestamp_us", _I64),
+    *((k, _F64) for k in ("x", "y", "qw", "qx", "qy", "qz", "vx", "vy", "ax", "ay")),
+)
+_BOX_SPEC = (
+    ("frame", _I64),
+    ("token", _OBJ),
+    ("track_token", _OBJ),
+    *((k, _F64) for k in ("x", "y", "z", "yaw", "width", "length", "height", "vx", "vy")),
+)
 
 
 def _split_roadblocks(text: Optional[str]) -> list[str]:
@@ -140,8 +161,9 @@ class LogDB:
     def __enter__(self) -> "LogDB":
         return self
 
-    def __exit__(self, exc_type: Optional[type[BaseException]], exc: Optional[BaseException],
-                 tb: Optional[TracebackType]) -> None:
+    def __exit__(
+        self, exc_type: Optional[type[BaseException]], exc: Optional[BaseException], tb: Optional[TracebackType]
+    ) -> None:
         self.close()
 
     def close(self) -> None:
@@ -153,8 +175,9 @@ class LogDB:
         except sqlite3.DatabaseError as err:
             raise NuPlanFormatError(self.path, f"corrupt or unreadable database while reading {what}: {err}") from None
 
-    def _fetch(self, sql: str, spec: Sequence[tuple[str, str]], params: Sequence[Any] = (),
-               what: str = "the log") -> dict[str, np.ndarray]:
+    def _fetch(
+        self, sql: str, spec: Sequence[tuple[str, str]], params: Sequence[Any] = (), what: str = "the log"
+    ) -> dict[str, np.ndarray]:
         rows = self._rows(sql, params, what)
         try:
             return _to_arrays(rows, spec)
@@ -176,8 +199,9 @@ class LogDB:
         self._rows(f"CREATE INDEX IF NOT EXISTS temp.{name}_token ON {name} (token)")
         self._rows(f"DELETE FROM {name}")
         try:
-            self._conn.executemany(f"INSERT INTO {name} VALUES (?, ?)",
-                                   zip(range(len(tokens)), (to_blob(t) for t in tokens)))
+            self._conn.executemany(
+                f"INSERT INTO {name} VALUES (?, ?)", zip(range(len(tokens)), (to_blob(t) for t in tokens))
+            )
         except sqlite3.DatabaseError as err:
             raise NuPlanFormatError(self.path, f"cannot build a temporary token table: {err}") from None
 
@@ -190,8 +214,10 @@ class LogDB:
     # -- log ---------------------------------------------------------------------------------
     @cached_property
     def log(self) -> LogInfo:
-        rows = self._rows("SELECT lower(hex(token)), vehicle_name, date, timestamp, logfile, location, "
-                          "map_version FROM log", what="table log")
+        rows = self._rows(
+            "SELECT lower(hex(token)), vehicle_name, date, timestamp, logfile, location, map_version FROM log",
+            what="table log",
+        )
         if len(rows) != 1:
             raise NuPlanFormatError(self.path, f"table 'log' should hold one row, has {len(rows)}")
         return LogInfo(*rows[0])
@@ -203,13 +229,20 @@ class LogDB:
     # -- scenario listing (devkit queries) ---------------------------------------------------
     def tags(self) -> list[tuple[str, str]]:
         """(type, lidar_pc token) of every tag: get_lidarpc_tokens_with_scenario_tag_from_db."""
-        sql = ("SELECT st.type, lower(hex(lp.token)) FROM lidar_pc AS lp "
-               "LEFT OUTER JOIN scenario_tag AS st ON lp.token = st.lidar_pc_token "
-               "WHERE st.type IS NOT NULL ORDER BY st.type ASC NULLS LAST")
+        sql = (
+            "SELECT st.type, lower(hex(lp.token)) FROM lidar_pc AS lp "
+            "LEFT OUTER JOIN scenario_tag AS st ON lp.token = st.lidar_pc_token "
+            "WHERE st.type IS NOT NULL ORDER BY st.type ASC NULLS LAST"
+        )
         return [tuple(r) for r in self._rows(sql, what="scenario tags")]
 
-    def scenarios(self, types: Optional[Sequence[str]] = None, tokens: Optional[Sequence[str]] = None,
-                  map_names: Optional[Sequence[str]] = None, remove_invalid_goals: bool = False) -> ScenarioRows:
+    def scenarios(
+        self,
+        types: Optional[Sequence[str]] = None,
+        tokens: Optional[Sequence[str]] = None,
+        map_names: Optional[Sequence[str]] = None,
+        remove_invalid_goals: bool = False,
+    ) -> ScenarioRows:
         """get_scenarios_from_db: frames of valid scenes, one MAX(type) each, ordered by timestamp.
 
         Without ``types`` every frame of a valid scene is listed (untagged ones with type None);
@@ -218,8 +251,10 @@ class LogDB:
         """
         joins, where, params = [], [], []
         if remove_invalid_goals:
-            joins.append("INNER JOIN scene AS s2 ON s2.token = lp.scene_token "
-                         "INNER JOIN ego_pose AS g ON s2.goal_ego_pose_token = g.token")
+            joins.append(
+                "INNER JOIN scene AS s2 ON s2.token = lp.scene_token "
+                "INNER JOIN ego_pose AS g ON s2.goal_ego_pose_token = g.token"
+            )
         if tokens is not None:
             self._temp_tokens("cafe_filter_tokens", tokens)
             joins.append("INNER JOIN (SELECT DISTINCT token FROM cafe_filter_tokens) AS ft ON ft.token = lp.token")
@@ -241,12 +276,12 @@ class LogDB:
             INNER JOIN lidar AS ld ON ld.token = lp.lidar_token
             INNER JOIN log AS l ON ld.log_token = l.token
             INNER JOIN valid_scenes AS vs ON lp.scene_token = vs.token
-            {' '.join(joins)}
-            {('WHERE ' + ' AND '.join(where)) if where else ''}
+            {" ".join(joins)}
+            {("WHERE " + " AND ".join(where)) if where else ""}
             GROUP BY lp.token, lp.timestamp, l.map_version
             ORDER BY lp.timestamp ASC"""
         c = self._fetch(sql, _SCENARIO_SPEC, params, "the scenario listing")
-        return ScenarioRows(c["token"], c["timestamp_us"], c["map_name"], c["scenario_type"])
+        return ScenarioRows(c["token"], c["timestamp_us"], c["map_name"], c[SCENARIO_TYPE])
 
     # -- ego ---------------------------------------------------------------------------------
     def _ego_states(self, sql: str, params: Sequence[Any], with_scene: bool = False) -> EgoStates:
@@ -254,13 +289,25 @@ class LogDB:
         spec = _EGO_SPEC + ((("scene_token", _OBJ),) if with_scene else ())
         c = self._fetch(sql, spec, params, "ego poses")
         heading = quaternion_to_yaw(c["qw"], c["qx"], c["qy"], c["qz"])
-        return EgoStates(c["token"], c["timestamp_us"], c["x"], c["y"], heading, c["vx"], c["vy"],
-                         c["ax"], c["ay"], c.get("scene_token"))
+        return EgoStates(
+            c["token"],
+            c["timestamp_us"],
+            c["x"],
+            c["y"],
+            heading,
+            c["vx"],
+            c["vy"],
+            c["ax"],
+            c["ay"],
+            c.get("scene_token"),
+        )
 
     def ego_state(self, token: str) -> EgoStates:
         """Ego state at one lidar_pc (length 1): get_ego_state_for_lidarpc_token_from_db."""
-        sql = (f"SELECT lower(hex(lp.token)), lp.timestamp, {_EGO_COLS} FROM ego_pose AS ep "
-               "INNER JOIN lidar_pc AS lp ON lp.ego_pose_token = ep.token WHERE lp.token = ?")
+        sql = (
+            f"SELECT lower(hex(lp.token)), lp.timestamp, {_EGO_COLS} FROM ego_pose AS ep "
+            "INNER JOIN lidar_pc AS lp ON lp.ego_pose_token = ep.token WHERE lp.token = ?"
+        )
         ego = self._ego_states(sql, (to_blob(token),))
         if not len(ego):
             raise KeyError(f"{self.path}: no lidar_pc with token {token}")
@@ -280,16 +327,18 @@ class LogDB:
                   AND lp.lidar_token IN ({_MERGED_LIDARS}))
             SELECT lower(hex(o.token)), o.timestamp, {_EGO_COLS}
             FROM ego_pose AS ep INNER JOIN ordered AS o ON o.ego_pose_token = ep.token
-            WHERE (o.row_num - 1) IN ({', '.join('?' * len(idx))})
+            WHERE (o.row_num - 1) IN ({", ".join("?" * len(idx))})
             ORDER BY o.timestamp ASC"""
         self._lidar_pc_timestamp(token)
         return self._ego_states(sql, [to_blob(token), *idx])
 
     def ego_poses_all(self) -> EgoStates:
         """Ego state at every MergedPointCloud lidar_pc of the log, by timestamp, with scene tokens."""
-        sql = (f"SELECT lower(hex(lp.token)), lp.timestamp, {_EGO_COLS}, {_hex('lp.scene_token')} "
-               "FROM lidar_pc AS lp INNER JOIN ego_pose AS ep ON lp.ego_pose_token = ep.token "
-               f"WHERE lp.lidar_token IN ({_MERGED_LIDARS}) ORDER BY lp.timestamp ASC")
+        sql = (
+            f"SELECT lower(hex(lp.token)), lp.timestamp, {_EGO_COLS}, {_hex('lp.scene_token')} "
+            "FROM lidar_pc AS lp INNER JOIN ego_pose AS ep ON lp.ego_pose_token = ep.token "
+            f"WHERE lp.lidar_token IN ({_MERGED_LIDARS}) ORDER BY lp.timestamp ASC"
+        )
         return self._ego_states(sql, (), with_scene=True)
 
     # -- objects and lights ------------------------------------------------------------------
@@ -304,8 +353,11 @@ class LogDB:
         (fetching is per-cell Python work). A token not in lidar_pc gets timestamp -1 and no rows.
         """
         self._temp_tokens("cafe_frames", tokens)
-        c = self._fetch("SELECT f.idx, lp.timestamp FROM cafe_frames AS f "
-                        "INNER JOIN lidar_pc AS lp ON lp.token = f.token", (("idx", _I64), ("ts", _I64)), what="lidar_pc")
+        c = self._fetch(
+            "SELECT f.idx, lp.timestamp FROM cafe_frames AS f INNER JOIN lidar_pc AS lp ON lp.token = f.token",
+            (("idx", _I64), ("ts", _I64)),
+            what="lidar_pc",
+        )
         timestamps = np.full(len(tokens), _MISSING_FRAME, dtype=np.int64)
         timestamps[c["idx"]] = c["ts"]
         return _obj([str(t).lower() for t in tokens]), timestamps
@@ -315,8 +367,11 @@ class LogDB:
 
         One small query per log instead of two B-tree lookups per box (the join doubled the
         cost of reading boxes); an unknown category name is an error, as in the devkit."""
-        rows = self._rows(f"SELECT t.token, {_CATEGORY_CASE}, c.name FROM track AS t "
-                          "INNER JOIN category AS c ON c.token = t.category_token", what="track")
+        rows = self._rows(
+            f"SELECT t.token, {_CATEGORY_CASE}, c.name FROM track AS t "
+            "INNER JOIN category AS c ON c.token = t.category_token",
+            what="track",
+        )
         bad = sorted({name for _, code, name in rows if code == _UNKNOWN_CATEGORY})
         if bad:
             raise NuPlanFormatError(self.path, f"unknown category name(s) {bad}")
@@ -349,10 +404,23 @@ class LogDB:
         category = category.astype(np.int8)
         frame = c["frame"]
         is_agent = np.isin(category, [int(t) for t in AGENT_TYPES])
-        return TrackedObjects(frame, frame_tokens[frame], frame_ts[frame], _hex_tokens(c["token"]),
-                              track_hex, category, c["x"], c["y"], c["z"], c["yaw"],
-                              c["width"], c["length"], c["height"],
-                              np.where(is_agent, c["vx"], 0.0), np.where(is_agent, c["vy"], 0.0))
+        return TrackedObjects(
+            frame,
+            frame_tokens[frame],
+            frame_ts[frame],
+            _hex_tokens(c["token"]),
+            track_hex,
+            category,
+            c["x"],
+            c["y"],
+            c["z"],
+            c["yaw"],
+            c["width"],
+            c["length"],
+            c["height"],
+            np.where(is_agent, c["vx"], 0.0),
+            np.where(is_agent, c["vy"], 0.0),
+        )
 
     def traffic_lights(self, token: str) -> TrafficLights:
         """Lights at one frame: get_traffic_light_status_for_lidarpc_token_from_db."""
@@ -374,8 +442,10 @@ class LogDB:
     # -- scenes, routes, goals, windows ------------------------------------------------------
     def roadblock_ids(self, token: str) -> list[str]:
         """Route roadblock ids of the frame's scene (space-separated in the DB)."""
-        sql = ("SELECT s.roadblock_ids FROM scene AS s INNER JOIN lidar_pc AS lp ON lp.scene_token = s.token "
-               "WHERE lp.token = ?")
+        sql = (
+            "SELECT s.roadblock_ids FROM scene AS s INNER JOIN lidar_pc AS lp ON lp.scene_token = s.token "
+            "WHERE lp.token = ?"
+        )
         rows = self._rows(sql, (to_blob(token),), "scene roadblock ids")
         if not rows:
             raise KeyError(f"{self.path}: no lidar_pc with a scene for token {token}")
@@ -383,9 +453,11 @@ class LogDB:
 
     def mission_goal(self, token: str) -> Optional[tuple[float, float, float]]:
         """(x, y, heading) of the frame's scene goal ego pose, or None when it has none."""
-        sql = ("SELECT ep.x, ep.y, ep.qw, ep.qx, ep.qy, ep.qz FROM ego_pose AS ep "
-               "INNER JOIN scene AS s ON s.goal_ego_pose_token = ep.token "
-               "INNER JOIN lidar_pc AS lp ON lp.scene_token = s.token WHERE lp.token = ?")
+        sql = (
+            "SELECT ep.x, ep.y, ep.qw, ep.qx, ep.qy, ep.qz FROM ego_pose AS ep "
+            "INNER JOIN scene AS s ON s.goal_ego_pose_token = ep.token "
+            "INNER JOIN lidar_pc AS lp ON lp.scene_token = s.token WHERE lp.token = ?"
+        )
         rows = self._rows(sql, (to_blob(token),), "mission goal")
         if not rows:
             return None
@@ -394,8 +466,10 @@ class LogDB:
 
     def scenes(self) -> list[SceneInfo]:
         """Every scene, ordered by name, with its goal pose (or None) and roadblock ids."""
-        sql = ("SELECT lower(hex(s.token)), s.name, g.x, g.y, g.qw, g.qx, g.qy, g.qz, s.roadblock_ids "
-               "FROM scene AS s LEFT JOIN ego_pose AS g ON g.token = s.goal_ego_pose_token ORDER BY s.name ASC")
+        sql = (
+            "SELECT lower(hex(s.token)), s.name, g.x, g.y, g.qw, g.qx, g.qy, g.qz, s.roadblock_ids "
+            "FROM scene AS s LEFT JOIN ego_pose AS g ON g.token = s.goal_ego_pose_token ORDER BY s.name ASC"
+        )
         out = []
         for tok, name, x, y, qw, qx, qy, qz, roads in self._rows(sql, what="scenes"):
             goal = None if x is None else (float(x), float(y), float(quaternion_to_yaw(qw, qx, qy, qz)))
@@ -404,9 +478,11 @@ class LogDB:
 
     def all_tags(self) -> TagRows:
         """Every scenario_tag row, ordered by its frame's timestamp, then type."""
-        sql = (f"SELECT lower(hex(st.lidar_pc_token)), st.type, {_hex('st.agent_track_token')} "
-               "FROM scenario_tag AS st LEFT JOIN lidar_pc AS lp ON lp.token = st.lidar_pc_token "
-               "ORDER BY lp.timestamp ASC, st.type ASC, st.rowid ASC")
+        sql = (
+            f"SELECT lower(hex(st.lidar_pc_token)), st.type, {_hex('st.agent_track_token')} "
+            "FROM scenario_tag AS st LEFT JOIN lidar_pc AS lp ON lp.token = st.lidar_pc_token "
+            "ORDER BY lp.timestamp ASC, st.type ASC, st.rowid ASC"
+        )
         c = self._fetch(sql, (("token", _OBJ), ("type", _OBJ), ("agent", _OBJ)), what="scenario tags")
         return TagRows(c["token"], c["type"], c["agent"])
 

@@ -144,41 +144,74 @@ class LogWriter:
         self._conn.executemany(sql, zip(*columns.values()))
 
     # -- one-row tables ----------------------------------------------------------------------
-    def write_log(self, *, token: str, vehicle_name: str, date: str, timestamp: int, logfile: str,
-                  location: str, map_version: str) -> None:
+    def write_log(
+        self, *, token: str, vehicle_name: str, date: str, timestamp: int, logfile: str, location: str, map_version: str
+    ) -> None:
         """The log row; ``map_version`` is the map name (e.g. 'us-nv-las-vegas-strip')."""
-        self._insert("log", {
-            "token": [to_blob(token)], "vehicle_name": [vehicle_name], "date": [date],
-            "timestamp": [int(timestamp)], "logfile": [logfile], "location": [location],
-            "map_version": [map_version],
-        })
+        self._insert(
+            "log",
+            {
+                "token": [to_blob(token)],
+                "vehicle_name": [vehicle_name],
+                "date": [date],
+                "timestamp": [int(timestamp)],
+                "logfile": [logfile],
+                "location": [location],
+                "map_version": [map_version],
+            },
+        )
 
-    def write_lidar(self, *, token: str, log_token: str, channel: str = MERGED_POINT_CLOUD, model: str,
-                    translation: list[float], rotation: list[float]) -> None:
+    def write_lidar(
+        self,
+        *,
+        token: str,
+        log_token: str,
+        channel: str = MERGED_POINT_CLOUD,
+        model: str,
+        translation: list[float],
+        rotation: list[float],
+    ) -> None:
         """A lidar sensor; translation [x, y, z] (m) and rotation [w, x, y, z] are pickled lists."""
-        self._insert("lidar", {
-            "token": [to_blob(token)], "log_token": [to_blob(log_token)], "channel": [channel],
-            "model": [model],
-            "translation": [pickle.dumps([float(v) for v in translation], protocol=PICKLE_PROTOCOL)],
-            "rotation": [pickle.dumps([float(v) for v in rotation], protocol=PICKLE_PROTOCOL)],
-        })
+        self._insert(
+            "lidar",
+            {
+                "token": [to_blob(token)],
+                "log_token": [to_blob(log_token)],
+                "channel": [channel],
+                "model": [model],
+                "translation": [pickle.dumps([float(v) for v in translation], protocol=PICKLE_PROTOCOL)],
+                "rotation": [pickle.dumps([float(v) for v in rotation], protocol=PICKLE_PROTOCOL)],
+            },
+        )
 
-    def write_categories(self, tokens_by_name: Mapping[str, str],
-                         descriptions: Mapping[str, str] | None = None) -> None:
+    def write_categories(
+        self, tokens_by_name: Mapping[str, str], descriptions: Mapping[str, str] | None = None
+    ) -> None:
         """Category rows; names must be nuPlan's (schema.CATEGORY_NAMES)."""
         unknown = sorted(set(tokens_by_name) - set(CATEGORY_NAMES))
         if unknown:
             raise ValueError(f"{self.path}: unknown category name(s) {unknown}; known: {CATEGORY_NAMES}")
         names = list(tokens_by_name)
         desc = descriptions or {}
-        self._insert("category", {
-            "token": _tokens([tokens_by_name[n] for n in names]), "name": names,
-            "description": [desc.get(n) for n in names],
-        })
+        self._insert(
+            "category",
+            {
+                "token": _tokens([tokens_by_name[n] for n in names]),
+                "name": names,
+                "description": [desc.get(n) for n in names],
+            },
+        )
 
     # -- streamed tables ---------------------------------------------------------------------
-    def write_scenes(self, *, token: Sequence[str], log_token: str, name: Sequence[str],
-                     goal_ego_pose_token: Sequence[str | None], roadblock_ids: Sequence[Sequence[str]]) -> None:
+    def write_scenes(
+        self,
+        *,
+        token: Sequence[str],
+        log_token: str,
+        name: Sequence[str],
+        goal_ego_pose_token: Sequence[str | None],
+        roadblock_ids: Sequence[Sequence[str]],
+    ) -> None:
         """Scene rows; each scene's roadblock ids are joined with a space (ids may not contain one)."""
         joined = []
         for ids in roadblock_ids:
@@ -186,55 +219,140 @@ class LogWriter:
             if any(ROADBLOCK_SEPARATOR in i or not i for i in ids):
                 raise ValueError(f"{self.path}: roadblock ids must be non-empty and space-free: {ids}")
             joined.append(ROADBLOCK_SEPARATOR.join(ids))
-        self._insert("scene", {
-            "token": _tokens(token), "log_token": [to_blob(log_token)] * len(joined),
-            "name": _texts(name), "goal_ego_pose_token": _tokens(goal_ego_pose_token),
-            "roadblock_ids": joined,
-        })
+        self._insert(
+            "scene",
+            {
+                "token": _tokens(token),
+                "log_token": [to_blob(log_token)] * len(joined),
+                "name": _texts(name),
+                "goal_ego_pose_token": _tokens(goal_ego_pose_token),
+                "roadblock_ids": joined,
+            },
+        )
 
-    def write_ego_poses(self, *, token, timestamp, x, y, z, qw, qx, qy, qz, vx, vy, vz,
-                        acceleration_x, acceleration_y, acceleration_z,
-                        angular_rate_x, angular_rate_y, angular_rate_z, epsg: int, log_token: str) -> None:
+    def write_ego_poses(
+        self,
+        *,
+        token,
+        timestamp,
+        x,
+        y,
+        z,
+        qw,
+        qx,
+        qy,
+        qz,
+        vx,
+        vy,
+        vz,
+        acceleration_x,
+        acceleration_y,
+        acceleration_z,
+        angular_rate_x,
+        angular_rate_y,
+        angular_rate_z,
+        epsg: int,
+        log_token: str,
+    ) -> None:
         """Ego poses: timestamp µs, x/y/z global m (rear axle), quaternion w first, v/a/rates ego-local."""
         tok = _tokens(token)
         cols = {"token": tok, "timestamp": _ints(timestamp)}
-        floats = dict(x=x, y=y, z=z, qw=qw, qx=qx, qy=qy, qz=qz, vx=vx, vy=vy, vz=vz,
-                      acceleration_x=acceleration_x, acceleration_y=acceleration_y,
-                      acceleration_z=acceleration_z, angular_rate_x=angular_rate_x,
-                      angular_rate_y=angular_rate_y, angular_rate_z=angular_rate_z)
+        floats = dict(
+            x=x,
+            y=y,
+            z=z,
+            qw=qw,
+            qx=qx,
+            qy=qy,
+            qz=qz,
+            vx=vx,
+            vy=vy,
+            vz=vz,
+            acceleration_x=acceleration_x,
+            acceleration_y=acceleration_y,
+            acceleration_z=acceleration_z,
+            angular_rate_x=angular_rate_x,
+            angular_rate_y=angular_rate_y,
+            angular_rate_z=angular_rate_z,
+        )
         cols.update({k: _floats(v) for k, v in floats.items()})
         cols["epsg"] = [int(epsg)] * len(tok)
         cols["log_token"] = [to_blob(log_token)] * len(tok)
         self._insert("ego_pose", cols)
 
-    def write_lidar_pcs(self, *, token, next_token, prev_token, ego_pose_token, lidar_token: str,
-                        scene_token, filename, timestamp) -> None:
+    def write_lidar_pcs(
+        self, *, token, next_token, prev_token, ego_pose_token, lidar_token: str, scene_token, filename, timestamp
+    ) -> None:
         """Lidar point-cloud frames (timestamp µs); next/prev chain the frames, None at the ends."""
         tok = _tokens(token)
-        self._insert("lidar_pc", {
-            "token": tok, "next_token": _tokens(next_token), "prev_token": _tokens(prev_token),
-            "ego_pose_token": _tokens(ego_pose_token), "lidar_token": [to_blob(lidar_token)] * len(tok),
-            "scene_token": _tokens(scene_token), "filename": _texts(filename),
-            "timestamp": _ints(timestamp),
-        })
+        self._insert(
+            "lidar_pc",
+            {
+                "token": tok,
+                "next_token": _tokens(next_token),
+                "prev_token": _tokens(prev_token),
+                "ego_pose_token": _tokens(ego_pose_token),
+                "lidar_token": [to_blob(lidar_token)] * len(tok),
+                "scene_token": _tokens(scene_token),
+                "filename": _texts(filename),
+                "timestamp": _ints(timestamp),
+            },
+        )
 
     def write_tracks(self, *, token, category_token, width, length, height) -> None:
         """Tracks (one per object); sizes in m."""
-        self._insert("track", {
-            "token": _tokens(token), "category_token": _tokens(category_token),
-            "width": _floats(width), "length": _floats(length), "height": _floats(height),
-        })
+        self._insert(
+            "track",
+            {
+                "token": _tokens(token),
+                "category_token": _tokens(category_token),
+                "width": _floats(width),
+                "length": _floats(length),
+                "height": _floats(height),
+            },
+        )
 
-    def write_lidar_boxes(self, *, token, lidar_pc_token, track_token, next_token, prev_token,
-                          x, y, z, width, length, height, vx, vy, vz, yaw, confidence) -> None:
+    def write_lidar_boxes(
+        self,
+        *,
+        token,
+        lidar_pc_token,
+        track_token,
+        next_token,
+        prev_token,
+        x,
+        y,
+        z,
+        width,
+        length,
+        height,
+        vx,
+        vy,
+        vz,
+        yaw,
+        confidence,
+    ) -> None:
         """Object boxes per frame: centre global m, size m, velocity global m/s, yaw global rad."""
         cols = {
-            "token": _tokens(token), "lidar_pc_token": _tokens(lidar_pc_token),
-            "track_token": _tokens(track_token), "next_token": _tokens(next_token),
+            "token": _tokens(token),
+            "lidar_pc_token": _tokens(lidar_pc_token),
+            "track_token": _tokens(track_token),
+            "next_token": _tokens(next_token),
             "prev_token": _tokens(prev_token),
         }
-        floats = dict(x=x, y=y, z=z, width=width, length=length, height=height,
-                      vx=vx, vy=vy, vz=vz, yaw=yaw, confidence=confidence)
+        floats = dict(
+            x=x,
+            y=y,
+            z=z,
+            width=width,
+            length=length,
+            height=height,
+            vx=vx,
+            vy=vy,
+            vz=vz,
+            yaw=yaw,
+            confidence=confidence,
+        )
         cols.update({k: _floats(v) for k, v in floats.items()})
         self._insert("lidar_box", cols)
 
@@ -244,15 +362,26 @@ class LogWriter:
         bad = sorted(set(status) - set(TRAFFIC_LIGHT_STRINGS))
         if bad:
             raise ValueError(f"{self.path}: unknown traffic light status {bad}; known: {list(TRAFFIC_LIGHT_STRINGS)}")
-        self._insert("traffic_light_status", {
-            "token": _tokens(token), "lidar_pc_token": _tokens(lidar_pc_token),
-            "lane_connector_id": _ints(lane_connector_id), "status": status,
-        })
+        self._insert(
+            "traffic_light_status",
+            {
+                "token": _tokens(token),
+                "lidar_pc_token": _tokens(lidar_pc_token),
+                "lane_connector_id": _ints(lane_connector_id),
+                "status": status,
+            },
+        )
 
-    def write_scenario_tags(self, *, token, lidar_pc_token, type: Sequence[str],
-                            agent_track_token: Sequence[str | None]) -> None:
+    def write_scenario_tags(
+        self, *, token, lidar_pc_token, type: Sequence[str], agent_track_token: Sequence[str | None]
+    ) -> None:
         """Scenario tags; several per frame allowed; unknown type strings are kept as given."""
-        self._insert("scenario_tag", {
-            "token": _tokens(token), "lidar_pc_token": _tokens(lidar_pc_token),
-            "type": _texts(type), "agent_track_token": _tokens(agent_track_token),
-        })
+        self._insert(
+            "scenario_tag",
+            {
+                "token": _tokens(token),
+                "lidar_pc_token": _tokens(lidar_pc_token),
+                "type": _texts(type),
+                "agent_track_token": _tokens(agent_track_token),
+            },
+        )

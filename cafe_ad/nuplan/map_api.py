@@ -28,8 +28,8 @@ import numpy as np
 import shapely
 from shapely import STRtree
 
-from cafe_ad.nuplan.polygon_index import PolygonIndex, as_points
 from cafe_ad.nuplan.map_layers import DRIVABLE_AREA_LAYERS, Layer, MapData, MapLayer, StopPolygonType
+from cafe_ad.nuplan.polygon_index import PolygonIndex, as_points
 
 STOP_LINE_SEPARATOR = ","  # lane_connectors.traffic_light_stop_line_fids is comma-separated
 _NO_XY = np.zeros((0, 2))
@@ -164,8 +164,9 @@ class MapAPI:
         self.data = data
         self.location, self.version, self.epsg = data.location, data.version, data.epsg
         self._layers: dict[Layer, MapLayer] = {l: data.layer(l) for l in Layer}
-        self._boundaries = dict(zip(self._layers[Layer.BOUNDARIES].fid.tolist(),
-                                    _coords(self._layers[Layer.BOUNDARIES].geometry)))
+        self._boundaries = dict(
+            zip(self._layers[Layer.BOUNDARIES].fid.tolist(), _coords(self._layers[Layer.BOUNDARIES].geometry))
+        )
         stops = self._layers[Layer.STOP_POLYGONS]
         self._stop_lines = {
             i: StopLineInfo(i, _stop_type(int(t)), g)
@@ -197,8 +198,9 @@ class MapAPI:
         lc_poly = self._layers[Layer.LANE_CONNECTOR_POLYGONS]
         lane_succ: dict[int, list[str]] = defaultdict(list)
         lane_pred: dict[int, list[str]] = defaultdict(list)
-        for c, exit_, entry in zip(conns.fid.tolist(), conns.columns["exit_lane_fid"].tolist(),
-                                   conns.columns["entry_lane_fid"].tolist()):
+        for c, exit_, entry in zip(
+            conns.fid.tolist(), conns.columns["exit_lane_fid"].tolist(), conns.columns["entry_lane_fid"].tolist()
+        ):
             lane_succ[exit_].append(str(c))
             lane_pred[entry].append(str(c))
         group, index = lanes.columns["lane_group_fid"], lanes.columns["lane_index"]
@@ -209,16 +211,21 @@ class MapAPI:
             g, i = int(group[k]), int(index[k])
             left, right = slot.get((g, i - 1)), slot.get((g, i + 1))
             self._lanes[str(f)] = LaneInfo(
-                id=str(f), is_connector=False, roadblock_id=str(g),
+                id=str(f),
+                is_connector=False,
+                roadblock_id=str(g),
                 centerline=(self._lane_baselines.get(f) or [_NO_XY])[0],
                 left_boundary=self._boundary(lanes.columns["left_boundary_fid"][k]),
                 right_boundary=self._boundary(lanes.columns["right_boundary_fid"][k]),
                 polygon=lanes.geometry[k],
                 speed_limit_mps=_opt_speed(lanes.columns["speed_limit_mps"][k]),
-                successors=tuple(lane_succ.get(f, ())), predecessors=tuple(lane_pred.get(f, ())),
+                successors=tuple(lane_succ.get(f, ())),
+                predecessors=tuple(lane_pred.get(f, ())),
                 left_neighbor=None if left is None else str(left),
                 right_neighbor=None if right is None else str(right),
-                lane_index=i, intersection_id=None, stop_line_ids=(),
+                lane_index=i,
+                intersection_id=None,
+                stop_line_ids=(),
             )
 
         poly_row = {f: k for k, f in enumerate(lc_poly.columns["lane_connector_fid"].tolist())}
@@ -228,7 +235,8 @@ class MapAPI:
         for k, f in enumerate(conns.fid.tolist()):
             p = poly_row.get(f)
             self._connectors[str(f)] = LaneInfo(
-                id=str(f), is_connector=True,
+                id=str(f),
+                is_connector=True,
                 roadblock_id=str(int(conns.columns["lane_group_connector_fid"][k])),
                 centerline=(self._conn_baselines.get(f) or [conn_lines[k]])[0],
                 left_boundary=_NO_XY if p is None else self._boundary(lc_left[p]),
@@ -237,7 +245,9 @@ class MapAPI:
                 speed_limit_mps=_opt_speed(conns.columns["speed_limit_mps"][k]),
                 successors=(str(int(conns.columns["entry_lane_fid"][k])),),
                 predecessors=(str(int(conns.columns["exit_lane_fid"][k])),),
-                left_neighbor=None, right_neighbor=None, lane_index=None,
+                left_neighbor=None,
+                right_neighbor=None,
+                lane_index=None,
                 intersection_id=_opt_id(conns.columns["intersection_fid"][k]),
                 stop_line_ids=_split_stop_lines(conns.columns["traffic_light_stop_line_fids"][k]),
             )
@@ -259,9 +269,13 @@ class MapAPI:
             incoming[b].append(c)
         self._roadblocks = {
             g: RoadblockInfo(
-                g, False, geom,
+                g,
+                False,
+                geom,
                 tuple(l.id for l in sorted(interior.get(g, []), key=lambda l: l.lane_index)),
-                tuple(incoming.get(g, ())), tuple(outgoing.get(g, ())), None,
+                tuple(incoming.get(g, ())),
+                tuple(outgoing.get(g, ())),
+                None,
             )
             for g, geom in zip(_str_ids(groups.fid), groups.geometry)
         }
@@ -272,8 +286,9 @@ class MapAPI:
 
     def _build_trees(self) -> None:
         lanes = list(self._lanes.values()) + list(self._connectors.values())
-        conn_lines = dict(zip(_str_ids(self._layers[Layer.LANE_CONNECTORS].fid),
-                              self._layers[Layer.LANE_CONNECTORS].geometry))
+        conn_lines = dict(
+            zip(_str_ids(self._layers[Layer.LANE_CONNECTORS].fid), self._layers[Layer.LANE_CONNECTORS].geometry)
+        )
         # a connector without a scaled-width polygon is found through its line
         geoms = [l.polygon if l.polygon is not None else conn_lines[l.id] for l in lanes]
         self._lane_tree_ids = np.array([l.id for l in lanes], dtype=object)
@@ -431,8 +446,9 @@ class MapAPI:
             out[inp] = dist
         return out
 
-    def objects_within(self, x: float, y: float, radius: float,
-                       layers: Iterable[Layer]) -> dict[Layer, tuple[str, ...]]:
+    def objects_within(
+        self, x: float, y: float, radius: float, layers: Iterable[Layer]
+    ) -> dict[Layer, tuple[str, ...]]:
         """Ids per layer of the features within ``radius`` metres of (x, y), sorted by fid."""
         point = shapely.Point(x, y)
         out: dict[Layer, tuple[str, ...]] = {}
@@ -457,8 +473,13 @@ class MapAPI:
         missing("lane connector", conns.fid, conns.columns["exit_lane_fid"], lanes.fid, "exit lane")
         missing("lane connector", conns.fid, conns.columns["entry_lane_fid"], lanes.fid, "entry lane")
         missing("lane", lanes.fid, lanes.columns["lane_group_fid"], L[Layer.LANE_GROUPS].fid, "lane group")
-        missing("lane connector", conns.fid, conns.columns["lane_group_connector_fid"],
-                L[Layer.LANE_GROUP_CONNECTORS].fid, "lane group connector")
+        missing(
+            "lane connector",
+            conns.fid,
+            conns.columns["lane_group_connector_fid"],
+            L[Layer.LANE_GROUP_CONNECTORS].fid,
+            "lane group connector",
+        )
         lgc = L[Layer.LANE_GROUP_CONNECTORS]
         for col in ("from_lane_group_fid", "to_lane_group_fid"):
             missing("lane group connector", lgc.fid, lgc.columns[col], L[Layer.LANE_GROUPS].fid, "lane group")
@@ -468,8 +489,10 @@ class MapAPI:
         both = ~np.isnan(bp.columns["lane_fid"]) == ~np.isnan(bp.columns["lane_connector_fid"])
         for f in bp.fid[both].tolist():
             problems.append(f"baseline path {f}: needs exactly one of lane_fid, lane_connector_fid")
-        for kind, fids, paths in (("lane", lanes.fid, self._lane_baselines),
-                                  ("lane connector", conns.fid, self._conn_baselines)):
+        for kind, fids, paths in (
+            ("lane", lanes.fid, self._lane_baselines),
+            ("lane connector", conns.fid, self._conn_baselines),
+        ):
             for f in fids.tolist():
                 if len(paths.get(f, ())) != 1:
                     problems.append(f"{kind} {f}: has {len(paths.get(f, ()))} baseline paths, expected 1")

@@ -47,9 +47,7 @@ def map_gpkg_path(map_root: Path, location: str, version: str) -> Path:
     return Path(map_root) / location / version / MAP_FILE_NAME
 
 
-def write_map_root(
-    map_root: Path, maps: Iterable[MapData], version_name: str = DEFAULT_MAPS_VERSION
-) -> Path:
+def write_map_root(map_root: Path, maps: Iterable[MapData], version_name: str = DEFAULT_MAPS_VERSION) -> Path:
     """Write every map's GeoPackage, then the json naming them; returns the json path.
 
     The json is written last, so a root whose json exists has all its map files.

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+
 import numpy as np
 import shapely
 
@@ -102,7 +103,7 @@ _SHAPELY_TYPE_ID = {GeometryType.POLYGON: 3, GeometryType.LINESTRING: 1}  # shap
 
 
 @dataclass(frozen=True)
-class Column:
+class LayerColumn:
     """One attribute column: name, SQL type, whether NULL is allowed."""
 
     name: str
@@ -125,9 +126,9 @@ class LayerSchema:
 
     name: Layer
     geometry_type: GeometryType
-    columns: tuple[Column, ...] = ()
+    columns: tuple[LayerColumn, ...] = ()
 
-    def column(self, name: str) -> Column:
+    def column(self, name: str) -> LayerColumn:
         for c in self.columns:
             if c.name == name:
                 return c
@@ -138,52 +139,57 @@ _I, _R, _T = ColumnType.INTEGER, ColumnType.REAL, ColumnType.TEXT
 _POLY, _LINE = GeometryType.POLYGON, GeometryType.LINESTRING
 
 
-def _schema(name: Layer, geom: GeometryType, *cols: Column) -> tuple[str, LayerSchema]:
+def _schema(name: Layer, geom: GeometryType, *cols: LayerColumn) -> tuple[str, LayerSchema]:
     return name.value, LayerSchema(name, geom, tuple(cols))
 
 
 LAYER_SCHEMAS: dict[str, LayerSchema] = dict(
     [
         _schema(
-            Layer.LANES, _POLY,
-            Column("lane_fid", _I),
-            Column("lane_group_fid", _I),
-            Column("lane_index", _I),
-            Column("left_boundary_fid", _I),
-            Column("right_boundary_fid", _I),
-            Column("speed_limit_mps", _R, nullable=True),
+            Layer.LANES,
+            _POLY,
+            LayerColumn("lane_fid", _I),
+            LayerColumn("lane_group_fid", _I),
+            LayerColumn("lane_index", _I),
+            LayerColumn("left_boundary_fid", _I),
+            LayerColumn("right_boundary_fid", _I),
+            LayerColumn("speed_limit_mps", _R, nullable=True),
         ),
         _schema(
-            Layer.LANE_CONNECTORS, _LINE,
-            Column("exit_lane_fid", _I),  # the predecessor lane
-            Column("entry_lane_fid", _I),  # the successor lane
-            Column("lane_group_connector_fid", _I),
-            Column("speed_limit_mps", _R, nullable=True),
-            Column("traffic_light_stop_line_fids", _T, nullable=True),  # "3,7" stop_polygons fids
-            Column("intersection_fid", _I, nullable=True),
+            Layer.LANE_CONNECTORS,
+            _LINE,
+            LayerColumn("exit_lane_fid", _I),  # the predecessor lane
+            LayerColumn("entry_lane_fid", _I),  # the successor lane
+            LayerColumn("lane_group_connector_fid", _I),
+            LayerColumn("speed_limit_mps", _R, nullable=True),
+            LayerColumn("traffic_light_stop_line_fids", _T, nullable=True),  # "3,7" stop_polygons fids
+            LayerColumn("intersection_fid", _I, nullable=True),
         ),
         _schema(
-            Layer.LANE_CONNECTOR_POLYGONS, _POLY,
-            Column("lane_connector_fid", _I),
-            Column("left_boundary_fid", _I),
-            Column("right_boundary_fid", _I),
+            Layer.LANE_CONNECTOR_POLYGONS,
+            _POLY,
+            LayerColumn("lane_connector_fid", _I),
+            LayerColumn("left_boundary_fid", _I),
+            LayerColumn("right_boundary_fid", _I),
         ),
         _schema(
-            Layer.BASELINE_PATHS, _LINE,
+            Layer.BASELINE_PATHS,
+            _LINE,
             # exactly one of the two is set (nullable REAL in the real files)
-            Column("lane_fid", _R, nullable=True),
-            Column("lane_connector_fid", _R, nullable=True),
+            LayerColumn("lane_fid", _R, nullable=True),
+            LayerColumn("lane_connector_fid", _R, nullable=True),
         ),
-        _schema(Layer.BOUNDARIES, _LINE, Column("boundary_type_fid", _I)),
+        _schema(Layer.BOUNDARIES, _LINE, LayerColumn("boundary_type_fid", _I)),
         _schema(Layer.LANE_GROUPS, _POLY),
         _schema(
-            Layer.LANE_GROUP_CONNECTORS, _POLY,
-            Column("from_lane_group_fid", _I),
-            Column("to_lane_group_fid", _I),
-            Column("intersection_fid", _I, nullable=True),
+            Layer.LANE_GROUP_CONNECTORS,
+            _POLY,
+            LayerColumn("from_lane_group_fid", _I),
+            LayerColumn("to_lane_group_fid", _I),
+            LayerColumn("intersection_fid", _I, nullable=True),
         ),
-        _schema(Layer.INTERSECTIONS, _POLY, Column("intersection_type_fid", _I)),
-        _schema(Layer.STOP_POLYGONS, _POLY, Column("stop_polygon_type_fid", _I)),
+        _schema(Layer.INTERSECTIONS, _POLY, LayerColumn("intersection_type_fid", _I)),
+        _schema(Layer.STOP_POLYGONS, _POLY, LayerColumn("stop_polygon_type_fid", _I)),
         _schema(Layer.CROSSWALKS, _POLY),
         _schema(Layer.WALKWAYS, _POLY),
         _schema(Layer.CARPARK_AREAS, _POLY),
@@ -333,8 +339,7 @@ class MapLayer:
             bad = shapely.get_type_id(self.geometry) != _SHAPELY_TYPE_ID[schema.geometry_type]
             if bad.any():
                 raise ValueError(
-                    f"{where}: geometry of fid {int(self.fid[bad][0])} is not a "
-                    f"{schema.geometry_type.value}"
+                    f"{where}: geometry of fid {int(self.fid[bad][0])} is not a {schema.geometry_type.value}"
                 )
 
     def take(self, index: np.ndarray) -> "MapLayer":

@@ -17,8 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from cafe_ad.config import DEFAULT_PARAMS, load_section
-
-US_PER_S = 1e6  # nuPlan timestamps are integer microseconds
+from cafe_ad.constants import US_PER_S
 
 
 @dataclass(frozen=True)
@@ -52,7 +51,9 @@ def load_scenario_config(path: Path = DEFAULT_PARAMS) -> ScenarioConfig:
     return load_section(ScenarioConfig, "scenario", path)
 
 
-def window_bounds(timestamps_us: np.ndarray, anchor_us: np.ndarray, cfg: ScenarioConfig) -> tuple[np.ndarray, np.ndarray]:
+def window_bounds(
+    timestamps_us: np.ndarray, anchor_us: np.ndarray, cfg: ScenarioConfig
+) -> tuple[np.ndarray, np.ndarray]:
     """Row ranges [lo, hi) of the frames inside each anchor's window, before subsampling.
 
     Args:
@@ -77,7 +78,9 @@ def window_indices(timestamps_us: np.ndarray, anchor_us: int, cfg: ScenarioConfi
     return np.arange(lo[0], hi[0], cfg.step, dtype=np.int64)
 
 
-def window_index_matrix(timestamps_us: np.ndarray, anchor_us: np.ndarray, cfg: ScenarioConfig) -> tuple[np.ndarray, np.ndarray]:
+def window_index_matrix(
+    timestamps_us: np.ndarray, anchor_us: np.ndarray, cfg: ScenarioConfig
+) -> tuple[np.ndarray, np.ndarray]:
     """Subsampled windows of many anchors as a padded matrix.
 
     Returns:

@@ -29,7 +29,7 @@ MERGED_POINT_CLOUD = "MergedPointCloud"  # the lidar channel every devkit query 
 
 
 @dataclass(frozen=True)
-class Column:
+class LogColumn:
     """One column of a log-DB table.
 
     Attributes:
@@ -47,42 +47,42 @@ class Column:
     fk: Optional[str] = None
 
 
-def _token() -> Column:
-    return Column("token", BLOB, nullable=False, pk=True)
+def _token() -> LogColumn:
+    return LogColumn("token", BLOB, nullable=False, pk=True)
 
 
-def _ref(name: str, table: str, nullable: bool = True) -> Column:
-    return Column(name, BLOB, nullable=nullable, fk=f"{table}.token")
+def _ref(name: str, table: str, nullable: bool = True) -> LogColumn:
+    return LogColumn(name, BLOB, nullable=nullable, fk=f"{table}.token")
 
 
-def _floats(*names: str) -> tuple[Column, ...]:
-    return tuple(Column(n, FLOAT) for n in names)
+def _floats(*names: str) -> tuple[LogColumn, ...]:
+    return tuple(LogColumn(n, FLOAT) for n in names)
 
 
-TABLES: dict[str, tuple[Column, ...]] = {
+TABLES: dict[str, tuple[LogColumn, ...]] = {
     "log": (
         _token(),
-        Column("vehicle_name", VARCHAR64),
-        Column("date", VARCHAR64),
-        Column("timestamp", INTEGER),
-        Column("logfile", VARCHAR64),
-        Column("location", VARCHAR64),
-        Column("map_version", VARCHAR64),
+        LogColumn("vehicle_name", VARCHAR64),
+        LogColumn("date", VARCHAR64),
+        LogColumn("timestamp", INTEGER),
+        LogColumn("logfile", VARCHAR64),
+        LogColumn("location", VARCHAR64),
+        LogColumn("map_version", VARCHAR64),
     ),
     "scene": (
         _token(),
         _ref("log_token", "log", nullable=False),
-        Column("name", TEXT),
+        LogColumn("name", TEXT),
         _ref("goal_ego_pose_token", "ego_pose"),
-        Column("roadblock_ids", TEXT),
+        LogColumn("roadblock_ids", TEXT),
     ),
     "lidar": (
         _token(),
         _ref("log_token", "log", nullable=False),
-        Column("channel", VARCHAR64),
-        Column("model", VARCHAR64),
-        Column("translation", BLOB),
-        Column("rotation", BLOB),
+        LogColumn("channel", VARCHAR64),
+        LogColumn("model", VARCHAR64),
+        LogColumn("translation", BLOB),
+        LogColumn("rotation", BLOB),
     ),
     "lidar_pc": (
         _token(),
@@ -91,16 +91,16 @@ TABLES: dict[str, tuple[Column, ...]] = {
         _ref("ego_pose_token", "ego_pose", nullable=False),
         _ref("lidar_token", "lidar", nullable=False),
         _ref("scene_token", "scene"),
-        Column("filename", VARCHAR128),
-        Column("timestamp", INTEGER),
+        LogColumn("filename", VARCHAR128),
+        LogColumn("timestamp", INTEGER),
     ),
     "ego_pose": (
         _token(),
-        Column("timestamp", INTEGER),
+        LogColumn("timestamp", INTEGER),
         *_floats("x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz"),
         *_floats("acceleration_x", "acceleration_y", "acceleration_z"),
         *_floats("angular_rate_x", "angular_rate_y", "angular_rate_z"),
-        Column("epsg", INTEGER),
+        LogColumn("epsg", INTEGER),
         _ref("log_token", "log", nullable=False),
     ),
     "lidar_box": (
@@ -118,32 +118,32 @@ TABLES: dict[str, tuple[Column, ...]] = {
     ),
     "category": (
         _token(),
-        Column("name", VARCHAR64),
-        Column("description", TEXT),
+        LogColumn("name", VARCHAR64),
+        LogColumn("description", TEXT),
     ),
     "scenario_tag": (
         _token(),
         _ref("lidar_pc_token", "lidar_pc", nullable=False),
-        Column("type", TEXT),
+        LogColumn("type", TEXT),
         _ref("agent_track_token", "track"),
     ),
     "traffic_light_status": (
         _token(),
         _ref("lidar_pc_token", "lidar_pc", nullable=False),
-        Column("lane_connector_id", INTEGER),
-        Column("status", VARCHAR8),
+        LogColumn("lane_connector_id", INTEGER),
+        LogColumn("status", VARCHAR8),
     ),
     "camera": (
         _token(),
         _ref("log_token", "log", nullable=False),
-        Column("channel", VARCHAR64),
-        Column("model", VARCHAR64),
-        Column("translation", BLOB),
-        Column("rotation", BLOB),
-        Column("intrinsic", BLOB),
-        Column("distortion", BLOB),
-        Column("width", INTEGER),
-        Column("height", INTEGER),
+        LogColumn("channel", VARCHAR64),
+        LogColumn("model", VARCHAR64),
+        LogColumn("translation", BLOB),
+        LogColumn("rotation", BLOB),
+        LogColumn("intrinsic", BLOB),
+        LogColumn("distortion", BLOB),
+        LogColumn("width", INTEGER),
+        LogColumn("height", INTEGER),
     ),
     "image": (
         _token(),
@@ -151,16 +151,24 @@ TABLES: dict[str, tuple[Column, ...]] = {
         _ref("prev_token", "image"),
         _ref("ego_pose_token", "ego_pose", nullable=False),
         _ref("camera_token", "camera", nullable=False),
-        Column("filename_jpg", VARCHAR128),
-        Column("timestamp", INTEGER),
+        LogColumn("filename_jpg", VARCHAR128),
+        LogColumn("timestamp", INTEGER),
     ),
 }
 
 # Tables the reader queries; a log without one of them is malformed. camera/image are optional
 # (many nuPlan splits ship without camera data and the scenario queries only join them on demand).
 REQUIRED_TABLES: tuple[str, ...] = (
-    "log", "scene", "lidar", "lidar_pc", "ego_pose", "lidar_box",
-    "track", "category", "scenario_tag", "traffic_light_status",
+    "log",
+    "scene",
+    "lidar",
+    "lidar_pc",
+    "ego_pose",
+    "lidar_box",
+    "track",
+    "category",
+    "scenario_tag",
+    "traffic_light_status",
 )
 
 # Secondary indexes for the devkit's and our bulk queries. The 'cafe_' prefix keeps the names
@@ -198,8 +206,7 @@ def create_statements() -> list[str]:
 def index_statements() -> list[str]:
     """CREATE INDEX IF NOT EXISTS for every entry of ``INDEXES``."""
     return [
-        f"CREATE INDEX IF NOT EXISTS {name} ON {table} ({', '.join(cols)})"
-        for name, (table, cols) in INDEXES.items()
+        f"CREATE INDEX IF NOT EXISTS {name} ON {table} ({', '.join(cols)})" for name, (table, cols) in INDEXES.items()
     ]
 
 

@@ -31,8 +31,14 @@ class DescriptorConfig:
     moving_threshold_m: float
 
     def validate(self) -> None:
-        for name in ("radius_m", "lead_corridor_half_width_m", "lead_max_gap_m", "light_lookahead_m",
-                     "intersection_horizon_m", "future_horizon_s"):
+        for name in (
+            "radius_m",
+            "lead_corridor_half_width_m",
+            "lead_max_gap_m",
+            "light_lookahead_m",
+            "intersection_horizon_m",
+            "future_horizon_s",
+        ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"descriptors.{name} must be > 0")
         if self.moving_threshold_m < 0:

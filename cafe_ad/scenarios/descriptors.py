@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cafe_ad.geometry import to_ego_frame
 from cafe_ad.nuplan.schema import TrackedObjectType
 from cafe_ad.nuplan.vehicle import PACIFICA
 from cafe_ad.scenarios.config import DescriptorConfig
@@ -25,8 +26,10 @@ EGO_LENGTH_M = PACIFICA.length
 EGO_REAR_AXLE_TO_CENTER_M = PACIFICA.rear_axle_to_center
 
 STATIC_CATEGORIES = (
-    TrackedObjectType.TRAFFIC_CONE, TrackedObjectType.BARRIER,
-    TrackedObjectType.CZONE_SIGN, TrackedObjectType.GENERIC_OBJECT,
+    TrackedObjectType.TRAFFIC_CONE,
+    TrackedObjectType.BARRIER,
+    TrackedObjectType.CZONE_SIGN,
+    TrackedObjectType.GENERIC_OBJECT,
 )
 _NUM_CATEGORIES = max(int(c) for c in TrackedObjectType) + 1
 
@@ -53,40 +56,50 @@ class ObjectDescriptors:
 
 def ego_centre(x: np.ndarray, y: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rear-axle pose (F,) -> ego box centre (x, y), global m."""
-    return (x + EGO_REAR_AXLE_TO_CENTER_M * np.cos(heading),
-            y + EGO_REAR_AXLE_TO_CENTER_M * np.sin(heading))
-
-
-def to_ego_frame(ego_x: np.ndarray, ego_y: np.ndarray, ego_heading: np.ndarray, frame: np.ndarray,
-                 x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Global points (N,) -> coordinates in the frame of their ego pose ``frame`` (x forward, y left)."""
-    dx, dy = x - ego_x[frame], y - ego_y[frame]
-    c, s = np.cos(ego_heading[frame]), np.sin(ego_heading[frame])
-    return c * dx + s * dy, -s * dx + c * dy
+    return (x + EGO_REAR_AXLE_TO_CENTER_M * np.cos(heading), y + EGO_REAR_AXLE_TO_CENTER_M * np.sin(heading))
 
 
 def object_descriptors(
-    ego_x: np.ndarray, ego_y: np.ndarray, ego_heading: np.ndarray,
-    frame: np.ndarray, category: np.ndarray, x: np.ndarray, y: np.ndarray,
-    length: np.ndarray, vx: np.ndarray, vy: np.ndarray, cfg: DescriptorConfig,
+    ego_x: np.ndarray,
+    ego_y: np.ndarray,
+    ego_heading: np.ndarray,
+    frame: np.ndarray,
+    category: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    length: np.ndarray,
+    vx: np.ndarray,
+    vy: np.ndarray,
+    cfg: DescriptorConfig,
 ) -> ObjectDescriptors:
     """Counts near the ego and the lead vehicle for F frames (ego rear-axle poses) and N boxes."""
     num_frames = len(ego_x)
-    cx, cy = ego_centre(np.asarray(ego_x, np.float64), np.asarray(ego_y, np.float64),
-                        np.asarray(ego_heading, np.float64))
+    cx, cy = ego_centre(
+        np.asarray(ego_x, np.float64), np.asarray(ego_y, np.float64), np.asarray(ego_heading, np.float64)
+    )
     frame = np.asarray(frame, np.int64)
     category = np.asarray(category, np.int64)
-    lx, ly = to_ego_frame(cx, cy, np.asarray(ego_heading, np.float64), frame,
-                          np.asarray(x, np.float64), np.asarray(y, np.float64))
+    lx, ly = to_ego_frame(
+        np.asarray(x, np.float64),
+        np.asarray(y, np.float64),
+        cx[frame],
+        cy[frame],
+        np.asarray(ego_heading, np.float64)[frame],
+    )
 
     near = np.hypot(lx, ly) <= cfg.radius_m
-    counts = np.bincount(frame[near] * _NUM_CATEGORIES + category[near],
-                         minlength=num_frames * _NUM_CATEGORIES).reshape(num_frames, _NUM_CATEGORIES)
+    counts = np.bincount(
+        frame[near] * _NUM_CATEGORIES + category[near], minlength=num_frames * _NUM_CATEGORIES
+    ).reshape(num_frames, _NUM_CATEGORIES)
     static = counts[:, [int(c) for c in STATIC_CATEGORIES]].sum(axis=1)
 
     gap = lx - 0.5 * EGO_LENGTH_M - 0.5 * np.asarray(length, np.float64)
-    lead = ((category == TrackedObjectType.VEHICLE) & (lx > 0.0)
-            & (np.abs(ly) <= cfg.lead_corridor_half_width_m) & (gap <= cfg.lead_max_gap_m))
+    lead = (
+        (category == TrackedObjectType.VEHICLE)
+        & (lx > 0.0)
+        & (np.abs(ly) <= cfg.lead_corridor_half_width_m)
+        & (gap <= cfg.lead_max_gap_m)
+    )
     lead_gap = np.full(num_frames, np.nan)
     lead_speed = np.full(num_frames, np.nan)
     idx = np.flatnonzero(lead)
@@ -107,8 +120,9 @@ def object_descriptors(
     )
 
 
-def future_displacement(timestamp_us: np.ndarray, x: np.ndarray, y: np.ndarray,
-                        frame_index: np.ndarray, horizon_s: float) -> np.ndarray:
+def future_displacement(
+    timestamp_us: np.ndarray, x: np.ndarray, y: np.ndarray, frame_index: np.ndarray, horizon_s: float
+) -> np.ndarray:
     """Straight-line displacement (m) from each frame to the pose ``horizon_s`` later.
 
     ``timestamp_us``, ``x``, ``y``: (T,) the log's whole ego track, sorted by time; ``frame_index``:
@@ -118,8 +132,14 @@ def future_displacement(timestamp_us: np.ndarray, x: np.ndarray, y: np.ndarray,
     return np.hypot(x[later] - x[frame_index], y[later] - y[frame_index])
 
 
-def future_lateral(timestamp_us: np.ndarray, x: np.ndarray, y: np.ndarray, heading: np.ndarray,
-                   frame_index: np.ndarray, horizon_s: float) -> np.ndarray:
+def future_lateral(
+    timestamp_us: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    heading: np.ndarray,
+    frame_index: np.ndarray,
+    horizon_s: float,
+) -> np.ndarray:
     """Signed lateral offset (m, + left) of the pose ``horizon_s`` later, in each frame's ego frame.
 
     How far the expert's future ends to the side: turns and lane changes give large values, lane
@@ -167,9 +187,17 @@ class RouteDescriptors:
     intersection_distance_m: np.ndarray
 
 
-def route_descriptors(path_s: np.ndarray, in_intersection: np.ndarray, pose_connector: np.ndarray,
-                      frame_index: np.ndarray, light_frame: np.ndarray, light_connector: np.ndarray,
-                      light_status: np.ndarray, cfg: DescriptorConfig, unknown_status: int) -> RouteDescriptors:
+def route_descriptors(
+    path_s: np.ndarray,
+    in_intersection: np.ndarray,
+    pose_connector: np.ndarray,
+    frame_index: np.ndarray,
+    light_frame: np.ndarray,
+    light_connector: np.ndarray,
+    light_status: np.ndarray,
+    cfg: DescriptorConfig,
+    unknown_status: int,
+) -> RouteDescriptors:
     """Combine the expert's path through intersections with the light statuses at the frames.
 
     The route ahead of a frame is the path the expert actually drives from it (the log's later

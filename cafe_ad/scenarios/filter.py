@@ -18,6 +18,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.compute as pc
 
+from cafe_ad.outputs import SCENARIO_TYPE
 from cafe_ad.scenarios.config import FilterConfig
 
 # Sub-streams of the split seed, so each random choice is independent of the others.
@@ -42,8 +43,7 @@ class ScenarioFilter:
 
     @staticmethod
     def from_config(cfg: FilterConfig) -> "ScenarioFilter":
-        return ScenarioFilter(cfg.scenario_types, cfg.num_per_type, cfg.map_names,
-                              cfg.scenario_tokens, cfg.log_names)
+        return ScenarioFilter(cfg.scenario_types, cfg.num_per_type, cfg.map_names, cfg.scenario_tokens, cfg.log_names)
 
 
 def _isin(col: pd.Series, allowed: Optional[tuple[str, ...]]) -> np.ndarray:
@@ -57,8 +57,12 @@ def one_row_per_token(table: pd.DataFrame) -> pd.DataFrame:
 
     Sorted by token. Sorting runs in Arrow (C++), which keeps 1M rows at well under a second.
     """
-    keys = pa.table({"token": pa.array(table["token"].to_numpy(dtype=object), pa.string()),
-                     "type": pa.array(table["scenario_type"].to_numpy(dtype=object), pa.string())})
+    keys = pa.table(
+        {
+            "token": pa.array(table["token"].to_numpy(dtype=object), pa.string()),
+            "type": pa.array(table[SCENARIO_TYPE].to_numpy(dtype=object), pa.string()),
+        }
+    )
     order = pc.sort_indices(keys, sort_keys=[("token", "ascending"), ("type", "ascending")]).to_numpy()
     tok = keys.column("token").take(order).to_numpy(zero_copy_only=False)
     last = np.r_[tok[1:] != tok[:-1], True] if len(tok) else np.zeros(0, bool)
@@ -79,15 +83,30 @@ def sample_per_group(groups: np.ndarray, limit: int, rng: np.random.Generator) -
     return keep
 
 
+def sample_uniform(mask: np.ndarray, size: Optional[int], rng: np.random.Generator) -> np.ndarray:
+    """(N,) bool keeping ``size`` uniformly chosen True entries of ``mask`` (all of them when size is
+    None or larger; then ``rng`` is not drawn from, so a later draw of the same stream is unchanged)."""
+    idx = np.flatnonzero(mask)
+    if size is None or size >= len(idx):
+        return np.asarray(mask, bool).copy()
+    out = np.zeros(len(mask), bool)
+    out[rng.choice(idx, size=size, replace=False)] = True
+    return out
+
+
 def apply_filter(table: pd.DataFrame, flt: ScenarioFilter, seed: int) -> pd.DataFrame:
     """Filter scenario rows (token, log_name, map_name, scenario_type, ...) as the devkit's builder.
 
     Returns one row per token, sorted by token.
     """
-    mask = (_isin(table["scenario_type"], flt.scenario_types) & _isin(table["map_name"], flt.map_names)
-            & _isin(table["token"], flt.scenario_tokens) & _isin(table["log_name"], flt.log_names))
+    mask = (
+        _isin(table[SCENARIO_TYPE], flt.scenario_types)
+        & _isin(table["map_name"], flt.map_names)
+        & _isin(table["token"], flt.scenario_tokens)
+        & _isin(table["log_name"], flt.log_names)
+    )
     out = one_row_per_token(table.loc[mask])
     if flt.num_per_type is not None:
         rng = np.random.default_rng([seed, RNG_NUM_PER_TYPE])
-        out = out.loc[sample_per_group(out["scenario_type"].to_numpy(), flt.num_per_type, rng)]
+        out = out.loc[sample_per_group(out[SCENARIO_TYPE].to_numpy(), flt.num_per_type, rng)]
     return out.reset_index(drop=True)

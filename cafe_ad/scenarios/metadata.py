@@ -22,46 +22,70 @@ from cafe_ad.nuplan.containers import EgoStates, TagRows
 from cafe_ad.nuplan.errors import NuPlanFormatError
 from cafe_ad.nuplan.log_reader import LogDB
 from cafe_ad.nuplan.schema import TrafficLightStatusType
+from cafe_ad.outputs import SCENARIO_TYPE
 from cafe_ad.scenarios.config import DescriptorConfig
 from cafe_ad.scenarios.descriptors import (
-    arc_length, future_displacement, future_lateral, object_descriptors, route_descriptors,
+    arc_length,
+    future_displacement,
+    future_lateral,
+    object_descriptors,
+    route_descriptors,
 )
 from cafe_ad.scenarios.route_map import RouteMap, traversal_connectors
 
-SCENARIO_SCHEMA = pa.schema([
-    ("token", pa.string()),                 # lidar_pc token, 16 hex
-    ("log_name", pa.string()),              # db file name without .db
-    ("location", pa.string()),              # log.location
-    ("map_name", pa.string()),              # log.map_version
-    ("scene_token", pa.string()),
-    ("timestamp_us", pa.int64()),           # lidar_pc timestamp
-    ("scenario_type", pa.string()),
-    ("is_max_type", pa.bool_()),            # the devkit's MAX(type) label of the token
-    ("num_types_at_token", pa.int16()),
-    ("ego_speed_mps", pa.float64()),        # |(vx, vy)| at the rear axle
-    ("ego_accel_lon_mps2", pa.float64()),   # ego-local x acceleration
-    ("ego_accel_lat_mps2", pa.float64()),   # ego-local y acceleration
-    ("num_vehicles", pa.int32()),           # within descriptors.radius_m
-    ("num_pedestrians", pa.int32()),
-    ("num_cyclists", pa.int32()),
-    ("num_static", pa.int32()),             # cones, barriers, czone signs, generic objects
-    ("has_lead", pa.bool_()),
-    ("lead_gap_m", pa.float64()),           # bumper to bumper, NULL without lead
-    ("lead_speed_mps", pa.float64()),
-    ("light_status", pa.string()),          # green/yellow/red/unknown of the next route connector
-    ("light_connector_id", pa.int64()),     # its lane_connectors fid, -1 none
-    ("intersection_distance_m", pa.float64()),  # NULL when none within the horizon
-    ("future_displacement_m", pa.float64()),    # over descriptors.future_horizon_s
-    ("future_lateral_m", pa.float64()),        # ego-frame lateral offset (+ left) at the horizon
-    ("expert_moves", pa.bool_()),
-])
+SCENARIO_SCHEMA = pa.schema(
+    [
+        ("token", pa.string()),  # lidar_pc token, 16 hex
+        ("log_name", pa.string()),  # db file name without .db
+        ("location", pa.string()),  # log.location
+        ("map_name", pa.string()),  # log.map_version
+        ("scene_token", pa.string()),
+        ("timestamp_us", pa.int64()),  # lidar_pc timestamp
+        (SCENARIO_TYPE, pa.string()),
+        ("is_max_type", pa.bool_()),  # the devkit's MAX(type) label of the token
+        ("num_types_at_token", pa.int16()),
+        ("ego_speed_mps", pa.float64()),  # |(vx, vy)| at the rear axle
+        ("ego_accel_lon_mps2", pa.float64()),  # ego-local x acceleration
+        ("ego_accel_lat_mps2", pa.float64()),  # ego-local y acceleration
+        ("num_vehicles", pa.int32()),  # within descriptors.radius_m
+        ("num_pedestrians", pa.int32()),
+        ("num_cyclists", pa.int32()),
+        ("num_static", pa.int32()),  # cones, barriers, czone signs, generic objects
+        ("has_lead", pa.bool_()),
+        ("lead_gap_m", pa.float64()),  # bumper to bumper, NULL without lead
+        ("lead_speed_mps", pa.float64()),
+        ("light_status", pa.string()),  # green/yellow/red/unknown of the next route connector
+        ("light_connector_id", pa.int64()),  # its lane_connectors fid, -1 none
+        ("intersection_distance_m", pa.float64()),  # NULL when none within the horizon
+        ("future_displacement_m", pa.float64()),  # over descriptors.future_horizon_s
+        ("future_lateral_m", pa.float64()),  # ego-frame lateral offset (+ left) at the horizon
+        ("expert_moves", pa.bool_()),
+    ]
+)
 
-LOG_SCHEMA = pa.schema([
-    ("log_name", pa.string()), ("file", pa.string()), ("location", pa.string()),
-    ("map_name", pa.string()), ("vehicle_name", pa.string()), ("duration_s", pa.float64()),
-    ("num_scenes", pa.int32()), ("num_tags", pa.int64()), ("num_tokens", pa.int64()),
-    ("num_scenarios", pa.int64()), ("map_available", pa.bool_()), ("error", pa.string()),
-])
+LOG_SCHEMA = pa.schema(
+    [
+        ("log_name", pa.string()),
+        ("file", pa.string()),
+        ("location", pa.string()),
+        ("map_name", pa.string()),
+        ("vehicle_name", pa.string()),
+        ("duration_s", pa.float64()),
+        ("num_scenes", pa.int32()),
+        ("num_tags", pa.int64()),
+        ("num_tokens", pa.int64()),
+        ("num_scenarios", pa.int64()),
+        ("map_available", pa.bool_()),
+        ("error", pa.string()),
+    ]
+)
+
+
+def map_loads(logs: pd.DataFrame) -> np.ndarray:
+    """(n,) bool: the log-table rows (LOG_SCHEMA) whose location's map loaded; a log unread (null)
+    counts as without, since none of its scenarios can be simulated."""
+    return logs["map_available"].fillna(False).astype(bool).to_numpy()
+
 
 _STATUS_NAMES = np.array([s.name.lower() for s in sorted(TrafficLightStatusType)], dtype=object)
 
@@ -89,20 +113,21 @@ def _scenario_rows(db: LogDB, tags: TagRows) -> pd.DataFrame:
     """(token, type) rows of tagged frames in valid scenes, with the MAX(type) flag."""
     types = sorted({str(t) for t in tags.type if t is not None})
     if not types:
-        return pd.DataFrame({"token": [], "timestamp_us": [], "scenario_type": [], "max_type": []})
+        return pd.DataFrame({"token": [], "timestamp_us": [], SCENARIO_TYPE: [], "max_type": []})
     listed = db.scenarios(types=types)  # valid scenes only, one MAX(type) per token
-    pairs = pd.DataFrame({"token": tags.lidar_pc_token, "scenario_type": tags.type}).drop_duplicates()
-    valid = pd.DataFrame({"token": listed.token, "timestamp_us": listed.timestamp_us,
-                          "max_type": listed.scenario_type})
-    return valid.merge(pairs, on="token", how="inner").sort_values(
-        ["timestamp_us", "scenario_type"], kind="stable").reset_index(drop=True)
+    pairs = pd.DataFrame({"token": tags.lidar_pc_token, SCENARIO_TYPE: tags.type}).drop_duplicates()
+    valid = pd.DataFrame({"token": listed.token, "timestamp_us": listed.timestamp_us, "max_type": listed.scenario_type})
+    return (
+        valid.merge(pairs, on="token", how="inner")
+        .sort_values(["timestamp_us", SCENARIO_TYPE], kind="stable")
+        .reset_index(drop=True)
+    )
 
 
 def _frame_index(ego: EgoStates, tokens: np.ndarray, path: Path) -> np.ndarray:
     idx = pd.Index(ego.token).get_indexer(tokens)
     if np.any(idx < 0):
-        raise NuPlanFormatError(path, f"{int((idx < 0).sum())} tagged lidar_pc rows have no "
-                                      "MergedPointCloud ego pose")
+        raise NuPlanFormatError(path, f"{int((idx < 0).sum())} tagged lidar_pc rows have no MergedPointCloud ego pose")
     return idx
 
 
@@ -115,15 +140,28 @@ def extract_log(path: Path, cfg: DescriptorConfig, route_map: Optional[RouteMap]
         tags = db.all_tags()
         rows = _scenario_rows(db, tags)
         ego = db.ego_poses_all()
-        tokens, inverse = np.unique(rows["token"].to_numpy(dtype=object), return_inverse=True) \
-            if len(rows) else (np.zeros(0, object), np.zeros(0, np.int64))
+        tokens, inverse = (
+            np.unique(rows["token"].to_numpy(dtype=object), return_inverse=True)
+            if len(rows)
+            else (np.zeros(0, object), np.zeros(0, np.int64))
+        )
         frame = _frame_index(ego, tokens, path)
         objects = db.tracked_objects_for(list(tokens))
         lights = db.traffic_lights_for(list(tokens))
 
-    obj = object_descriptors(ego.x[frame], ego.y[frame], ego.heading[frame], objects.frame,
-                             objects.category, objects.x, objects.y, objects.length,
-                             objects.vx, objects.vy, cfg)
+    obj = object_descriptors(
+        ego.x[frame],
+        ego.y[frame],
+        ego.heading[frame],
+        objects.frame,
+        objects.category,
+        objects.x,
+        objects.y,
+        objects.length,
+        objects.vx,
+        objects.vy,
+        cfg,
+    )
     xy = np.stack([ego.x, ego.y], axis=1)
     if route_map is not None:
         inside = route_map.in_intersection(xy)
@@ -131,39 +169,68 @@ def extract_log(path: Path, cfg: DescriptorConfig, route_map: Optional[RouteMap]
     else:
         inside = np.zeros(len(ego), bool)
         pose_connector = np.full(len(ego), -1, np.int64)
-    route = route_descriptors(arc_length(ego.x, ego.y), inside, pose_connector, frame,
-                              lights.frame, lights.lane_connector_id, lights.status, cfg,
-                              int(TrafficLightStatusType.UNKNOWN))
+    route = route_descriptors(
+        arc_length(ego.x, ego.y),
+        inside,
+        pose_connector,
+        frame,
+        lights.frame,
+        lights.lane_connector_id,
+        lights.status,
+        cfg,
+        int(TrafficLightStatusType.UNKNOWN),
+    )
     disp = future_displacement(ego.timestamp_us, ego.x, ego.y, frame, cfg.future_horizon_s)
     lateral = future_lateral(ego.timestamp_us, ego.x, ego.y, ego.heading, frame, cfg.future_horizon_s)
     per_frame = {
         "scene_token": ego.scene_token[frame],
         "ego_speed_mps": np.hypot(ego.vx[frame], ego.vy[frame]),
-        "ego_accel_lon_mps2": ego.ax[frame], "ego_accel_lat_mps2": ego.ay[frame],
-        "num_vehicles": obj.num_vehicles, "num_pedestrians": obj.num_pedestrians,
-        "num_cyclists": obj.num_cyclists, "num_static": obj.num_static,
-        "has_lead": obj.has_lead, "lead_gap_m": obj.lead_gap_m, "lead_speed_mps": obj.lead_speed_mps,
+        "ego_accel_lon_mps2": ego.ax[frame],
+        "ego_accel_lat_mps2": ego.ay[frame],
+        "num_vehicles": obj.num_vehicles,
+        "num_pedestrians": obj.num_pedestrians,
+        "num_cyclists": obj.num_cyclists,
+        "num_static": obj.num_static,
+        "has_lead": obj.has_lead,
+        "lead_gap_m": obj.lead_gap_m,
+        "lead_speed_mps": obj.lead_speed_mps,
         "light_status": _STATUS_NAMES[route.light_status.astype(np.int64)],
         "light_connector_id": route.light_connector_id,
         "intersection_distance_m": route.intersection_distance_m,
-        "future_displacement_m": disp, "future_lateral_m": lateral, "expert_moves": disp > cfg.moving_threshold_m,
+        "future_displacement_m": disp,
+        "future_lateral_m": lateral,
+        "expert_moves": disp > cfg.moving_threshold_m,
     }
     n_at_token = np.bincount(inverse, minlength=len(tokens)).astype(np.int16)
     columns = {
-        "token": rows["token"].to_numpy(dtype=object), "log_name": np.full(len(rows), log_name_of(path), object),
-        "location": np.full(len(rows), info.location, object), "map_name": np.full(len(rows), info.map_version, object),
+        "token": rows["token"].to_numpy(dtype=object),
+        "log_name": np.full(len(rows), log_name_of(path), object),
+        "location": np.full(len(rows), info.location, object),
+        "map_name": np.full(len(rows), info.map_version, object),
         "timestamp_us": rows["timestamp_us"].to_numpy(np.int64),
-        "scenario_type": rows["scenario_type"].to_numpy(dtype=object),
-        "is_max_type": (rows["scenario_type"] == rows["max_type"]).to_numpy(),
+        SCENARIO_TYPE: rows[SCENARIO_TYPE].to_numpy(dtype=object),
+        "is_max_type": (rows[SCENARIO_TYPE] == rows["max_type"]).to_numpy(),
         "num_types_at_token": n_at_token[inverse],
     }
     columns.update({k: np.asarray(v)[inverse] for k, v in per_frame.items()})
     # from_pandas: NaN ("none", e.g. no lead) is stored as NULL, so SQL aggregates skip it
-    table = pa.table({f.name: pa.array(columns[f.name], type=f.type, from_pandas=True) for f in SCENARIO_SCHEMA},
-                     schema=SCENARIO_SCHEMA)
+    table = pa.table(
+        {f.name: pa.array(columns[f.name], type=f.type, from_pandas=True) for f in SCENARIO_SCHEMA},
+        schema=SCENARIO_SCHEMA,
+    )
     duration = float(ego.timestamp_us[-1] - ego.timestamp_us[0]) / 1e6 if len(ego) else 0.0
-    log_row = {"log_name": log_name_of(path), "file": str(path), "location": info.location,
-               "map_name": info.map_version, "vehicle_name": info.vehicle_name, "duration_s": duration,
-               "num_scenes": len(scenes), "num_tags": len(tags.type), "num_tokens": len(tokens),
-               "num_scenarios": len(rows), "map_available": route_map is not None, "error": None}
+    log_row = {
+        "log_name": log_name_of(path),
+        "file": str(path),
+        "location": info.location,
+        "map_name": info.map_version,
+        "vehicle_name": info.vehicle_name,
+        "duration_s": duration,
+        "num_scenes": len(scenes),
+        "num_tags": len(tags.type),
+        "num_tokens": len(tokens),
+        "num_scenarios": len(rows),
+        "map_available": route_map is not None,
+        "error": None,
+    }
     return LogMetadata(table, log_row)

@@ -7,7 +7,7 @@ many logs of the same city).
 
 from __future__ import annotations
 
-import sys
+import logging
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -19,6 +19,8 @@ from shapely import STRtree
 
 from cafe_ad.nuplan.errors import NuPlanFormatError
 from cafe_ad.nuplan.polygon_index import PolygonIndex
+
+log = logging.getLogger(__name__)
 
 NO_CONNECTOR = -1
 
@@ -42,8 +44,7 @@ class RouteMap:
         paths = {int(c): api.baseline_path(c) for c in api.lane_connector_ids}
         ids = np.asarray(sorted(c for c, xy in paths.items() if len(xy) >= 2), np.int64)
         lines = [shapely.linestrings(paths[int(c)]) for c in ids]
-        return RouteMap(api.intersection_index, ids,
-                        STRtree(np.asarray(lines, dtype=object)) if lines else None)
+        return RouteMap(api.intersection_index, ids, STRtree(np.asarray(lines, dtype=object)) if lines else None)
 
     def in_intersection(self, xy: np.ndarray) -> np.ndarray:
         """(T,) bool: each point lies in (or on the edge of) an intersection polygon."""
@@ -80,15 +81,14 @@ def traversal_connectors(in_intersection: np.ndarray, xy: np.ndarray, route_map:
 
 @lru_cache(maxsize=8)
 def route_map_for(maps_root: str, location: str, maps_version: str) -> Optional[RouteMap]:
-    """The RouteMap of a location, or None (reported on stderr once) when it cannot be loaded."""
+    """The RouteMap of a location, or None (a warning logged once) when it cannot be loaded."""
     from cafe_ad.nuplan.map_io import load_map
 
     if not Path(maps_root).exists():
-        print(f"extract: no map root at {maps_root}: route descriptors are UNKNOWN/NaN", file=sys.stderr)
+        log.warning("extract: no map root at %s: route descriptors are UNKNOWN/NaN", maps_root)
         return None
     try:
         return RouteMap.from_map_api(load_map(Path(maps_root), location, maps_version))
     except NuPlanFormatError as err:
-        print(f"extract: map of {location} unavailable ({err}): route descriptors are UNKNOWN/NaN",
-              file=sys.stderr)
+        log.warning("extract: map of %s unavailable (%s): route descriptors are UNKNOWN/NaN", location, err)
         return None

@@ -29,13 +29,14 @@ from typing import Optional, Sequence
 import numpy as np
 import pandas as pd
 
+from cafe_ad.outputs import SCENARIO_TYPE, SplitReport, TokenListCheck
+from cafe_ad.outputs import SPLIT_TABLE_COLUMNS as SPLIT_COLUMNS  # the split table's columns
 from cafe_ad.scenarios.config import SplitConfig
 from cafe_ad.scenarios.cover import LogTypeIncidence, greedy_cover
-from cafe_ad.scenarios.filter import ScenarioFilter, apply_filter, sample_per_group
-from cafe_ad.scenarios.stats import count_types
+from cafe_ad.scenarios.filter import ScenarioFilter, apply_filter, sample_per_group, sample_uniform
+from cafe_ad.scenarios.stats import TypeCounts, count_types
 from cafe_ad.scenarios.type_ids import encode, type_ids
 
-SPLIT_COLUMNS = ("token", "log_name", "map_name", "timestamp_us", "scenario_type", "split", "type_id", "dominant")
 REPORT_FIRST_UNKNOWN = 10  # how many unknown list tokens the report names
 
 
@@ -69,26 +70,7 @@ class SplitResult:
     table: pd.DataFrame
     type_ids: dict[str, int]
     dominant: dict
-    report: dict
-
-
-def read_token_list(path: str) -> list[str]:
-    """Tokens of a list file, one per line (blank lines and '#' comments ignored), lower-cased."""
-    from pathlib import Path
-
-    from cafe_ad.nuplan.errors import NuPlanFormatError
-
-    out: list[str] = []
-    for i, raw in enumerate(Path(path).read_text().splitlines(), 1):
-        tok = raw.split("#", 1)[0].strip().lower()
-        if not tok:
-            continue
-        try:
-            bytes.fromhex(tok)
-        except ValueError:
-            raise NuPlanFormatError(path, f"line {i}: not a hex token: {raw!r}") from None
-        out.append(tok)
-    return out
+    report: SplitReport
 
 
 def _num_logs(fraction: float, total: int) -> int:
@@ -96,8 +78,9 @@ def _num_logs(fraction: float, total: int) -> int:
     return max(n, 1) if fraction > 0 and total >= 2 else n
 
 
-def assign_logs(logs: np.ndarray, eligible: np.ndarray, cfg: SplitConfig,
-                incidence: Optional[LogTypeIncidence] = None) -> dict[str, Split]:
+def assign_logs(
+    logs: np.ndarray, eligible: np.ndarray, cfg: SplitConfig, incidence: Optional[LogTypeIncidence] = None
+) -> dict[str, Split]:
     """{log: TEST|VAL} for the held-out logs (the rest is train), seeded.
 
     With ``cfg.test_covers_types`` and an ``incidence`` table, the test logs are a greedy type
@@ -120,18 +103,22 @@ def assign_logs(logs: np.ndarray, eligible: np.ndarray, cfg: SplitConfig,
         n_test = len(picked)
     n_val = min(n_val, len(pool) - n_test, max(len(logs) - 1 - n_test, 0))
     out = {str(log): Split.TEST for log in pool[:n_test]}
-    out.update({str(log): Split.VAL for log in pool[n_test:n_test + n_val]})
+    out.update({str(log): Split.VAL for log in pool[n_test : n_test + n_val]})
     return out
 
 
-def _sample(mask: np.ndarray, size: Optional[int], rng: np.random.Generator) -> np.ndarray:
-    """Keep ``size`` uniformly chosen True entries of ``mask`` (all when size is None or larger)."""
-    idx = np.flatnonzero(mask)
-    if size is None or size >= len(idx):
-        return mask.copy()
-    out = np.zeros_like(mask)
-    out[rng.choice(idx, size=size, replace=False)] = True
-    return out
+def label_types(rows: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, int], TypeCounts]:
+    """Type ids and the dominant-type mask of split rows (token, log_name, map_name, timestamp_us,
+    scenario_type, split): ids by sorted type name over all rows; dominant = TRAIN count above the
+    mean train count per type. Returns (the rows in SPLIT_COLUMNS order, {type: id}, the train
+    counts); ``make_split`` and the curated splits (``cafe_ad.curation``) share this rule."""
+    out = rows.copy()
+    mapping = type_ids(out[SCENARIO_TYPE])
+    out["type_id"] = encode(out[SCENARIO_TYPE].to_numpy(dtype=object), mapping)
+    counts = count_types(out.loc[out["split"] == Split.TRAIN.value, SCENARIO_TYPE].to_numpy(dtype=object))
+    dominant_types = [t for t, d in zip(counts.types, counts.dominant) if d]
+    out["dominant"] = out[SCENARIO_TYPE].isin(dominant_types).to_numpy()
+    return out.loc[:, list(SPLIT_COLUMNS)].reset_index(drop=True), mapping, counts
 
 
 def make_split(metadata: pd.DataFrame, cfg: SplitConfig, token_list: Optional[Sequence[str]] = None) -> SplitResult:
@@ -149,46 +136,40 @@ def make_split(metadata: pd.DataFrame, cfg: SplitConfig, token_list: Optional[Se
     # every tag of a kept token counts (the mine stage draws Test14 from all tags of the test tokens)
     tagged = metadata[metadata["token"].isin(table["token"])]
     if cfg.filter.scenario_types is not None:
-        tagged = tagged[tagged["scenario_type"].isin(cfg.filter.scenario_types)]
-    incidence = LogTypeIncidence.from_rows(tagged["log_name"].to_numpy(), tagged["scenario_type"].to_numpy())
+        tagged = tagged[tagged[SCENARIO_TYPE].isin(cfg.filter.scenario_types)]
+    incidence = LogTypeIncidence.from_rows(tagged["log_name"].to_numpy(), tagged[SCENARIO_TYPE].to_numpy())
     held = assign_logs(logs, eligible, cfg, incidence)
     split = np.full(len(table), Split.TRAIN.value, dtype=object)
     for part in (Split.TEST, Split.VAL):
         split[table["log_name"].isin([k for k, v in held.items() if v is part]).to_numpy()] = part.value
     is_train_log = split == Split.TRAIN.value
 
-    report: dict = {"num_candidates": int(len(table)), "num_logs": int(len(logs)),
-                    "test_logs": sorted(k for k, v in held.items() if v is Split.TEST),
-                    "val_logs": sorted(k for k, v in held.items() if v is Split.VAL)}
+    check, requested, available = None, None, None
     if listed is not None:
         train = is_train_log & in_list
         known = set(token[in_list].tolist())
         unknown = [t for t in listed if t not in known]
-        report["token_list"] = {"listed": len(listed), "found": len(known), "unknown": len(unknown),
-                                "first_unknown": unknown[:REPORT_FIRST_UNKNOWN]}
+        check = TokenListCheck(len(listed), len(known), len(unknown), tuple(unknown[:REPORT_FIRST_UNKNOWN]))
     else:
         train = is_train_log.copy()
         if cfg.max_per_type is not None:
             rng = np.random.default_rng([cfg.seed, _Stream.TRAIN_CAP])
             cap = np.zeros(len(table), bool)
-            cap[train] = sample_per_group(table["scenario_type"].to_numpy()[train], cfg.max_per_type, rng)
+            cap[train] = sample_per_group(table[SCENARIO_TYPE].to_numpy()[train], cfg.max_per_type, rng)
             train = cap
         available = int(train.sum())
-        train = _sample(train, cfg.train_size, np.random.default_rng([cfg.seed, _Stream.TRAIN_SAMPLE]))
-        report["train_size_requested"] = cfg.train_size
-        report["train_available"] = available
-    val = _sample(split == Split.VAL.value, cfg.val_size, np.random.default_rng([cfg.seed, _Stream.VAL_SAMPLE]))
-    test = _sample(split == Split.TEST.value, cfg.test_size, np.random.default_rng([cfg.seed, _Stream.TEST_SAMPLE]))
+        train = sample_uniform(train, cfg.train_size, np.random.default_rng([cfg.seed, _Stream.TRAIN_SAMPLE]))
+        requested = cfg.train_size
+    val = sample_uniform(split == Split.VAL.value, cfg.val_size, np.random.default_rng([cfg.seed, _Stream.VAL_SAMPLE]))
+    test = sample_uniform(
+        split == Split.TEST.value, cfg.test_size, np.random.default_rng([cfg.seed, _Stream.TEST_SAMPLE])
+    )
 
     keep = train | val | test
-    out = table.loc[keep, ["token", "log_name", "map_name", "timestamp_us", "scenario_type"]].copy()
+    out = table.loc[keep, ["token", "log_name", "map_name", "timestamp_us", SCENARIO_TYPE]].copy()
     out["split"] = split[keep]
-    mapping = type_ids(out["scenario_type"])
-    out["type_id"] = encode(out["scenario_type"].to_numpy(dtype=object), mapping)
-    train_counts = count_types(out.loc[out["split"] == Split.TRAIN.value, "scenario_type"].to_numpy(dtype=object))
+    out, mapping, train_counts = label_types(out)  # the declared schema, in order
     dominant_types = [t for t, d in zip(train_counts.types, train_counts.dominant) if d]
-    out["dominant"] = out["scenario_type"].isin(dominant_types).to_numpy()
-    out = out.reset_index(drop=True)
 
     dominant = {
         "rule": "train count > mean train count per type (types with count > 0)",
@@ -197,7 +178,18 @@ def make_split(metadata: pd.DataFrame, cfg: SplitConfig, token_list: Optional[Se
         "dominant_types": sorted(dominant_types),
         "dominant_type_ids": sorted(mapping[t] for t in dominant_types),
     }
-    for name in Split:
-        report[f"num_{name.value}"] = int((out["split"] == name.value).sum())
-    report["num_types"] = len(mapping)
+    rows = {name: int((out["split"] == name.value).sum()) for name in Split}
+    report = SplitReport(
+        num_candidates=int(len(table)),
+        num_logs=int(len(logs)),
+        test_logs=tuple(sorted(k for k, v in held.items() if v is Split.TEST)),
+        val_logs=tuple(sorted(k for k, v in held.items() if v is Split.VAL)),
+        num_train=rows[Split.TRAIN],
+        num_val=rows[Split.VAL],
+        num_test=rows[Split.TEST],
+        num_types=len(mapping),
+        token_list=check,
+        train_size_requested=requested,
+        train_available=available,
+    )
     return SplitResult(out, mapping, dominant, report)

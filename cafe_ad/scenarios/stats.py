@@ -90,8 +90,9 @@ def static_share(tc: TypeCounts, static_types: Sequence[str]) -> float:
     return float(tc.counts[keep].sum() / tc.total)
 
 
-def stats_report(tc: TypeCounts, static_types: Sequence[str], *, num_tokens: int,
-                 logs_read: int, skipped: Sequence[tuple[str, str]]) -> dict:
+def stats_report(
+    tc: TypeCounts, static_types: Sequence[str], *, num_tokens: int, logs_read: int, skipped: Sequence[tuple[str, str]]
+) -> dict:
     """The ``scenario_stats.json`` document (plain JSON types, stable key order when dumped sorted).
 
     Args:

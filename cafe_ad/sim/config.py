@@ -91,8 +91,14 @@ class IDMAgentsConfig:
 
     def law(self) -> IdmLaw:
         """The agents' IDM law (the devkit's IDMPolicy form; speeds never negative)."""
-        return devkit_law(self.min_gap_m, self.headway_time_s, self.accel_max_mps2, self.decel_max_mps2,
-                          self.acceleration_exponent, True)
+        return devkit_law(
+            self.min_gap_m,
+            self.headway_time_s,
+            self.accel_max_mps2,
+            self.decel_max_mps2,
+            self.acceleration_exponent,
+            True,
+        )
 
     def validate(self) -> None:
         unknown = sorted(set(self.open_loop_types) - set(CATEGORY_TYPES))

@@ -20,11 +20,11 @@ from functools import lru_cache
 
 import numpy as np
 
+from cafe_ad.constants import US_PER_S
+from cafe_ad.geometry import wrap_angle
 from cafe_ad.nuplan.vehicle import PACIFICA, VehicleParameters
 from cafe_ad.sim.config import BicycleConfig, LQRConfig
-from cafe_ad.sim.state import EgoStateArray, Trajectory, wrap_angle
-
-_US = 1_000_000
+from cafe_ad.sim.state import EgoStateArray, Trajectory
 
 
 @dataclass(frozen=True)
@@ -47,11 +47,11 @@ class Reference:
 def resample_times(start_s: float, end_s: float, dt_s: float) -> np.ndarray:
     """(K,) times from start to end every dt, as get_interpolated_reference_trajectory_poses:
     integer µs, ``arange`` excluding the end plus one more step if it still fits."""
-    start, end, step = round(start_s * _US), round(end_s * _US), int(dt_s * _US)
+    start, end, step = round(start_s * US_PER_S), round(end_s * US_PER_S), int(dt_s * US_PER_S)
     t = np.arange(start, end, step, dtype=np.int64)
     if t[-1] + step <= end:
         t = np.append(t, t[-1] + step)
-    return t / _US
+    return t / US_PER_S
 
 
 @lru_cache(maxsize=64)
@@ -135,8 +135,7 @@ def interp_rows(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
     return np.where(x >= xp[-1], fp[:, -1:], out)
 
 
-def build_reference(time_s: np.ndarray, x: np.ndarray, y: np.ndarray, heading: np.ndarray,
-                    cfg: LQRConfig) -> Reference:
+def build_reference(time_s: np.ndarray, x: np.ndarray, y: np.ndarray, heading: np.ndarray, cfg: LQRConfig) -> Reference:
     """Resample B trajectories sharing the time grid ``time_s`` (K0,) with poses (B, K0) and fit them."""
     t = resample_times(float(time_s[0]), float(time_s[-1]), cfg.discretization_time_s)
     x, y, heading = (np.atleast_2d(np.asarray(a, dtype=np.float64)) for a in (x, y, heading))
@@ -145,8 +144,9 @@ def build_reference(time_s: np.ndarray, x: np.ndarray, y: np.ndarray, heading: n
     rows = interp_rows(t, np.asarray(time_s, dtype=np.float64), np.concatenate([x, y, unwrapped]))  # (3B, K)
     poses = np.moveaxis(rows.reshape(3, n, len(t)), 0, -1)
     if len(t) < 3:
-        raise ValueError(f"reference trajectory too short to track: {len(t)} samples at "
-                         f"{cfg.discretization_time_s} s (needs >= 3)")
+        raise ValueError(
+            f"reference trajectory too short to track: {len(t)} samples at {cfg.discretization_time_s} s (needs >= 3)"
+        )
     velocity, curvature = fit_profiles(poses, cfg)
     return Reference(t, poses, velocity, curvature)
 
@@ -188,9 +188,20 @@ def _exclusive_cumsum(a: np.ndarray) -> np.ndarray:
     return np.cumsum(a, axis=1) - a
 
 
-def _lqr(x: np.ndarray, y: np.ndarray, heading: np.ndarray, v0: np.ndarray, steer: np.ndarray,
-         rx: np.ndarray, ry: np.ndarray, rh: np.ndarray, v_ref: np.ndarray, kappa: np.ndarray, cfg: LQRConfig,
-         wheel_base: float) -> tuple[np.ndarray, np.ndarray]:
+def _lqr(
+    x: np.ndarray,
+    y: np.ndarray,
+    heading: np.ndarray,
+    v0: np.ndarray,
+    steer: np.ndarray,
+    rx: np.ndarray,
+    ry: np.ndarray,
+    rh: np.ndarray,
+    v_ref: np.ndarray,
+    kappa: np.ndarray,
+    cfg: LQRConfig,
+    wheel_base: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """(accel, steering rate) (B,) from the state (B,) and the reference targets (B,) / (B, H).
 
     The lateral model x_{k+1} = S_k x_k + dt·u e_2 - v_k κ_k dt e_1 (x = [lateral, heading,
@@ -234,20 +245,45 @@ def _lqr(x: np.ndarray, y: np.ndarray, heading: np.ndarray, v0: np.ndarray, stee
     return accel, steer_rate
 
 
-def lqr_commands(state: EgoStateArray, now_s: float, ref: Reference, cfg: LQRConfig,
-                 vehicle: VehicleParameters = PACIFICA) -> tuple[np.ndarray, np.ndarray]:
+def lqr_commands(
+    state: EgoStateArray, now_s: float, ref: Reference, cfg: LQRConfig, vehicle: VehicleParameters = PACIFICA
+) -> tuple[np.ndarray, np.ndarray]:
     """Acceleration (B,) and steering-rate (B,) commands tracking ``ref`` from ``state`` (B,).
 
     ``now_s`` is the current time on the reference's clock (0 at the planning iteration).
     """
     tg = _targets(ref, np.array([now_s]), cfg)
     f64 = lambda a: np.asarray(a, dtype=np.float64)  # noqa: E731
-    return _lqr(f64(state.x), f64(state.y), f64(state.heading), f64(state.vx), f64(state.steering_angle),
-                tg.x[:, 0], tg.y[:, 0], tg.heading[:, 0], tg.v_ref[:, 0], tg.kappa[:, 0], cfg, vehicle.wheel_base)
+    return _lqr(
+        f64(state.x),
+        f64(state.y),
+        f64(state.heading),
+        f64(state.vx),
+        f64(state.steering_angle),
+        tg.x[:, 0],
+        tg.y[:, 0],
+        tg.heading[:, 0],
+        tg.v_ref[:, 0],
+        tg.kappa[:, 0],
+        cfg,
+        vehicle.wheel_base,
+    )
 
 
-def _bicycle(x, y, heading, v, a0, delta0, yaw_rate0, accel_cmd, steer_rate_cmd, dt_s: float, cfg: BicycleConfig,
-             wheel_base: float) -> tuple[np.ndarray, ...]:
+def _bicycle(
+    x,
+    y,
+    heading,
+    v,
+    a0,
+    delta0,
+    yaw_rate0,
+    accel_cmd,
+    steer_rate_cmd,
+    dt_s: float,
+    cfg: BicycleConfig,
+    wheel_base: float,
+) -> tuple[np.ndarray, ...]:
     """Array form of ``propagate``: (x, y, heading, v, accel, delta, steer_rate, yaw_rate, yaw_accel)."""
     accel = a0 + dt_s / (dt_s + cfg.accel_time_constant_s) * (accel_cmd - a0)
     ideal_delta = delta0 + dt_s * steer_rate_cmd
@@ -263,8 +299,14 @@ def _bicycle(x, y, heading, v, a0, delta0, yaw_rate0, accel_cmd, steer_rate_cmd,
     return x_next, y_next, heading_next, v_next, accel, delta, steer_rate, yaw_rate, yaw_accel
 
 
-def propagate(state: EgoStateArray, accel_cmd: np.ndarray, steer_rate_cmd: np.ndarray, dt_s: float,
-              cfg: BicycleConfig, vehicle: VehicleParameters = PACIFICA) -> EgoStateArray:
+def propagate(
+    state: EgoStateArray,
+    accel_cmd: np.ndarray,
+    steer_rate_cmd: np.ndarray,
+    dt_s: float,
+    cfg: BicycleConfig,
+    vehicle: VehicleParameters = PACIFICA,
+) -> EgoStateArray:
     """One explicit-Euler kinematic-bicycle step of ``dt_s`` (devkit KinematicBicycleModel).
 
     Position and heading integrate the *current* speed and steering; speed integrates the lagged
@@ -272,9 +314,20 @@ def propagate(state: EgoStateArray, accel_cmd: np.ndarray, steer_rate_cmd: np.nd
     """
     f64 = lambda a: np.asarray(a, dtype=np.float64)  # noqa: E731
     x, y, heading, v, accel, delta, steer_rate, yaw_rate, yaw_accel = _bicycle(
-        state.x, state.y, state.heading, f64(state.vx), f64(state.ax), f64(state.steering_angle), state.yaw_rate,
-        accel_cmd, steer_rate_cmd, dt_s, cfg, vehicle.wheel_base)
-    time_us = np.asarray(state.time_us) + int(round(dt_s * _US))
+        state.x,
+        state.y,
+        state.heading,
+        f64(state.vx),
+        f64(state.ax),
+        f64(state.steering_angle),
+        state.yaw_rate,
+        accel_cmd,
+        steer_rate_cmd,
+        dt_s,
+        cfg,
+        vehicle.wheel_base,
+    )
+    time_us = np.asarray(state.time_us) + int(round(dt_s * US_PER_S))
     zero = np.zeros_like(x)
     return EgoStateArray(time_us, x, y, heading, v, zero, accel, zero.copy(), delta, steer_rate, yaw_rate, yaw_accel)
 
@@ -297,17 +350,42 @@ class TwoStageController:
         tg = _targets(ref, np.zeros(1), self.lqr)
         s = {f: np.atleast_1d(np.asarray(getattr(state, f), dtype=np.float64)) for f in _DYNAMIC_FIELDS}
         wb = self.vehicle.wheel_base
-        accel, rate = _lqr(s["x"], s["y"], s["heading"], s["vx"], s["steering_angle"], tg.x[:, 0], tg.y[:, 0],
-                           tg.heading[:, 0], tg.v_ref[:, 0], tg.kappa[:, 0], self.lqr, wb)
-        nxt = _bicycle(s["x"], s["y"], s["heading"], s["vx"], s["ax"], s["steering_angle"], s["yaw_rate"],
-                       accel, rate, dt_s, self.bicycle, wb)
+        accel, rate = _lqr(
+            s["x"],
+            s["y"],
+            s["heading"],
+            s["vx"],
+            s["steering_angle"],
+            tg.x[:, 0],
+            tg.y[:, 0],
+            tg.heading[:, 0],
+            tg.v_ref[:, 0],
+            tg.kappa[:, 0],
+            self.lqr,
+            wb,
+        )
+        nxt = _bicycle(
+            s["x"],
+            s["y"],
+            s["heading"],
+            s["vx"],
+            s["ax"],
+            s["steering_angle"],
+            s["yaw_rate"],
+            accel,
+            rate,
+            dt_s,
+            self.bicycle,
+            wb,
+        )
         cols = {f: v[0] for f, v in zip(_DYNAMIC_FIELDS, nxt)}
-        cols["time_us"] = np.atleast_1d(np.asarray(state.time_us))[0] + int(round(dt_s * _US))
+        cols["time_us"] = np.atleast_1d(np.asarray(state.time_us))[0] + int(round(dt_s * US_PER_S))
         cols["vy"], cols["ay"] = np.float64(0.0), np.float64(0.0)  # rear-axle reference: no lateral motion
         return EgoStateArray(**cols)
 
-    def simulate(self, state: EgoStateArray, time_s: np.ndarray, x: np.ndarray, y: np.ndarray,
-                 heading: np.ndarray, n_steps: int) -> EgoStateArray:
+    def simulate(
+        self, state: EgoStateArray, time_s: np.ndarray, x: np.ndarray, y: np.ndarray, heading: np.ndarray, n_steps: int
+    ) -> EgoStateArray:
         """Track B references (poses (B, K) on the shared grid ``time_s`` (K,), s from now) from
         the same initial ``state`` (0-d) for ``n_steps`` steps of ``discretization_time_s``.
 
@@ -323,12 +401,24 @@ class TwoStageController:
         out = [cur]
         for k in range(n_steps):
             px, py, ph, pv, _, pdelta, _, pyaw, _ = cur
-            accel, rate = _lqr(px, py, ph, pv, pdelta, tg.x[:, k], tg.y[:, k], tg.heading[:, k], tg.v_ref[:, k],
-                               tg.kappa[:, k], self.lqr, wb)
+            accel, rate = _lqr(
+                px,
+                py,
+                ph,
+                pv,
+                pdelta,
+                tg.x[:, k],
+                tg.y[:, k],
+                tg.heading[:, k],
+                tg.v_ref[:, k],
+                tg.kappa[:, k],
+                self.lqr,
+                wb,
+            )
             cur = _bicycle(px, py, ph, pv, cur[4], pdelta, pyaw, accel, rate, dt, self.bicycle, wb)
             out.append(cur)
         cols = {f: np.stack([s[i] for s in out], axis=1) for i, f in enumerate(_DYNAMIC_FIELDS)}
-        step_us = np.arange(n_steps + 1, dtype=np.int64) * int(round(dt * _US))
+        step_us = np.arange(n_steps + 1, dtype=np.int64) * int(round(dt * US_PER_S))
         cols["time_us"] = np.asarray(init["time_us"], dtype=np.int64)[:, None] + step_us[None, :]
         zero = np.zeros((n, n_steps + 1))
         for f in ("vy", "ay"):  # simulated states have no lateral velocity / acceleration

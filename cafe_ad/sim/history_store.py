@@ -19,6 +19,7 @@ import numpy as np
 
 from cafe_ad.config import DEFAULT_PARAMS, load_section
 from cafe_ad.io import atomic_path
+from cafe_ad.outputs import SCENARIO_TYPE
 from cafe_ad.sim.history import SimulationHistory
 
 SUFFIX = ".npz"
@@ -105,18 +106,20 @@ class StoredHistory:
         return len(self.time_us)
 
 
-_TEXT = ("token", "log_name", "scenario_type", "map_name", "planner_name", "observation_kind")
+_TEXT = ("token", "log_name", SCENARIO_TYPE, "map_name", "planner_name", "observation_kind")
 
 
 def _plans(history: SimulationHistory, stride: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(T, K) x, y, heading of every ``stride``-th pose of each step's trajectory, NaN-padded."""
-    kept = [(np.asarray(t.x)[::stride], np.asarray(t.y)[::stride], np.asarray(t.heading)[::stride])
-            for t in history.trajectories]
+    kept = [
+        (np.asarray(t.x)[::stride], np.asarray(t.y)[::stride], np.asarray(t.heading)[::stride])
+        for t in history.trajectories
+    ]
     k = max((len(x) for x, _, _ in kept), default=0)
     out = [np.full((len(kept), k), np.nan, FLOAT) for _ in range(3)]
     for i, parts in enumerate(kept):
         for arr, part in zip(out, parts):
-            arr[i, :len(part)] = part
+            arr[i, : len(part)] = part
     return out[0], out[1], out[2]
 
 
@@ -128,20 +131,39 @@ def compact_history(history: SimulationHistory, cfg: HistoryConfig) -> StoredHis
     goal = np.full(3, np.nan) if history.mission_goal is None else np.asarray(history.mission_goal, float)
     f = lambda a: np.asarray(a, FLOAT)  # noqa: E731
     return StoredHistory(
-        token=history.meta.token, log_name=history.meta.log_name, scenario_type=history.meta.scenario_type,
-        map_name=history.meta.map_name, planner_name=history.planner_name,
+        token=history.meta.token,
+        log_name=history.meta.log_name,
+        scenario_type=history.meta.scenario_type,
+        map_name=history.meta.map_name,
+        planner_name=history.planner_name,
         observation_kind=history.observation_kind,
-        time_us=np.asarray(history.time_us, np.int64), ego_x=f(history.ego.x), ego_y=f(history.ego.y),
-        ego_heading=f(history.ego.heading), ego_vx=f(history.ego.vx),
-        plan_x=plan_x, plan_y=plan_y, plan_heading=plan_heading,
-        expert_x=f(history.expert.x), expert_y=f(history.expert.y), expert_heading=f(history.expert.heading),
-        track_token=tracks.track_token.astype(str), track_category=tracks.category.astype(np.int8),
-        track_valid=tracks.valid, track_x=f(tracks.x), track_y=f(tracks.y), track_heading=f(tracks.heading),
-        track_length=f(tracks.length), track_width=f(tracks.width), track_vx=f(tracks.vx), track_vy=f(tracks.vy),
+        time_us=np.asarray(history.time_us, np.int64),
+        ego_x=f(history.ego.x),
+        ego_y=f(history.ego.y),
+        ego_heading=f(history.ego.heading),
+        ego_vx=f(history.ego.vx),
+        plan_x=plan_x,
+        plan_y=plan_y,
+        plan_heading=plan_heading,
+        expert_x=f(history.expert.x),
+        expert_y=f(history.expert.y),
+        expert_heading=f(history.expert.heading),
+        track_token=tracks.track_token.astype(str),
+        track_category=tracks.category.astype(np.int8),
+        track_valid=tracks.valid,
+        track_x=f(tracks.x),
+        track_y=f(tracks.y),
+        track_heading=f(tracks.heading),
+        track_length=f(tracks.length),
+        track_width=f(tracks.width),
+        track_vx=f(tracks.vx),
+        track_vy=f(tracks.vy),
         light_frame=np.repeat(np.arange(len(lights), dtype=np.int32), [len(fr) for fr in lights]),
         light_connector=np.concatenate([np.asarray(fr.lane_connector_id, str) for fr in lights] or [np.zeros(0, str)]),
         light_status=np.concatenate([np.asarray(fr.status, np.int8) for fr in lights] or [np.zeros(0, np.int8)]),
-        route_roadblock_ids=np.asarray(history.route_roadblock_ids, str), mission_goal=f(goal))
+        route_roadblock_ids=np.asarray(history.route_roadblock_ids, str),
+        mission_goal=f(goal),
+    )
 
 
 def save_history(path: Path, stored: StoredHistory) -> Path:
@@ -174,7 +196,8 @@ class HistoryRecorder:
     def __call__(self, history: SimulationHistory) -> Any:
         out = self.inner(history)
         meta = history.meta
-        save_history(history_path(self.root, self.planner, history.observation_kind, meta.token, meta.scenario_type),
-                     compact_history(history, self.cfg))
+        save_history(
+            history_path(self.root, self.planner, history.observation_kind, meta.token, meta.scenario_type),
+            compact_history(history, self.cfg),
+        )
         return out
-

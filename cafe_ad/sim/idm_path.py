@@ -54,15 +54,20 @@ class Path2D:
         s0, ds = self.s[j], self.s[j + 1] - self.s[j]
         (x0, y0), (x1, y1) = self.xy[j], self.xy[j + 1]
         h0, h1 = self.heading[j], self.heading[j + 1]
-        return (float((x1 - x0) / ds * (s - s0) + x0), float((y1 - y0) / ds * (s - s0) + y0),
-                float((h1 - h0) / ds * (s - s0) + h0))
+        return (
+            float((x1 - x0) / ds * (s - s0) + x0),
+            float((y1 - y0) / ds * (s - s0) + y0),
+            float((h1 - h0) / ds * (s - s0) + h0),
+        )
 
     def project(self, x: float, y: float) -> float:
         """Arc length of the point of the path nearest to (x, y)."""
         a, d = self.xy[:-1], np.diff(self.xy, axis=0)
         if not len(d):
             return 0.0
-        t = np.clip(((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1]) / np.maximum((d ** 2).sum(1), _MIN_SEGMENT_M), 0, 1)
+        t = np.clip(
+            ((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1]) / np.maximum((d**2).sum(1), _MIN_SEGMENT_M), 0, 1
+        )
         dist = np.hypot(a[:, 0] + t * d[:, 0] - x, a[:, 1] + t * d[:, 1] - y)
         k = int(np.argmin(dist))
         return float(self.s[k] + t[k] * (self.s[k + 1] - self.s[k]))
@@ -98,8 +103,19 @@ def _line(points: np.ndarray) -> shapely.LineString:
 class IDMAgent:
     """One reactive vehicle riding the baselines of its route (box centre on the baseline)."""
 
-    def __init__(self, token: str, route: list[str], path: Path2D, progress: float, velocity: float,
-                 target_velocity: float, length: float, width: float, height: float, cfg: IDMAgentsConfig):
+    def __init__(
+        self,
+        token: str,
+        route: list[str],
+        path: Path2D,
+        progress: float,
+        velocity: float,
+        target_velocity: float,
+        length: float,
+        width: float,
+        height: float,
+        cfg: IDMAgentsConfig,
+    ):
         self.token, self.cfg = token, cfg
         self.route: deque[str] = deque(route, maxlen=cfg.max_route_len)
         self.path, self.progress, self.velocity = path, float(progress), float(velocity)
@@ -127,7 +143,8 @@ class IDMAgent:
         """Box plus the path from progress - L/2 to progress + L/2 + v T buffered by W/2."""
         ahead = self.progress + 0.5 * self.length + self.velocity * self.cfg.headway_time_s
         corridor = _line(self.path.trim(self.progress - 0.5 * self.length, ahead)).buffer(
-            0.5 * self.width, cap_style="flat")
+            0.5 * self.width, cap_style="flat"
+        )
         return shapely.union(corridor, self.polygon())
 
     def path_to_go_line(self) -> shapely.LineString:
@@ -158,6 +175,7 @@ class IDMAgent:
     def step(self, gap: float, lead_velocity: float, length_rear: float, dt_s: float) -> None:
         """One forward-Euler IDM step (devkit IDMPolicy.solve_forward_euler_idm_policy) on the
         gap ``gap - length_rear`` (the devkit's IDMAgent takes the rear half-length off a path end)."""
-        progress, velocity, _ = idm_step(self.progress, self.velocity, self.target_velocity, gap - length_rear,
-                                         lead_velocity, dt_s, self._law)
+        progress, velocity, _ = idm_step(
+            self.progress, self.velocity, self.target_velocity, gap - length_rear, lead_velocity, dt_s, self._law
+        )
         self.progress, self.velocity = float(progress), float(velocity)

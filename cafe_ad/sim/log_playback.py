@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from cafe_ad.outputs import OPEN_LOOP  # noqa: F401  (the evaluate stage's observation name of an open-loop run)
 from cafe_ad.sim.state import EgoStateArray, Trajectory
 
-OPEN_LOOP = "open_loop"  # the evaluate stage's observation name of an open-loop run
 OPEN_LOOP_OBSERVATION = "nonreactive"  # the objects of an open-loop run: the log's
 
 

@@ -24,14 +24,26 @@ from typing import Optional
 import numpy as np
 import pandas as pd
 
+from cafe_ad.constants import US_PER_S
+from cafe_ad.outputs import SCENARIO_TYPE
+
 CHALLENGE_TYPES: tuple[str, ...] = (  # nuplan_challenge_scenarios.yaml
-    "starting_left_turn", "starting_right_turn", "starting_straight_traffic_light_intersection_traversal",
-    "stopping_with_lead", "high_lateral_acceleration", "high_magnitude_speed", "low_magnitude_speed",
-    "traversing_pickup_dropoff", "waiting_for_pedestrian_to_cross", "behind_long_vehicle",
-    "stationary_in_traffic", "near_multiple_vehicles", "changing_lane", "following_lane_with_lead",
+    "starting_left_turn",
+    "starting_right_turn",
+    "starting_straight_traffic_light_intersection_traversal",
+    "stopping_with_lead",
+    "high_lateral_acceleration",
+    "high_magnitude_speed",
+    "low_magnitude_speed",
+    "traversing_pickup_dropoff",
+    "waiting_for_pedestrian_to_cross",
+    "behind_long_vehicle",
+    "stationary_in_traffic",
+    "near_multiple_vehicles",
+    "changing_lane",
+    "following_lane_with_lead",
 )
-US_PER_S = 1_000_000
-KEY = ["scenario_type", "token"]  # a scenario: one token under one type
+KEY = [SCENARIO_TYPE, "token"]  # a scenario: one token under one type
 
 
 class _Stream(enum.IntEnum):
@@ -82,12 +94,12 @@ class MineConfig:
 def thin_by_timestamp(table: pd.DataFrame, threshold_s: float) -> pd.DataFrame:
     """Per (log_name, scenario_type): keep the earliest scenario, then each one at least
     ``threshold_s`` after the last kept (greedy in time, as the devkit's timestamp filter)."""
-    t = table.sort_values(["log_name", "scenario_type", "timestamp_us", "token"], kind="stable")
+    t = table.sort_values(["log_name", SCENARIO_TYPE, "timestamp_us", "token"], kind="stable")
     keep = np.zeros(len(t), dtype=bool)
     ts = t["timestamp_us"].to_numpy(np.int64)
     gap_us = int(round(threshold_s * US_PER_S))
     # groups are small (tags of one type in one log); the greedy rule needs the last kept time
-    for rows in t.groupby(["log_name", "scenario_type"], sort=False).indices.values():
+    for rows in t.groupby(["log_name", SCENARIO_TYPE], sort=False).indices.values():
         last = None
         for r in rows:
             if last is None or ts[r] - last >= gap_us:
@@ -101,15 +113,15 @@ def candidates(split_table: pd.DataFrame, tags: Optional[pd.DataFrame], cfg: Min
     ``split_table``: the split stage's table (token, log_name, scenario_type, split, timestamp_us).
     ``tags``: the extract stage's (token, scenario_type) rows, used with ``all_tags`` (else None).
     """
-    cols = ["token", "log_name", "scenario_type", "timestamp_us"]
+    cols = ["token", "log_name", SCENARIO_TYPE, "timestamp_us"]
     in_split = split_table[split_table["split"] == cfg.pool_split]
     if cfg.all_tags:
         if tags is None:
             raise ValueError("mine.all_tags needs the extract stage's tag table")
-        rows = tags[["token", "scenario_type"]].merge(in_split[["token", "log_name", "timestamp_us"]], on="token")
+        rows = tags[["token", SCENARIO_TYPE]].merge(in_split[["token", "log_name", "timestamp_us"]], on="token")
     else:
         rows = in_split
-    rows = rows.loc[rows["scenario_type"].isin(cfg.types), cols].drop_duplicates(KEY)
+    rows = rows.loc[rows[SCENARIO_TYPE].isin(cfg.types), cols].drop_duplicates(KEY)
     if cfg.timestamp_threshold_s:
         return thin_by_timestamp(rows, cfg.timestamp_threshold_s)
     return rows.sort_values(KEY, kind="stable").reset_index(drop=True)
@@ -119,9 +131,14 @@ def _draw(table: pd.DataFrame, n: int, seed: int, stream: _Stream) -> pd.DataFra
     """Up to n uniformly drawn rows per type (deterministic: sorted by type and token first)."""
     rng = np.random.default_rng([seed, int(stream)])
     pool = table.sort_values(KEY, kind="stable")
-    pool = pool.assign(_key=rng.random(len(pool))).sort_values(["scenario_type", "_key"], kind="stable")
-    return pool.groupby("scenario_type", sort=True).head(n).drop(columns="_key") \
-        .sort_values(KEY, kind="stable").reset_index(drop=True)
+    pool = pool.assign(_key=rng.random(len(pool))).sort_values([SCENARIO_TYPE, "_key"], kind="stable")
+    return (
+        pool.groupby(SCENARIO_TYPE, sort=True)
+        .head(n)
+        .drop(columns="_key")
+        .sort_values(KEY, kind="stable")
+        .reset_index(drop=True)
+    )
 
 
 def sample_pool(cands: pd.DataFrame, cfg: MineConfig) -> pd.DataFrame:
@@ -134,15 +151,16 @@ def random_split(cands: pd.DataFrame, cfg: MineConfig) -> pd.DataFrame:
     return _draw(cands, cfg.keep_per_type, cfg.seed, _Stream.RANDOM)
 
 
-def stationary_split(split_table: pd.DataFrame, tags: pd.DataFrame, static_types: tuple[str, ...],
-                     cfg: MineConfig) -> pd.DataFrame:
+def stationary_split(
+    split_table: pd.DataFrame, tags: pd.DataFrame, static_types: tuple[str, ...], cfg: MineConfig
+) -> pd.DataFrame:
     """Up to ``stationary_per_type`` pool-split scenarios per static type whose expert moves off.
 
     ``tags``: the extract stage's rows with columns token, scenario_type, expert_moves. A token
     counts for every static type it is tagged with; the timestamp thinning applies as for Test14.
     """
     static_cfg = replace(cfg, types=tuple(static_types), all_tags=True)
-    cands = candidates(split_table, tags[["token", "scenario_type"]], static_cfg)
+    cands = candidates(split_table, tags[["token", SCENARIO_TYPE]], static_cfg)
     moves = tags[["token", "expert_moves"]].drop_duplicates("token")
     cands = cands.merge(moves, on="token", how="inner")
     cands = cands[cands["expert_moves"].fillna(False).astype(bool)].drop(columns="expert_moves")
@@ -151,14 +169,19 @@ def stationary_split(split_table: pd.DataFrame, tags: pd.DataFrame, static_types
 
 def hardest(scored: pd.DataFrame, k: int) -> pd.DataFrame:
     """Per type the k lowest ``score`` rows (NaN = failed counts as 0), ties by token."""
-    s = scored.assign(_s=scored["score"].fillna(0.0)).sort_values(["scenario_type", "_s", "token"], kind="stable")
-    return s.groupby("scenario_type", sort=True).head(k).drop(columns="_s") \
-        .sort_values(KEY, kind="stable").reset_index(drop=True)
+    s = scored.assign(_s=scored["score"].fillna(0.0)).sort_values([SCENARIO_TYPE, "_s", "token"], kind="stable")
+    return (
+        s.groupby(SCENARIO_TYPE, sort=True)
+        .head(k)
+        .drop(columns="_s")
+        .sort_values(KEY, kind="stable")
+        .reset_index(drop=True)
+    )
 
 
 def type_counts(table: pd.DataFrame, types: tuple[str, ...]) -> dict[str, int]:
     """{type: rows} for every type of ``types`` (0 for absent ones)."""
-    counts = table["scenario_type"].value_counts()
+    counts = table[SCENARIO_TYPE].value_counts()
     return {t: int(counts.get(t, 0)) for t in types}
 
 

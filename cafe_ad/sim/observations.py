@@ -24,13 +24,14 @@ from typing import Optional
 import numpy as np
 import shapely
 
+from cafe_ad.geometry import box_corners, corner_polygons
 from cafe_ad.nuplan.map_api import MapAPI
 from cafe_ad.nuplan.map_layers import Layer
 from cafe_ad.nuplan.schema import CATEGORY_TYPES, TrackedObjectType
 from cafe_ad.sim.config import IDMAgentsConfig
 from cafe_ad.sim.idm_path import IDMAgent, Path2D
 from cafe_ad.sim.scenario import SimScenario
-from cafe_ad.sim.state import EgoStateArray, Observation, TrafficLightFrame, box_corners, corner_polygons
+from cafe_ad.sim.state import EgoStateArray, Observation, TrafficLightFrame
 
 EGO_KEY = "ego"  # occupancy keys, as the devkit's ("ego", "stop_line_<id>", track tokens)
 STOP_LINE_PREFIX = "stop_line_"
@@ -164,8 +165,18 @@ class IDMObservation(ObservationModel):
             # devkit quirk: `target_velocity = route.speed_limit_mps or target_velocity` reuses the
             # previous agent's value when this lane has no limit
             target = self._map.speed_limit(lane_id) or target
-            self.agents[tok] = IDMAgent(tok, [lane_id], path, progress, speed, target, float(obs.length[k]),
-                                        float(obs.width[k]), float(obs.height[k]), cfg)
+            self.agents[tok] = IDMAgent(
+                tok,
+                [lane_id],
+                path,
+                progress,
+                speed,
+                target,
+                float(obs.length[k]),
+                float(obs.width[k]),
+                float(obs.height[k]),
+                cfg,
+            )
         occ.remove([EGO_KEY] + statics.track_token.tolist())
         for tok, agent in self.agents.items():
             occ.set(tok, agent.polygon())
@@ -179,11 +190,12 @@ class IDMObservation(ObservationModel):
             if info.is_connector and info.has_traffic_lights:
                 return edge_id in green
             return edge_id not in red
+
         return allowed
 
     def update(self, iteration: int, next_iteration: int, ego: EgoStateArray, dt_s: float) -> None:
         lights = self._scenario.traffic_lights[next_iteration]
-        occ, cfg = self._occupancy, self._cfg
+        occ = self._occupancy
         occ.set(EGO_KEY, ego.footprints())
         open_loop = self._open_loop(next_iteration)
         open_keys = open_loop.track_token.tolist()
@@ -236,14 +248,27 @@ class IDMObservation(ObservationModel):
         poses = np.array([a.pose() for a in agents]).reshape(-1, 3)
         v = np.array([a.velocity for a in agents], dtype=np.float64)
         size = np.array([(a.length, a.width, a.height) for a in agents], dtype=np.float64).reshape(-1, 3)
-        own = Observation(time_us, np.array([a.token for a in agents], dtype=object),
-                          np.full(len(agents), int(TrackedObjectType.VEHICLE), dtype=np.int8),
-                          poses[:, 0], poses[:, 1], poses[:, 2], size[:, 0], size[:, 1], size[:, 2],
-                          v * np.cos(poses[:, 2]), v * np.sin(poses[:, 2]))
+        own = Observation(
+            time_us,
+            np.array([a.token for a in agents], dtype=object),
+            np.full(len(agents), int(TrackedObjectType.VEHICLE), dtype=np.int8),
+            poses[:, 0],
+            poses[:, 1],
+            poses[:, 2],
+            size[:, 0],
+            size[:, 1],
+            size[:, 2],
+            v * np.cos(poses[:, 2]),
+            v * np.sin(poses[:, 2]),
+        )
         rest = self._open_loop(self._index)
-        return Observation(time_us, *(np.concatenate([getattr(own, f), getattr(rest, f)]) for f in
-                                      ("track_token", "category", "x", "y", "heading", "length", "width",
-                                       "height", "vx", "vy")))
+        return Observation(
+            time_us,
+            *(
+                np.concatenate([getattr(own, f), getattr(rest, f)])
+                for f in ("track_token", "category", "x", "y", "heading", "length", "width", "height", "vx", "vy")
+            ),
+        )
 
 
 def make_observation_model(kind: str, scenario: SimScenario, cfg: IDMAgentsConfig) -> ObservationModel:

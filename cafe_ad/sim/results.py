@@ -13,12 +13,13 @@ import numpy as np
 import pandas as pd
 
 from cafe_ad.nuplan.vehicle import PACIFICA, VehicleParameters
+from cafe_ad.outputs import SCENARIO_TYPE
 from cafe_ad.sim.history import SimulationHistory
 from cafe_ad.sim.metrics import MetricsConfig, compute_metrics, metric_names
 from cafe_ad.sim.metrics.adapters import trace_from_history
 from cafe_ad.sim.metrics.aggregate import SCORE, scenario_score, summarize
 
-ID_COLUMNS = ("token", "log_name", "scenario_type", "split", "planner", "observation", "status", "traceback", "wall_s")
+ID_COLUMNS = ("token", "log_name", SCENARIO_TYPE, "split", "planner", "observation", "status", "traceback", "wall_s")
 
 
 class MetricsEvaluator:
@@ -49,14 +50,37 @@ def scored_metric_names() -> list[str]:
     return [n for n in metric_names() if get_metric(n).scored]
 
 
-def results_table(results: Sequence, log_names: Sequence[str], planner: str, observation: str,
-                  split: str) -> pd.DataFrame:
+def scored_metric_names_by_observation(cfg: MetricsConfig) -> dict[str, list[str]]:
+    """Observation model -> the scored metrics its score aggregates, in registry order: the CLS
+    metrics for closed-loop runs, the open-loop ones for 'open_loop' (each run computes both)."""
+    from cafe_ad.sim.log_playback import OPEN_LOOP
+    from cafe_ad.sim.observations import IDMObservation, LogObservation
+
+    def names(aggregation) -> list[str]:
+        used = set(aggregation.multipliers) | set(aggregation.weights)
+        return [n for n in scored_metric_names() if n in used]
+
+    closed = names(cfg)
+    return {LogObservation.kind: closed, IDMObservation.kind: closed, OPEN_LOOP: names(cfg.open_loop)}
+
+
+def results_table(
+    results: Sequence, log_names: Sequence[str], planner: str, observation: str, split: str
+) -> pd.DataFrame:
     """The results table of runner ``SimulationResult``s (``output`` = MetricsEvaluator rows)."""
     rows = []
     for res, log_name in zip(results, log_names):
-        row = {"token": res.ref.token, "log_name": log_name, "scenario_type": res.ref.scenario_type, "split": split,
-               "planner": planner, "observation": observation, "status": res.status, "traceback": res.error,
-               "wall_s": float(res.wall_s)}
+        row = {
+            "token": res.ref.token,
+            "log_name": log_name,
+            SCENARIO_TYPE: res.ref.scenario_type,
+            "split": split,
+            "planner": planner,
+            "observation": observation,
+            "status": res.status,
+            "traceback": res.error,
+            "wall_s": float(res.wall_s),
+        }
         row.update(res.output or {})
         rows.append(row)
     table = pd.DataFrame(rows, columns=list(ID_COLUMNS)) if not rows else pd.DataFrame(rows)
@@ -68,8 +92,11 @@ def results_table(results: Sequence, log_names: Sequence[str], planner: str, obs
         table[SCORE] = np.nan
     first = [c for c in ID_COLUMNS] + [SCORE]
     # a token tagged with several types is one scenario per type (nuPlan's scenario builder)
-    return table[first + sorted(c for c in table.columns if c not in first)] \
-        .sort_values(["scenario_type", "token"], kind="stable").reset_index(drop=True)
+    return (
+        table[first + sorted(c for c in table.columns if c not in first)]
+        .sort_values([SCENARIO_TYPE, "token"], kind="stable")
+        .reset_index(drop=True)
+    )
 
 
 def metrics_document(table: pd.DataFrame, cfg: MetricsConfig, failed_as_zero: bool) -> dict:

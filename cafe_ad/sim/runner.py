@@ -1,24 +1,26 @@
 """Run many scenarios in closed loop, in parallel, without letting one failure stop the run.
 
-Each scenario is read, simulated and (optionally) post-processed by ``on_history`` inside a worker
-process (fork), one scenario per task; maps are loaded once per worker and location. A scenario
+Each scenario is read, simulated and (optionally) post-processed by ``on_history`` inside a task
+of the configured executor (``cafe_ad.execution``: this process, forked local workers or Ray),
+one scenario per task; maps are loaded once per worker and location. A scenario
 whose reading, planner or simulation raises is returned with ``status='failed'`` and the
 traceback. Results come back in the order of ``scenarios`` whatever the worker count, and the
-simulation itself is deterministic, so the same inputs give the same results.
+simulation itself is deterministic, so the same inputs give the same results. A task that fails
+outside ``run_one`` (its worker died) is retried, then returned as failed too and ledgered.
 """
 
 from __future__ import annotations
 
-import multiprocessing as mp
-import sys
 import time
 import traceback
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable, Optional, Sequence
 
-from tqdm import tqdm
+import numpy as np
 
+from cafe_ad.constants import US_PER_S
+from cafe_ad.execution import ExecutorConfig, run_tasks, unchecked_local
 from cafe_ad.nuplan.log_reader import LogDB
 from cafe_ad.nuplan.map_api import MapAPI
 from cafe_ad.nuplan.map_io import load_map
@@ -27,6 +29,8 @@ from cafe_ad.sim.config import SimConfig
 from cafe_ad.sim.controller import TwoStageController
 from cafe_ad.sim.history import SimulationHistory
 from cafe_ad.sim.log_playback import OPEN_LOOP, OPEN_LOOP_OBSERVATION, LogPlaybackController
+from cafe_ad.sim.metrics.config import OpenLoopConfig
+from cafe_ad.sim.metrics.open_loop import frame_stride
 from cafe_ad.sim.observations import make_observation_model
 from cafe_ad.sim.planner import Planner
 from cafe_ad.sim.scenario import SimScenario
@@ -74,10 +78,10 @@ class _Job:
     maps_version: str
     on_history: Optional[Callable[[SimulationHistory], Any]]
     keep_history: bool
+    open_loop_cfg: Optional[OpenLoopConfig]
 
 
 _MAPS: dict[tuple[str, str, str], MapAPI] = {}  # per process: (maps_root, version, location) -> map
-_JOB: Optional[_Job] = None
 
 
 def _map(root: Path, version: str, location: str) -> MapAPI:
@@ -94,43 +98,62 @@ def run_one(ref: ScenarioRef, job: _Job) -> SimulationResult:
         with LogDB(Path(ref.db_path)) as db:
             location = db.map_name
         map_api = _map(job.maps_root, job.maps_version, location)
-        scenario = SimScenario.from_log(ref.db_path, ref.token, map_api, job.scenario_cfg,
-                                        job.config.history_buffer_duration_s, ref.scenario_type)
+        scenario = SimScenario.from_log(
+            ref.db_path, ref.token, map_api, job.scenario_cfg, job.config.history_buffer_duration_s, ref.scenario_type
+        )
         planner = job.planner_factory(scenario)
+        plan_every = 1
         if job.observation == OPEN_LOOP:  # the ego replays the log; the plans are only recorded
             controller = LogPlaybackController(scenario.expert)
             obs = make_observation_model(OPEN_LOOP_OBSERVATION, scenario, job.config.idm_agents)
+            if job.open_loop_cfg is not None:
+                plan_every = open_loop_plan_every(scenario, job.open_loop_cfg)
         else:
             controller = TwoStageController(job.config.lqr, job.config.bicycle)
             obs = make_observation_model(job.observation, scenario, job.config.idm_agents)
-        history = replace(simulate(scenario, planner, obs, controller), expert_future=scenario.expert_after())
+        history = replace(
+            simulate(scenario, planner, obs, controller, plan_every), expert_future=scenario.expert_after()
+        )
         output = job.on_history(history) if job.on_history is not None else None
-        return SimulationResult(ref, STATUS_OK, history if job.keep_history else None, output, None,
-                                time.perf_counter() - start)
+        return SimulationResult(
+            ref, STATUS_OK, history if job.keep_history else None, output, None, time.perf_counter() - start
+        )
     except Exception:  # noqa: BLE001 - a failing scenario is recorded, never fatal
         return SimulationResult(ref, STATUS_FAILED, None, None, traceback.format_exc(), time.perf_counter() - start)
 
 
-def _init_worker(job: _Job) -> None:
-    global _JOB
-    _JOB = job
-    if "torch" in sys.modules:  # learned planners: one intra-op thread per worker, no oversubscription
-        sys.modules["torch"].set_num_threads(1)
+def open_loop_plan_every(scenario: SimScenario, cfg: OpenLoopConfig) -> int:
+    """The open-loop score's frame stride on this scenario's simulated iterations (0 ... N-2,
+    the frames the metric sees): the planner is needed at those frames only."""
+    frame_dt_s = float(np.mean(np.diff(np.asarray(scenario.time_us[: scenario.num_iterations - 1])))) / US_PER_S
+    return frame_stride(frame_dt_s, cfg)
 
 
-def _run_indexed(item: tuple[int, ScenarioRef]) -> tuple[int, SimulationResult]:
-    index, ref = item
-    result = run_one(ref, _JOB)
-    if result.history is not None:  # maps are not shipped back: re-attached in the parent
+def _simulate(job: _Job, ref: ScenarioRef) -> SimulationResult:
+    """Task: one scenario; maps are not shipped back, the parent re-attaches them."""
+    result = run_one(ref, job)
+    if result.history is not None:
         result = replace(result, history=replace(result.history, map_api=None))
-    return index, result
+    return result
 
 
-def run_scenarios(scenarios: Sequence[ScenarioRef], planner_factory: PlannerFactory, observation: str,
-                  workers: int, progress: bool = True, *, config: SimConfig, scenario_cfg: ScenarioConfig,
-                  maps_root: Path, maps_version: str,
-                  on_history: Optional[Callable[[SimulationHistory], Any]] = None,
-                  keep_history: bool = True) -> list[SimulationResult]:
+def run_scenarios(
+    scenarios: Sequence[ScenarioRef],
+    planner_factory: PlannerFactory,
+    observation: str,
+    workers: int,
+    progress: bool = True,
+    *,
+    config: SimConfig,
+    scenario_cfg: ScenarioConfig,
+    maps_root: Path,
+    maps_version: str,
+    on_history: Optional[Callable[[SimulationHistory], Any]] = None,
+    keep_history: bool = True,
+    open_loop_cfg: Optional[OpenLoopConfig] = None,
+    executor: Optional[ExecutorConfig] = None,
+    ledger: Optional[Path] = None,
+) -> list[SimulationResult]:
     """Simulate ``scenarios`` with planners from ``planner_factory(scenario)``.
 
     Args:
@@ -140,27 +163,46 @@ def run_scenarios(scenarios: Sequence[ScenarioRef], planner_factory: PlannerFact
         on_history: run on each history inside the worker (e.g. the metrics); its return value
             is ``SimulationResult.output`` (must be picklable).
         keep_history: return the histories (set False to ship back only ``output``).
+        open_loop_cfg: with 'open_loop', call the planner only at the frames this open-loop score
+            compares (``simulate``'s ``plan_every``); None calls it at every frame.
+        executor: the engine, its retries and failure share (None: this process or a local
+            pool, no retries, every failure tolerated). ledger: the failure ledger's path.
     Returns: one result per scenario, in input order.
+    Raises: cafe_ad.execution.TaskFailuresError past the executor's failure share.
     """
-    job = _Job(planner_factory, observation, config, scenario_cfg, Path(maps_root), maps_version,
-               on_history, keep_history)
-    bar = tqdm(total=len(scenarios), desc=f"simulate ({observation})", unit="scenario", disable=not progress)
-    results: list[Optional[SimulationResult]] = [None] * len(scenarios)
-    try:
-        if workers <= 1 or len(scenarios) <= 1:
-            for i, ref in enumerate(scenarios):
-                results[i] = run_one(ref, job)
-                bar.update(1)
-        else:
-            with mp.get_context("fork").Pool(workers, initializer=_init_worker, initargs=(job,)) as pool:
-                for i, res in pool.imap_unordered(_run_indexed, list(enumerate(scenarios))):
-                    if res.history is not None:
-                        res = replace(res, history=replace(res.history, map_api=_map_for(res, job)))
-                    results[i] = res
-                    bar.update(1)
-    finally:
-        bar.close()
-    return [r for r in results if r is not None]
+    job = _Job(
+        planner_factory,
+        observation,
+        config,
+        scenario_cfg,
+        Path(maps_root),
+        maps_version,
+        on_history,
+        keep_history,
+        open_loop_cfg,
+    )
+    outcome = run_tasks(
+        _simulate,
+        scenarios,
+        executor or unchecked_local(),
+        workers,
+        f"simulate ({observation})",
+        context=job,
+        keys=[f"{Path(r.db_path).stem}/{r.token}/{r.scenario_type}" for r in scenarios],
+        ledger=ledger,
+        progress=progress,
+        unit="scenario",
+    )
+    ledgered = iter(outcome.failures)  # in input order, like the None results they stand for
+    results = []
+    for ref, res in zip(scenarios, outcome.results):
+        if res is None:
+            f = next(ledgered)
+            res = SimulationResult(ref, STATUS_FAILED, None, None, f"{f.error_type}: {f.message}\n{f.traceback}", 0.0)
+        elif res.history is not None:
+            res = replace(res, history=replace(res.history, map_api=_map_for(res, job)))
+        results.append(res)
+    return results
 
 
 def _map_for(result: SimulationResult, job: _Job) -> MapAPI:

@@ -16,6 +16,7 @@ from typing import Optional
 
 import numpy as np
 
+from cafe_ad.constants import LOG_ROW_INTERVAL_S
 from cafe_ad.nuplan.containers import EgoStates, TrackedObjects, TrafficLights
 from cafe_ad.nuplan.errors import NuPlanFormatError
 from cafe_ad.nuplan.log_reader import LogDB
@@ -25,13 +26,20 @@ from cafe_ad.sim.history import ScenarioMeta
 from cafe_ad.sim.state import EgoStateArray, Observation, TrafficLightFrame
 
 UNKNOWN_TYPE = "unknown"  # devkit DEFAULT_SCENARIO_NAME for untagged frames
-LIDAR_ROW_INTERVAL_S = 0.05  # devkit NuPlanScenario._database_row_interval (20 Hz lidar_pc rows)
 
 
 def ego_from_log(ego: EgoStates, rows: np.ndarray) -> EgoStateArray:
     """Logged ego rows as simulator states (steering / yaw rate 0, as the devkit builds them)."""
-    return EgoStateArray.build(ego.timestamp_us[rows], ego.x[rows], ego.y[rows], ego.heading[rows],
-                               ego.vx[rows], ego.vy[rows], ego.ax[rows], ego.ay[rows])
+    return EgoStateArray.build(
+        ego.timestamp_us[rows],
+        ego.x[rows],
+        ego.y[rows],
+        ego.heading[rows],
+        ego.vx[rows],
+        ego.vy[rows],
+        ego.ax[rows],
+        ego.ay[rows],
+    )
 
 
 def split_observations(boxes: TrackedObjects, times_us: np.ndarray) -> tuple[Observation, ...]:
@@ -40,17 +48,31 @@ def split_observations(boxes: TrackedObjects, times_us: np.ndarray) -> tuple[Obs
     out = []
     for f, t in enumerate(times_us):
         s = slice(bounds[f], bounds[f + 1])
-        out.append(Observation(int(t), boxes.track_token[s], boxes.category[s], boxes.x[s], boxes.y[s],
-                               boxes.heading[s], boxes.length[s], boxes.width[s], boxes.height[s],
-                               boxes.vx[s], boxes.vy[s]))
+        out.append(
+            Observation(
+                int(t),
+                boxes.track_token[s],
+                boxes.category[s],
+                boxes.x[s],
+                boxes.y[s],
+                boxes.heading[s],
+                boxes.length[s],
+                boxes.width[s],
+                boxes.height[s],
+                boxes.vx[s],
+                boxes.vy[s],
+            )
+        )
     return tuple(out)
 
 
 def split_lights(lights: TrafficLights, times_us: np.ndarray) -> tuple[TrafficLightFrame, ...]:
     bounds = np.searchsorted(lights.frame, np.arange(len(times_us) + 1))
     ids = lights.lane_connector_id.astype(str).astype(object)
-    return tuple(TrafficLightFrame(int(t), ids[bounds[f]:bounds[f + 1]], lights.status[bounds[f]:bounds[f + 1]])
-                 for f, t in enumerate(times_us))
+    return tuple(
+        TrafficLightFrame(int(t), ids[bounds[f] : bounds[f + 1]], lights.status[bounds[f] : bounds[f + 1]])
+        for f, t in enumerate(times_us)
+    )
 
 
 def history_buffer_size(buffer_duration_s: float, interval_s: float) -> int:
@@ -106,8 +128,15 @@ class SimScenario:
         return self.log_ego[np.arange(int(rows[-1]) + step, len(self.log_ego), step)]
 
     @classmethod
-    def from_log(cls, db_path: Path, token: str, map_api: MapAPI, scenario_cfg: ScenarioConfig,
-                 buffer_duration_s: float, scenario_type: Optional[str] = None) -> "SimScenario":
+    def from_log(
+        cls,
+        db_path: Path,
+        token: str,
+        map_api: MapAPI,
+        scenario_cfg: ScenarioConfig,
+        buffer_duration_s: float,
+        scenario_type: Optional[str] = None,
+    ) -> "SimScenario":
         """Read the scenario anchored at lidar_pc ``token`` of ``db_path``.
 
         ``scenario_type`` is the caller's (from the scenario listing); when None it is looked up
@@ -126,8 +155,10 @@ class SimScenario:
                 raise NuPlanFormatError(db_path, f"scenario {token}: window has {len(rows)} frame(s), needs 2")
             map_name = db.map_name
             if map_name != map_api.location:
-                raise NuPlanFormatError(db_path, f"log map '{map_name}' differs from the map given ({map_api.location})")
-            interval_s = LIDAR_ROW_INTERVAL_S * scenario_cfg.step
+                raise NuPlanFormatError(
+                    db_path, f"log map '{map_name}' differs from the map given ({map_api.location})"
+                )
+            interval_s = LOG_ROW_INTERVAL_S * scenario_cfg.step
             size = history_buffer_size(buffer_duration_s, interval_s)
             past = rows[0] - scenario_cfg.step * np.arange(size, 0, -1)
             past = past[past >= 0]
@@ -139,12 +170,24 @@ class SimScenario:
             goal = db.mission_goal(token)
             if scenario_type is None:
                 listed = db.scenarios(tokens=[token])
-                scenario_type = str(listed.scenario_type[0]) if len(listed) and listed.scenario_type[0] else UNKNOWN_TYPE
+                scenario_type = (
+                    str(listed.scenario_type[0]) if len(listed) and listed.scenario_type[0] else UNKNOWN_TYPE
+                )
         obs = split_observations(boxes, ego.timestamp_us[frames])
         meta = ScenarioMeta(token=token, log_name=db_path.stem, scenario_type=scenario_type, map_name=map_name)
         all_rows = np.arange(len(ego))
-        return cls(meta=meta, db_path=db_path, map_api=map_api, expert=ego_from_log(ego, rows),
-                   observations=obs[len(past):], traffic_lights=split_lights(lights, ego.timestamp_us[rows]),
-                   past_ego=ego_from_log(ego, past), past_observations=obs[:len(past)],
-                   route_roadblock_ids=route, mission_goal=goal, log_ego=ego_from_log(ego, all_rows),
-                   iteration_rows=rows, buffer_size=size)
+        return cls(
+            meta=meta,
+            db_path=db_path,
+            map_api=map_api,
+            expert=ego_from_log(ego, rows),
+            observations=obs[len(past) :],
+            traffic_lights=split_lights(lights, ego.timestamp_us[rows]),
+            past_ego=ego_from_log(ego, past),
+            past_observations=obs[: len(past)],
+            route_roadblock_ids=route,
+            mission_goal=goal,
+            log_ego=ego_from_log(ego, all_rows),
+            iteration_rows=rows,
+            buffer_size=size,
+        )

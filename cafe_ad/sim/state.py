@@ -12,58 +12,15 @@ Contract between ``cafe_ad.sim`` (writes), ``cafe_ad.sim.planners`` and ``cafe_a
 
 from __future__ import annotations
 
-import enum
 from dataclasses import dataclass, fields, replace
 from typing import Optional, Sequence
 
 import numpy as np
-import shapely
 
+from cafe_ad.constants import US_PER_S
+from cafe_ad.geometry import box_corners, corner_polygons, wrap_angle
 from cafe_ad.nuplan.schema import AGENT_TYPES, TrackedObjectType, TrafficLightStatusType
 from cafe_ad.nuplan.vehicle import PACIFICA, VehicleParameters
-
-US_PER_S = 1_000_000
-
-
-class Corner(enum.IntEnum):
-    """Index of a box corner in ``corners()`` outputs (devkit OrientedBoxPointType names)."""
-
-    FRONT_LEFT = 0
-    FRONT_RIGHT = 1
-    REAR_LEFT = 2
-    REAR_RIGHT = 3
-
-
-# Ring order of a footprint polygon (counter-clockwise): FL, RL, RR, FR.
-_RING = (Corner.FRONT_LEFT, Corner.REAR_LEFT, Corner.REAR_RIGHT, Corner.FRONT_RIGHT)
-
-
-def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Angles wrapped to [-pi, pi) (devkit ``principal_value``)."""
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
-
-
-def box_corners(x: np.ndarray, y: np.ndarray, heading: np.ndarray, front: np.ndarray, rear: np.ndarray,
-                half_width: np.ndarray) -> np.ndarray:
-    """Corners of oriented boxes given a reference point and its distances to the box edges.
-
-    Args: any broadcastable shapes S. ``front``/``rear`` are the distances (m) from the reference
-        point to the front / rear edge along the heading, ``half_width`` to each side.
-    Returns: (*S, 4, 2) float64 corners indexed by ``Corner``.
-    """
-    x, y, heading, front, rear, half_width = np.broadcast_arrays(
-        *(np.asarray(a, dtype=np.float64) for a in (x, y, heading, front, rear, half_width)))
-    c, s = np.cos(heading), np.sin(heading)
-    lon = np.stack([front, front, -rear, -rear], axis=-1)
-    lat = np.stack([half_width, -half_width, half_width, -half_width], axis=-1)
-    cx, cy, cc, ss = (a[..., None] for a in (x, y, c, s))
-    return np.stack([cx + lon * cc - lat * ss, cy + lon * ss + lat * cc], axis=-1)
-
-
-def corner_polygons(corners: np.ndarray) -> np.ndarray:
-    """(*S, 4, 2) corners (``Corner`` order) -> (*S,) shapely Polygons, one vectorized call."""
-    ring = corners[..., list(_RING), :]
-    return shapely.polygons(ring)
 
 
 @dataclass(frozen=True)
@@ -104,19 +61,37 @@ class EgoStateArray:
 
     # -- construction --------------------------------------------------------------------------
     @classmethod
-    def build(cls, time_us, x, y, heading, vx, vy=0.0, ax=0.0, ay=0.0, steering_angle=0.0,
-              steering_rate=0.0, yaw_rate=0.0, yaw_accel=0.0) -> "EgoStateArray":
+    def build(
+        cls,
+        time_us,
+        x,
+        y,
+        heading,
+        vx,
+        vy=0.0,
+        ax=0.0,
+        ay=0.0,
+        steering_angle=0.0,
+        steering_rate=0.0,
+        yaw_rate=0.0,
+        yaw_accel=0.0,
+    ) -> "EgoStateArray":
         """Broadcast the inputs to one shape (scalars allowed) and cast to the documented dtypes."""
-        arrays = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (
-            x, y, heading, vx, vy, ax, ay, steering_angle, steering_rate, yaw_rate, yaw_accel)))
+        arrays = np.broadcast_arrays(
+            *(
+                np.asarray(a, dtype=np.float64)
+                for a in (x, y, heading, vx, vy, ax, ay, steering_angle, steering_rate, yaw_rate, yaw_accel)
+            )
+        )
         t = np.broadcast_to(np.asarray(time_us, dtype=np.int64), arrays[0].shape).copy()
         return cls(t, *(a.copy() for a in arrays))
 
     @classmethod
     def concat(cls, parts: Sequence["EgoStateArray"], axis: int = 0) -> "EgoStateArray":
         """Concatenate along ``axis`` (0-d parts are treated as length 1)."""
-        return cls(*(np.concatenate([np.atleast_1d(getattr(p, f.name)) for p in parts], axis=axis)
-                     for f in fields(cls)))
+        return cls(
+            *(np.concatenate([np.atleast_1d(getattr(p, f.name)) for p in parts], axis=axis) for f in fields(cls))
+        )
 
     def __len__(self) -> int:
         return len(self.x)
@@ -156,12 +131,11 @@ class EgoStateArray:
         it adds d·(ω² + α) to the **x** component only (closed-loop pitfall 1: the simulated
         lateral acceleration stays 0)."""
         d = vehicle.rear_axle_to_center
-        return self.ax + d * (self.yaw_rate ** 2 + self.yaw_accel), np.asarray(self.ay, dtype=np.float64)
+        return self.ax + d * (self.yaw_rate**2 + self.yaw_accel), np.asarray(self.ay, dtype=np.float64)
 
     def corners(self, vehicle: VehicleParameters = PACIFICA) -> np.ndarray:
-        """(*S, 4, 2) footprint corners indexed by ``Corner``."""
-        return box_corners(self.x, self.y, self.heading, vehicle.front_length, vehicle.rear_length,
-                           vehicle.half_width)
+        """(*S, 4, 2) footprint corners in ``cafe_ad.geometry.Corner`` order."""
+        return box_corners(self.x, self.y, self.heading, vehicle.front_length, vehicle.rear_length, vehicle.half_width)
 
     def footprints(self, vehicle: VehicleParameters = PACIFICA) -> np.ndarray:
         """(*S,) shapely Polygons of the ego box."""
@@ -208,8 +182,9 @@ class Observation:
 
     def select(self, mask_or_index: np.ndarray) -> "Observation":
         """The subset of objects at a boolean mask or index array (order kept)."""
-        return Observation(self.time_us, *(getattr(self, f.name)[mask_or_index] for f in fields(self)
-                                           if f.name != "time_us"))
+        return Observation(
+            self.time_us, *(getattr(self, f.name)[mask_or_index] for f in fields(self) if f.name != "time_us")
+        )
 
     @property
     def is_agent(self) -> np.ndarray:
@@ -225,7 +200,7 @@ class Observation:
         return np.hypot(self.vx, self.vy)
 
     def corners(self) -> np.ndarray:
-        """(M, 4, 2) box corners indexed by ``Corner``."""
+        """(M, 4, 2) box corners in ``cafe_ad.geometry.Corner`` order."""
         half = 0.5 * self.length
         return box_corners(self.x, self.y, self.heading, half, half, 0.5 * self.width)
 
@@ -319,5 +294,8 @@ class Trajectory:
         """Poses at relative times ``t_s`` (clamped to the ends); heading interpolated unwrapped."""
         t = np.asarray(t_s, dtype=np.float64)
         heading = np.unwrap(self.heading)
-        return (np.interp(t, self.time_s, self.x), np.interp(t, self.time_s, self.y),
-                wrap_angle(np.interp(t, self.time_s, heading)))
+        return (
+            np.interp(t, self.time_s, self.x),
+            np.interp(t, self.time_s, self.y),
+            wrap_angle(np.interp(t, self.time_s, heading)),
+        )

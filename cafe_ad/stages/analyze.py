@@ -11,26 +11,28 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from cafe_ad import outputs
 from cafe_ad.analysis.config import AnalyzeConfig
 from cafe_ad.analysis.pipeline import AnalyzeInputs, run_analyze
 from cafe_ad.config import DEFAULT_PARAMS, load_section
 from cafe_ad.features.config import FeatureConfig
-from cafe_ad.scenarios import paths
-from cafe_ad.scenarios.config import ExtractConfig
-from cafe_ad.sim.metrics.config import EvaluateConfig
-from cafe_ad.stages.evaluate import EVAL_DIR
+from cafe_ad.sim.metrics.config import failed_as_zero
 
 
 def inputs_from_params(params: Path) -> AnalyzeInputs:
     """The upstream output locations, read from the other stages' sections."""
-    from cafe_ad.training.config import load_train_config
 
     cache = load_section(FeatureConfig, "cache", params)
     return AnalyzeInputs(
-        train_dir=Path(load_train_config(params).out_dir), eval_dir=EVAL_DIR, cache_dir=Path(cache.out_dir),
-        scenarios=paths.SCENARIOS, dominant=paths.DOMINANT_TYPES,
-        static_types=tuple(load_section(ExtractConfig, "extract", params).static_types),
-        current_index=cache.history_steps, failed_as_zero=load_section(EvaluateConfig, "evaluate", params).failed_as_zero,
+        train_dir=outputs.train_out_dir(params),
+        eval_dir=outputs.EVAL_DIR,
+        cache_dir=Path(cache.out_dir),
+        scenarios=outputs.SCENARIOS,
+        dominant=outputs.DOMINANT_TYPES,
+        static_types=outputs.static_types(params),
+        current_index=cache.history_steps,
+        failed_as_zero=failed_as_zero(params),
+        cache_features=cache,
     )
 
 
@@ -42,6 +44,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     cfg = load_section(AnalyzeConfig, "analyze", args.params)
     doc = run_analyze(cfg, inputs_from_params(args.params), args.out_root)
-    print(f"analyze: wrote {len(doc['written'])} outputs; {len(doc['missing'])} inputs missing "
-          f"(see reports/analysis.json)")
+    print(
+        f"analyze: wrote {len(doc['written'])} outputs; {len(doc['missing'])} inputs missing "
+        f"(see reports/analysis.json)"
+    )
     return 0

@@ -14,13 +14,14 @@ import time
 from functools import lru_cache
 from pathlib import Path
 
+from cafe_ad import outputs
 from cafe_ad.browse.build import build_browser
 from cafe_ad.browse.config import load_browse_config
 from cafe_ad.config import DEFAULT_PARAMS, load_section
 from cafe_ad.nuplan.map_io import load_map
 from cafe_ad.nuplan.roots import DataConfig, resolve_roots
-from cafe_ad.sim.history_store import load_history_config
-from cafe_ad.sim.results import scored_metric_names
+from cafe_ad.sim.metrics import MetricsConfig
+from cafe_ad.sim.results import scored_metric_names_by_observation
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -38,9 +39,17 @@ def run(args: argparse.Namespace) -> int:
     def maps(name: str):
         return load_map(roots.maps_root, name, data_cfg.maps_version)
 
-    histories = args.out_root / load_history_config(args.params).out_dir
-    summary = build_browser(args.out_root, cfg, histories, maps, scored_metric_names())
-    print(f"browse: wrote {cfg.out_dir}: {summary.runs} runs in the index, {summary.pages} scenario pages "
-          f"({summary.mean_page_bytes / 1e3:.0f} kB each on average, {sum(summary.page_bytes) / 1e6:.2f} MB in all; "
-          f"assets {summary.asset_bytes / 1e3:.0f} kB) in {time.perf_counter() - start:.1f} s")
+    histories = args.out_root / outputs.histories_dir(args.params)
+    summary = build_browser(
+        args.out_root,
+        cfg,
+        histories,
+        maps,
+        scored_metric_names_by_observation(load_section(MetricsConfig, "metrics", args.params)),
+    )
+    print(
+        f"browse: wrote {cfg.out_dir}: {summary.runs} runs in the index, {summary.pages} scenario pages "
+        f"({summary.mean_page_bytes / 1e3:.0f} kB each on average, {sum(summary.page_bytes) / 1e6:.2f} MB in all; "
+        f"assets {summary.asset_bytes / 1e3:.0f} kB) in {time.perf_counter() - start:.1f} s"
+    )
     return 0

@@ -1,4 +1,5 @@
-"""``cafe-ad report``: write ``reports/README.md`` from the evaluation and analysis outputs, and
+"""``cafe-ad report``: write ``reports/README.md`` from the evaluation and analysis outputs,
+``reports/curation.md`` from the curated splits' manifests (cafe_ad/curation/report.py), and
 execute the analysis notebooks on the run's outputs, rendered to ``reports/notebooks/<name>.html``.
 
 Table I (per mine split) and Table II (the ablation) come from ``data/eval/*.parquet`` through
@@ -9,53 +10,69 @@ the evaluate stage's own aggregation; figures and numbers of the analyses from
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import pandas as pd
 
-from cafe_ad.analysis import outputs
-from cafe_ad.analysis.config import AnalyzeConfig, ReportConfig
+from cafe_ad import outputs
+from cafe_ad.analysis import outputs as analysis_outputs
+from cafe_ad.analysis.config import ReportConfig
 from cafe_ad.analysis.notebooks import load_notebooks_config, render_notebooks
-from cafe_ad.analysis.readme import ReportInputs, build_readme, data_line, figures_relative_to
-from cafe_ad.config import DEFAULT_PARAMS, load_section, read_yaml
+from cafe_ad.analysis.readme import (
+    ReportInputs,
+    build_readme,
+    data_line,
+    figures_relative_to,
+)
+from cafe_ad.config import DEFAULT_PARAMS, load_section, load_value
+from cafe_ad.curation.report import read_manifests, render
 from cafe_ad.io import write_text
 from cafe_ad.nuplan.roots import DataConfig, real_root
-from cafe_ad.scenarios import paths
-from cafe_ad.sim.metrics.config import EvaluateConfig, MetricsConfig
-from cafe_ad.stages.evaluate import EVAL_DIR, split_path
-
-CACHE_SUMMARY = "summary.json"  # written by the cache stage in cache.out_dir
-
-
-def _json(path: Path) -> dict | None:
-    return json.loads(path.read_text()) if path.exists() else None
+from cafe_ad.outputs import CacheSummary, SplitReport, read_json
+from cafe_ad.sim.metrics.config import MetricsConfig, failed_as_zero
 
 
 def collect_inputs(root: Path, params: Path) -> ReportInputs:
     """Read every output the README shows (absent ones are simply not in the mappings)."""
-    evals = {p.stem: pd.read_parquet(p) for p in sorted((root / EVAL_DIR).glob("*.parquet"))}
-    tables = {n: t for n in outputs.TABLES if (t := outputs.read_table(root, n)) is not None}
-    raw = read_yaml(params)
+    evals = {p.stem: pd.read_parquet(p) for p in sorted((root / outputs.EVAL_DIR).glob("*.parquet"))}
+    tables = {n: t for n in analysis_outputs.TABLES if (t := analysis_outputs.read_table(root, n)) is not None}
     data = load_section(DataConfig, "data", params)
     real = real_root(data)
-    split = _json(root / paths.SPLIT_REPORT) or {}
-    cache = _json(root / raw["cache"]["out_dir"] / CACHE_SUMMARY) or {}
-    sizes = {"logs": split.get("num_logs"), "train scenarios": split.get("num_train"),
-             "val": split.get("num_val"), "test": split.get("num_test"),
-             "cached samples": cache.get("samples_built")}
+    split = SplitReport.read(root)
+    cache = CacheSummary.read(root / outputs.cache_dir(params))
+    sizes = {
+        "logs": split.num_logs if split is not None else None,
+        "train scenarios": split.num_train if split is not None else None,
+        "val": split.num_val if split is not None else None,
+        "test": split.num_test if split is not None else None,
+        "cached samples": cache.samples_built if cache is not None else None,
+    }
     for name, label in (("hard", "Test14-hard"), ("random", "Test14-random"), ("stationary", "stationary set")):
-        p = root / split_path(name)
-        sizes[label] = len(pd.read_parquet(p, columns=["token"])) if p.exists() else None
-    acfg = load_section(AnalyzeConfig, "analyze", params)
-    seeds = {"synth": raw["synth"]["seed"], "split": raw["split"]["seed"], "mine": raw["mine"]["seed"],
-             "train": raw.get("train", {}).get("seed"), "csfi": raw.get("model", {}).get("csfi_seed"),
-             "analysis sample": acfg.sample.seed,
-             "bootstrap": acfg.bootstrap.seed}
+        p = root / outputs.mined_split_path(name)
+        sizes[label] = len(pd.read_parquet(p, columns=[outputs.TOKEN])) if p.exists() else None
+    # one key each, as dvc.yaml declares them for this stage (the owning stages validate the sections)
+    seeds = {
+        label: load_value(params, key, int)
+        for label, key in (
+            ("synth", "synth.seed"),
+            ("split", "split.seed"),
+            ("mine", "mine.seed"),
+            ("train", "train.seed"),
+            ("csfi", "model.csfi_seed"),
+            ("analysis sample", "analyze.sample.seed"),
+            ("bootstrap", "analyze.bootstrap.seed"),
+        )
+    }
     line = data_line(real is None, str(real if real is not None else data.synthetic_root), sizes, seeds)
-    return ReportInputs(evals, _json(root / outputs.SUMMARY), tables, figures_relative_to(outputs.README, root),
-                        line, load_section(MetricsConfig, "metrics", params),
-                        load_section(EvaluateConfig, "evaluate", params).failed_as_zero)
+    return ReportInputs(
+        evals,
+        read_json(root / outputs.ANALYSIS_SUMMARY),
+        tables,
+        figures_relative_to(outputs.README, root),
+        line,
+        load_section(MetricsConfig, "metrics", params),
+        failed_as_zero(params),
+    )
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -68,6 +85,12 @@ def run(args: argparse.Namespace) -> int:
     text = build_readme(cfg, collect_inputs(args.out_root, args.params))
     write_text(args.out_root / outputs.README, text)
     print(f"report: wrote {outputs.README} ({len(text.splitlines())} lines)")
+    strategies = tuple(load_value(args.params, "curate.strategies", tuple[str, ...]))
+    manifests = read_manifests(args.out_root / outputs.curate_dir(args.params), strategies)
+    write_text(
+        args.out_root / outputs.CURATION_REPORT, render(manifests, [s for s in strategies if s not in manifests])
+    )
+    print(f"report: wrote {outputs.CURATION_REPORT} ({len(manifests)} of {len(strategies)} strategies)")
     for nb in render_notebooks(args.out_root, load_notebooks_config(args.params)):
         print(f"report: executed and rendered {nb.path} ({nb.bytes / 1e3:.0f} kB, {nb.seconds:.1f} s)")
     return 0

@@ -40,8 +40,11 @@ def _cell(v: Any) -> str:
 def format_table(columns: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     """Plain aligned text: header, dashes, rows; numbers right-aligned."""
     cells = [[_cell(v) for v in r] for r in rows]
-    numeric = [all(isinstance(r[i], (int, float)) and not isinstance(r[i], bool) for r in rows if r[i] is not None)
-               and bool(rows) for i in range(len(columns))]
+    numeric = [
+        all(isinstance(r[i], (int, float)) and not isinstance(r[i], bool) for r in rows if r[i] is not None)
+        and bool(rows)
+        for i in range(len(columns))
+    ]
     width = [max([len(c)] + [len(r[i]) for r in cells]) for i, c in enumerate(columns)]
 
     def line(values: Sequence[str]) -> str:

@@ -10,11 +10,14 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import sys
 from pathlib import Path
 
 from cafe_ad.config import DEFAULT_PARAMS, from_mapping, read_yaml
+from cafe_ad.execution import TaskFailuresError, load_executor_config
 from cafe_ad.io import prepare_resumable_dir, source_digest, write_json
 from cafe_ad.nuplan.roots import DataConfig, real_root
+from cafe_ad.outputs import TASK_LEDGER_FILE
 from cafe_ad.synth.config import synth_config_from_mapping
 
 
@@ -33,21 +36,40 @@ def run(args: argparse.Namespace) -> int:
     params = read_yaml(args.params)
     data = from_mapping(DataConfig, params["data"], source=str(args.params), prefix="data.")
     cfg = synth_config_from_mapping(params["synth"], source=str(args.params))
-    overrides = {k: v for k, v in (("logs", args.logs), ("seed", args.seed), ("workers", args.workers)) if v is not None}
+    overrides = {
+        k: v for k, v in (("logs", args.logs), ("seed", args.seed), ("workers", args.workers)) if v is not None
+    }
     cfg = dataclasses.replace(cfg, **overrides)
     cfg.validate()
     out = Path(args.out) if args.out is not None else Path(data.synthetic_root)
     real = real_root(data)
     # Finished logs are reused on a rerun only if the same params and code made them.
-    fingerprint = ({"real": str(real)} if real is not None else
-                   {"synth": dataclasses.asdict(dataclasses.replace(cfg, workers=0)),
-                    "code": source_digest("cafe_ad.synth", "cafe_ad.nuplan")})
+    fingerprint = (
+        {"real": str(real)}
+        if real is not None
+        else {
+            "synth": dataclasses.asdict(dataclasses.replace(cfg, workers=0)),
+            "code": source_digest("cafe_ad.synth", "cafe_ad.nuplan"),
+        }
+    )
     prepare_resumable_dir(out, fingerprint)
     if real is not None:
         write_json(out / "SOURCE.json", {"source": "real", "nuplan_root": str(real)})
         print(f"synth: real nuPlan root configured ({real}); wrote only {out / 'SOURCE.json'}")
         return 0
-    summary = generate(out, cfg, workers=cfg.workers, progress=not args.no_progress)
+    try:
+        summary = generate(
+            out, cfg, workers=cfg.workers, progress=not args.no_progress, executor=load_executor_config(args.params)
+        )
+    except TaskFailuresError as err:
+        print(f"cafe-ad synth: {err}", file=sys.stderr)
+        return 1
+    if summary["failed"]:  # below the failure share: the rest is written, the root is not complete
+        print(
+            f"synth: {len(summary['failed'])} log(s) failed, see {out / TASK_LEDGER_FILE}; rerun to write them",
+            file=sys.stderr,
+        )
+        return 1
     write_json(out / "SOURCE.json", {"source": "synthetic", "seed": cfg.seed, "logs": cfg.logs})
     print(json.dumps({k: v for k, v in summary.items() if k != "tag_histogram"}))
     hist = summary["tag_histogram"]

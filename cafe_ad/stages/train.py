@@ -23,17 +23,20 @@ from pathlib import Path
 import lightning as L
 import torch
 
+from cafe_ad import outputs
 from cafe_ad.config import DEFAULT_PARAMS, load_section
 from cafe_ad.features.config import FeatureConfig
 from cafe_ad.features.store import INDEX_FILE
 from cafe_ad.io import prepare_resumable_dir, source_digest, write_json
 from cafe_ad.model.config import load_model_config
+from cafe_ad.model.export import export_model
 from cafe_ad.model.variants import VARIANTS
-from cafe_ad.scenarios import paths
+from cafe_ad.outputs import MODEL_FILE
 from cafe_ad.training.augmentation import ContrastiveGenerator
-from cafe_ad.training.checkpoint import MODEL_FILE, epoch_checkpoints, export_model, last_checkpoint
+from cafe_ad.training.checkpoint import epoch_checkpoints, last_checkpoint
 from cafe_ad.training.config import TrainConfig, load_train_config
 from cafe_ad.training.data import FeatureDataModule
+from cafe_ad.training.ddp import RankConsistency
 from cafe_ad.training.mode_stats import target_mode_histogram
 from cafe_ad.training.module import PlannerModule
 
@@ -46,7 +49,7 @@ ACCELERATORS = ("auto", "cpu", "gpu")  # Lightning accelerator names --accelerat
 
 def read_types(split_root: Path) -> tuple[list[str], torch.Tensor]:
     """Type names by id and the (n_types,) dominant mask from the split stage's json files."""
-    types_path, dom_path = split_root / paths.SCENARIO_TYPES, split_root / paths.DOMINANT_TYPES
+    types_path, dom_path = split_root / outputs.SCENARIO_TYPES, split_root / outputs.DOMINANT_TYPES
     for p in (types_path, dom_path):
         if not p.exists():
             raise FileNotFoundError(f"{p}: missing; run the split stage first")
@@ -75,16 +78,24 @@ def device_count(cfg: TrainConfig) -> int:
     return torch.cuda.device_count() if cfg.accelerator in ("auto", "gpu", "cuda") and torch.cuda.is_available() else 1
 
 
-def build_trainer(cfg: TrainConfig, run_dir: Path, reports_dir: Path, variant: str, resume: bool) -> L.Trainer:
+def build_trainer(
+    cfg: TrainConfig,
+    run_dir: Path,
+    reports_dir: Path,
+    variant: str,
+    resume: bool,
+    callbacks: tuple[L.Callback, ...] = (),
+) -> L.Trainer:
     from dvclive.lightning import DVCLiveLogger  # dvclive must not touch dvc.yaml or make experiments
 
-    logger = DVCLiveLogger(dir=str(reports_dir / variant), dvcyaml=False, save_dvc_exp=False, resume=resume,
-                           report=None)
+    logger = DVCLiveLogger(
+        dir=str(reports_dir / variant), dvcyaml=False, save_dvc_exp=False, resume=resume, report=None
+    )
     return L.Trainer(
         max_epochs=cfg.optim.epochs, accelerator=cfg.accelerator, devices=cfg.devices, precision=cfg.precision,
-        strategy=DDP_STRATEGY if device_count(cfg) > 1 else "auto",
+        num_nodes=cfg.num_nodes, strategy=DDP_STRATEGY if device_count(cfg) * cfg.num_nodes > 1 else "auto",
         limit_train_batches=cfg.limit_train_batches, limit_val_batches=cfg.limit_val_batches,
-        callbacks=[epoch_checkpoints(run_dir)], logger=logger, log_every_n_steps=cfg.log_every_n_steps,
+        callbacks=[epoch_checkpoints(run_dir), *callbacks], logger=logger, log_every_n_steps=cfg.log_every_n_steps,
         num_sanity_val_steps=0, reload_dataloaders_every_n_epochs=1, use_distributed_sampler=False,
         deterministic=False, enable_model_summary=False,
     )  # fmt: skip
@@ -103,9 +114,15 @@ def train_variant(variant: str, params: Path, split_root: Path, resume: str, acc
     feat = load_section(FeatureConfig, "cache", params)
     type_names, dominant = read_types(split_root)
     run_dir, reports = Path(cfg.out_dir) / variant, Path(cfg.reports_dir)
-    fingerprint = {"variant": variant, "model": dataclasses.asdict(model_cfg), "train": dataclasses.asdict(cfg),
-                   "types": type_names, "dominant": dominant.tolist(), "code": source_digest("cafe_ad.training", "cafe_ad.model"),
-                   "cache_index_md5": file_md5(Path(feat.out_dir) / INDEX_FILE)}
+    fingerprint = {
+        "variant": variant,
+        "model": dataclasses.asdict(model_cfg),
+        "train": dataclasses.asdict(cfg),
+        "types": type_names,
+        "dominant": dominant.tolist(),
+        "code": source_digest("cafe_ad.training", "cafe_ad.model"),
+        "cache_index_md5": file_md5(Path(feat.out_dir) / INDEX_FILE),
+    }
     reusable = prepare_resumable_dir(run_dir, fingerprint)
     ckpt = None
     if resume == "auto":
@@ -115,11 +132,15 @@ def train_variant(variant: str, params: Path, split_root: Path, resume: str, acc
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     res = feat.cost_map.resolution_m if feat.cost_map.enabled else None
     dt = 1.0 / feat.sample_rate_hz
-    generator = ContrastiveGenerator(cfg.augmentation, cfg.seed, feat.history_steps, dt, res) if cfg.contrastive else None
-    data = FeatureDataModule(Path(feat.out_dir), cfg.seed, cfg.batch_size, cfg.num_workers, cfg.train_splits,
-                             cfg.val_splits, generator)
+    generator = (
+        ContrastiveGenerator(cfg.augmentation, cfg.seed, feat.history_steps, dt, res) if cfg.contrastive else None
+    )
+    data = FeatureDataModule(
+        Path(feat.out_dir), cfg.seed, cfg.batch_size, cfg.num_workers, cfg.train_splits, cfg.val_splits, generator
+    )
     module = PlannerModule(model_cfg, cfg, variant, type_names, dominant, res, dt)
-    trainer = build_trainer(cfg, run_dir, reports, variant, resume=ckpt is not None)
+    ranks = RankConsistency()
+    trainer = build_trainer(cfg, run_dir, reports, variant, resume=ckpt is not None, callbacks=(ranks,))
     start = time.perf_counter()
     # our checkpoints hold RNG states (numpy arrays): not loadable with weights_only
     trainer.fit(module, datamodule=data, ckpt_path=str(ckpt) if ckpt else None, weights_only=False)
@@ -132,14 +153,17 @@ def train_variant(variant: str, params: Path, split_root: Path, resume: str, acc
         "parameters": sum(p.numel() for p in module.model.parameters()),
         "device": str(module.device),
         "wall_s": wall,
+        "ddp": ranks.report,  # every rank's parameter and CSFI-generator digests (cafe_ad/training/ddp.py)
         "val": {k: v for k, v in sorted(module.val_metrics.items()) if "/" not in k},
         "val_per_type": per_type(module.val_metrics),
         # the classification targets' distribution (mode bins vs the data's speeds)
-        "target_modes": {split: target_mode_histogram(data.store, (split,), model_cfg, cfg.batch_size).as_json()
-                         for split in (*cfg.train_splits, *cfg.val_splits)},
+        "target_modes": {
+            split: target_mode_histogram(data.store, (split,), model_cfg, cfg.batch_size).as_json()
+            for split in (*cfg.train_splits, *cfg.val_splits)
+        },
     }
     if trainer.is_global_zero:
-        export_model(run_dir / MODEL_FILE, module.model, model_cfg, cfg, variant, type_names)
+        export_model(run_dir / MODEL_FILE, module.model, model_cfg, feat, cfg, variant, type_names)
         write_json(reports / f"{variant}.json", result)
     return result
 
@@ -158,11 +182,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--variant", required=True, choices=sorted(VARIANTS), help="planner variant to train")
     p.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params file")
     p.add_argument("--split-root", type=Path, default=Path("."), help="folder holding data/split/")
-    p.add_argument("--resume", default="auto",
-                   help="'auto': continue from last.ckpt when the params match; 'never'; or a checkpoint path")
-    p.add_argument("--accelerator", choices=ACCELERATORS, default=None,
-                   help="override train.accelerator for this run (e.g. gpu on a CUDA machine; the outputs "
-                        "land in the same train.out_dir/<variant>/ for the CPU stages)")
+    p.add_argument(
+        "--resume",
+        default="auto",
+        help="'auto': continue from last.ckpt when the params match; 'never'; or a checkpoint path",
+    )
+    p.add_argument(
+        "--accelerator",
+        choices=ACCELERATORS,
+        default=None,
+        help="override train.accelerator for this run (e.g. gpu on a CUDA machine; the outputs "
+        "land in the same train.out_dir/<variant>/ for the CPU stages)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -170,6 +201,8 @@ def run(args: argparse.Namespace) -> int:
     result = train_variant(args.variant, args.params, args.split_root, args.resume, args.accelerator)
     val = result["val"]
     shown = ", ".join(f"{k} {val[k]:.3f}" for k in ("ade_8s", "fde_8s", "min_ade") if k in val)
-    print(f"train {args.variant}: {result['epochs']} epochs, {result['steps']} steps in "
-          f"{result['wall_s']:.0f} s on {result['device']}; val {shown}")
+    print(
+        f"train {args.variant}: {result['epochs']} epochs, {result['steps']} steps in "
+        f"{result['wall_s']:.0f} s on {result['device']}; val {shown}"
+    )
     return 0

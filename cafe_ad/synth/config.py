@@ -43,6 +43,8 @@ class VehicleConfig:
     turn_weights: tuple[float, float, float, float]  # STRAIGHT, LEFT, RIGHT, UTURN
     lane_change_rate_per_s: float
     lane_change_duration_s: float
+    lane_change_max_heading_rad: float  # a lane change lasts long enough never to cross steeper than this
+    lane_change_min_speed_mps: float  # ... and starts only while driving at least this fast
     lane_change_gap_m: float
     parked_curb_offset_m: float
 
@@ -57,12 +59,14 @@ class IntersectionConfig:
     request_distance_m: float  # a vehicle asks for its connector within this distance of the entry
     stop_margin_m: float  # vehicles stop this far before the stop line / crosswalk / obstacle
     conflict_distance_m: float  # connectors passing closer than this conflict (one at a time)
+    conflict_box_m: tuple[float, float]  # ... and so do those whose areas swept by a box this long x wide overlap
+    conflict_long_box_m: tuple[float, float]  # ... the box swept by vehicles longer than conflict_box_m's length
     yield_timeout_s: float  # a request waiting this long at the line reserves its connector (no starvation)
     box_exit_speed_mps: float  # don't block the box: a vehicle slower than this on the exit lane needs room behind it
 
 
 @dataclass(frozen=True)
-class PedestrianConfig:
+class PedestrianTrafficConfig:
     """Pedestrians on walkways and crossing at crosswalks."""
 
     size_m: tuple[float, float, float]  # width, length, height
@@ -105,7 +109,7 @@ class TrafficConfig:
     idm: IdmConfig
     vehicles: VehicleConfig
     intersections: IntersectionConfig
-    pedestrians: PedestrianConfig
+    pedestrians: PedestrianTrafficConfig
     cyclists: CyclistConfig
     statics: StaticsConfig
     vehicles_per_100m: float  # moving vehicles per 100 m of lane (scaled by the episode)
@@ -113,6 +117,8 @@ class TrafficConfig:
     spawn_radius_m: float  # agents are kept within this distance of the ego
     spawn_min_distance_m: float  # new agents appear no closer than this to the ego (after t=0)
     spawn_interval_s: float
+    despawn_radius_factor: float  # agents farther than this x spawn_radius_m are removed (a margin: no flicker)
+    signal_clock_start_s: tuple[float, float]  # a drive's signal clock starts at a uniform time in this range
     max_vehicles: int
 
 
@@ -132,10 +138,12 @@ class ExpertConfig:
     max_steer_rad: float
     max_steer_rate: float  # rad/s
     max_jerk: float  # m/s³, limit on the commanded acceleration's rate
-    lane_change_duration_s: float
+    lane_change_duration_s: float  # shortest lane change (s); slower ones last longer (lane_change_max_heading_rad)
+    lane_change_max_heading_rad: float  # ... so that the path crosses at most this angle to the lane
     lane_change_rate_per_s: float  # discretionary lane changes per second on lanes with a neighbour
     lane_change_cooldown_s: float  # ... at least this long apart
     lane_change_min_speed_mps: float  # ... and only while driving at least this fast
+    lane_change_min_lane_s_m: float  # ... and this far into the lane (rear axle)
     turn_weights: tuple[float, float, float, float]  # the ego's route choice: STRAIGHT, LEFT, RIGHT, UTURN
     pudo_dwell_s: tuple[float, float]
     pudo_search_m: float  # pickup_dropoff: the ego drives to the nearest PUDO zone within this route length
@@ -145,6 +153,12 @@ class ExpertConfig:
     cruise_arterial_bonus: float  # cruise: route-choice weight multiplier of arterial lanes
     pudo_offset_m: float  # lateral shift towards the curb when pulling over
     route_horizon_m: float  # the route is extended to keep this much ahead
+    start_lane_min_length_m: float  # a drive starts on a lane (not a connector) at least this long
+    script_ahead_m: tuple[float, float]  # scripted agents / stops are placed this far ahead on the route
+    script_lane_margins_m: tuple[float, float]  # ... at least this far after their lane's start / before its end
+    pullover_start_m: float  # pulling over to the curb begins this far before a stop
+    pullover_s: float  # ... and takes this long (so does pulling back out)
+    stop_reached_m: float  # standing within this of its stop point, the ego dwells there
 
 
 @dataclass(frozen=True)
@@ -194,7 +208,7 @@ class LogsConfig:
 
 
 @dataclass(frozen=True)
-class SimConfig:
+class WorldSimConfig:
     """Everything the world simulation needs (built from SynthConfig; tests build it directly)."""
 
     traffic: TrafficConfig
@@ -220,8 +234,8 @@ class SynthConfig:
     town: Any  # cafe_ad.synth.town.config.TownConfig (built by synth_config_from_mapping)
     tags: Any  # cafe_ad.synth.taggers.config.TaggerConfig
 
-    def sim(self) -> SimConfig:
-        return SimConfig(self.traffic, self.expert, self.episodes, self.scene_duration_s)
+    def sim(self) -> WorldSimConfig:
+        return WorldSimConfig(self.traffic, self.expert, self.episodes, self.scene_duration_s)
 
     def validate(self) -> None:
         if self.scene_duration_s <= 0 or self.log_duration_s < self.scene_duration_s:

@@ -13,12 +13,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cafe_ad.geometry import wrap_angle
 from cafe_ad.synth.config import ExpertConfig
 from cafe_ad.synth.recording import Pacifica
-from cafe_ad.synth.roadnet import wrap_angle
 from cafe_ad.synth.tracking import curvature_command, vertex_curvature, vertex_headings
 from cafe_ad.synth.traffic.lanegeom import NONE, LaneTable, turn_choice
-from cafe_ad.synth.traffic.vehicles import PATH_DEPTH, quintic
+from cafe_ad.synth.traffic.vehicles import PATH_DEPTH, lane_change_time, quintic
 
 STOPPED_MPS = 0.05  # below this the ego counts as standing (reaction delay applies)
 _PROJECTION_WINDOW_M = 30.0  # search the route this far around the last projection
@@ -94,12 +94,15 @@ class Route:
         """(s, signed lateral (+left), route lane position) of ``xy`` near route arclength ``s_hint``."""
         lo = max(int(np.searchsorted(self.cum, s_hint - _PROJECTION_WINDOW_M)) - 1, 0)
         hi = min(int(np.searchsorted(self.cum, s_hint + _PROJECTION_WINDOW_M)) + 1, len(self.cum) - 1)
-        a, b = self.pts[lo:hi], self.pts[lo + 1: hi + 1]
+        a, b = self.pts[lo:hi], self.pts[lo + 1 : hi + 1]
         ab = b - a
         l2 = np.maximum((ab**2).sum(1), 1e-12)
         t = np.clip(((xy - a) * ab).sum(1) / l2, 0.0, 1.0)
         foot = a + t[:, None] * ab
         d = np.hypot(*(xy - foot).T)
+        # never onto the sideways jump into a lane-change target (no route length, not a path): an
+        # ego beside the target lane's start stands on it and read no offset at all
+        d = np.where(self.cum[lo + 1 : hi + 1] - self.cum[lo:hi] > 0.0, d, np.inf)
         i = int(np.argmin(d))
         cross = ab[i, 0] * (xy[1] - a[i, 1]) - ab[i, 1] * (xy[0] - a[i, 0])
         s = float(self.cum[lo + i] + t[i] * (self.cum[lo + i + 1] - self.cum[lo + i]))  # 0 across a jump
@@ -131,8 +134,9 @@ class ExpertState:
 class Expert:
     """Drives the ego along its route; ``command`` and ``step`` are called once per frame."""
 
-    def __init__(self, table: LaneTable, cfg: ExpertConfig, rng: np.random.Generator, start_lane: int,
-                 turn_weights: np.ndarray):
+    def __init__(
+        self, table: LaneTable, cfg: ExpertConfig, rng: np.random.Generator, start_lane: int, turn_weights: np.ndarray
+    ):
         self.table, self.cfg, self.rng = table, cfg, rng
         self.turn_weights = turn_weights
         self.lane_bonus: np.ndarray | None = None  # (L,) route-choice multiplier per lane, or None
@@ -146,6 +150,7 @@ class Expert:
         self.lane_pos = 0
         self.lc_origin = NONE  # lane left by the lane change in progress (the fleet's aux_lane)
         self.lc_left = 0.0  # s of that lane change still to go
+        self.lc_total = cfg.lane_change_duration_s  # s the lane change in progress (or the last) takes
         self.lc_cooldown = 0.0  # s until the next discretionary lane change may start
 
     # -- route -------------------------------------------------------------------------------
@@ -192,7 +197,7 @@ class Expert:
     def path(self) -> np.ndarray:
         """(K,) the fleet path of the ego: its route lanes from the current one."""
         p = np.full(PATH_DEPTH, NONE, np.int64)
-        ahead = self.route.lanes[self.lane_pos: self.lane_pos + PATH_DEPTH]
+        ahead = self.route.lanes[self.lane_pos : self.lane_pos + PATH_DEPTH]
         p[: len(ahead)] = ahead
         return p
 
@@ -203,9 +208,20 @@ class Expert:
     def distance_to_lane_end(self) -> float:
         return self.route.lane_start[self.lane_pos] + self.table.length[self.lane()] - self.state.s
 
+    def lane_change_time(self, width_m: float) -> float:
+        """Duration (s) of a lane change by ``width_m`` at the current speed: the shortest
+        (``lane_change_duration_s``), or longer where the quintic offset's steepest slope,
+        15/8 width / (v T), would exceed ``lane_change_max_heading_rad``."""
+        cfg = self.cfg
+        return float(
+            lane_change_time(
+                np.array(width_m), np.array(self.state.v), cfg.lane_change_duration_s, cfg.lane_change_max_heading_rad
+            )
+        )
+
     def change_lane(self, target: int) -> None:
         """Re-route from the neighbour lane ``target``; the lateral offset decays over the lane-change time."""
-        self.lc_origin, self.lc_left = self.lane(), self.cfg.lane_change_duration_s
+        self.lc_origin = self.lane()
         self.lc_cooldown = self.cfg.lane_change_cooldown_s
         keep = self.route.lanes[: self.lane_pos]
         old = self.route
@@ -215,9 +231,16 @@ class Expert:
         self.route.append(self.table, target)
         self.lane_pos = len(keep)
         self.extend()
-        s, lat, _ = self.route.project(np.array([self.state.x, self.state.y]), old.lane_start[self.lane_pos] if self.lane_pos < len(old.lane_start) else self.state.s)
-        self.state.s = s
-        self.set_offset(0.0, self.cfg.lane_change_duration_s, start=lat)
+        # the offset to the target lane from its own centerline: the route's projection can snap to
+        # the sideways jump into the target lane near its start (an offset of -1.0 m for a real -3.5 m
+        # once saturated the steering into a growing weave across the road)
+        along = self.state.s - old.lane_start[min(self.lane_pos, len(old.lane_start) - 1)]
+        alone = Route()
+        alone.append(self.table, target)
+        s_lane, lat, _ = alone.project(np.array([self.state.x, self.state.y]), along)
+        self.state.s = self.route.lane_start[self.lane_pos] + s_lane
+        self.lc_total = self.lc_left = self.lane_change_time(abs(lat))
+        self.set_offset(0.0, self.lc_total, start=lat)
 
     def set_offset(self, target: float, duration: float, start: float | None = None) -> None:
         """Blend the lateral offset from its current value (or ``start``) to ``target`` over ``duration`` s."""
@@ -227,7 +250,9 @@ class Expert:
 
     def offset(self) -> float:
         st = self.state
-        return st.offset_from + (st.offset_to - st.offset_from) * float(quintic(np.array(st.offset_t / st.offset_total)))
+        return st.offset_from + (st.offset_to - st.offset_from) * float(
+            quintic(np.array(st.offset_t / st.offset_total))
+        )
 
     # -- control -----------------------------------------------------------------------------
     def command(self, a_idm: float, dt: float) -> float:

@@ -10,18 +10,18 @@ exist and regenerates the rest; ``COMPLETE.json`` is written last.
 from __future__ import annotations
 
 import datetime as dt
-import multiprocessing as mp
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Iterator, Optional
+from typing import Optional
 
 import numpy as np
 
+from cafe_ad.execution import ExecutorConfig, run_tasks, unchecked_local
 from cafe_ad.io import write_json
 from cafe_ad.nuplan.log_writer import LogWriter, yaw_to_quaternion
 from cafe_ad.nuplan.tokens import derive_tokens
+from cafe_ad.outputs import TASK_LEDGER_FILE
 from cafe_ad.synth.config import SynthConfig
 from cafe_ad.synth.recording import CATEGORY_NAMES, DT_S, LIGHT_STATUS_NAMES, NO_AGENT, Pacifica, Recording, Tags
 
@@ -102,8 +102,9 @@ def simulate(cfg: SynthConfig, plan: LogPlan) -> tuple[Recording, Tags]:
     from cafe_ad.synth.world import World
 
     ctx, index = _town(plan.location, cfg.seed, cfg.town, cfg.sim(), cfg.tags.lead.lane_path_depth)
-    world = World(ctx, cfg.sim(), np.random.default_rng(plan.seed), cfg.log_duration_s, plan.name, plan.vehicle,
-                  plan.start_us)
+    world = World(
+        ctx, cfg.sim(), np.random.default_rng(plan.seed), cfg.log_duration_s, plan.name, plan.vehicle, plan.start_us
+    )
     rec = world.run()
     return rec, tag_drive(rec, index, cfg.tags)
 
@@ -119,32 +120,74 @@ def write_recording(path: Path, rec: Recording, tags: Tags, date: str, lidar_off
     scene_tok = tok("scene", sc.num_scenes)
     e = rec.ego
     with LogWriter(path) as w:
-        w.write_log(token=log_token, vehicle_name=rec.vehicle_name, date=date, timestamp=int(e.timestamp_us[0]),
-                    logfile=name, location=rec.location, map_version=rec.location)
-        w.write_lidar(token=lidar_token, log_token=log_token, model=LIDAR_MODEL, translation=LIDAR_TRANSLATION,
-                      rotation=LIDAR_ROTATION)
+        w.write_log(
+            token=log_token,
+            vehicle_name=rec.vehicle_name,
+            date=date,
+            timestamp=int(e.timestamp_us[0]),
+            logfile=name,
+            location=rec.location,
+            map_version=rec.location,
+        )
+        w.write_lidar(
+            token=lidar_token,
+            log_token=log_token,
+            model=LIDAR_MODEL,
+            translation=LIDAR_TRANSLATION,
+            rotation=LIDAR_ROTATION,
+        )
         w.write_categories(dict(zip(CATEGORY_NAMES, cat_tokens)))
-        w.write_scenes(token=scene_tok, log_token=log_token,
-                       name=[f"scene-{i:04d}" for i in range(sc.num_scenes)],
-                       goal_ego_pose_token=[ego_tok[int(g)] for g in sc.goal_frame],
-                       roadblock_ids=[[str(b) for b in rb] or ["0"] for rb in sc.roadblock_ids])
+        w.write_scenes(
+            token=scene_tok,
+            log_token=log_token,
+            name=[f"scene-{i:04d}" for i in range(sc.num_scenes)],
+            goal_ego_pose_token=[ego_tok[int(g)] for g in sc.goal_frame],
+            roadblock_ids=[[str(b) for b in rb] or ["0"] for rb in sc.roadblock_ids],
+        )
         qw, qx, qy, qz = yaw_to_quaternion(e.heading)
         zero = np.zeros(T)
-        w.write_ego_poses(token=ego_tok, timestamp=e.timestamp_us - lidar_offset_us, x=e.x, y=e.y, z=zero,
-                          qw=qw, qx=qx, qy=qy, qz=qz, vx=e.vx, vy=e.vy, vz=zero, acceleration_x=e.ax,
-                          acceleration_y=e.ay, acceleration_z=zero, angular_rate_x=zero, angular_rate_y=zero,
-                          angular_rate_z=e.yaw_rate, epsg=rec.epsg, log_token=log_token)
+        w.write_ego_poses(
+            token=ego_tok,
+            timestamp=e.timestamp_us - lidar_offset_us,
+            x=e.x,
+            y=e.y,
+            z=zero,
+            qw=qw,
+            qx=qx,
+            qy=qy,
+            qz=qz,
+            vx=e.vx,
+            vy=e.vy,
+            vz=zero,
+            acceleration_x=e.ax,
+            acceleration_y=e.ay,
+            acceleration_z=zero,
+            angular_rate_x=zero,
+            angular_rate_y=zero,
+            angular_rate_z=e.yaw_rate,
+            epsg=rec.epsg,
+            log_token=log_token,
+        )
         scene_of = sc.scene_of_frame(T)
-        w.write_lidar_pcs(token=pc_tok, next_token=pc_tok[1:] + [None], prev_token=[None] + pc_tok[:-1],
-                          ego_pose_token=ego_tok, lidar_token=lidar_token,
-                          scene_token=[scene_tok[int(s)] for s in scene_of],
-                          filename=[f"{name}/MergedPointCloud/{t}.pcd" for t in pc_tok], timestamp=e.timestamp_us)
+        w.write_lidar_pcs(
+            token=pc_tok,
+            next_token=pc_tok[1:] + [None],
+            prev_token=[None] + pc_tok[:-1],
+            ego_pose_token=ego_tok,
+            lidar_token=lidar_token,
+            scene_token=[scene_tok[int(s)] for s in scene_of],
+            filename=[f"{name}/MergedPointCloud/{t}.pcd" for t in pc_tok],
+            timestamp=e.timestamp_us,
+        )
         _write_agents(w, rec, pc_tok, tok)
         _write_lights(w, rec, pc_tok, tok)
         track_tok = tok("track", rec.agents.num_tracks)
-        w.write_scenario_tags(token=tok("scenario_tag", len(tags)), lidar_pc_token=[pc_tok[int(f)] for f in tags.frame],
-                              type=list(tags.type),
-                              agent_track_token=[track_tok[int(a)] if a != NO_AGENT else None for a in tags.agent])
+        w.write_scenario_tags(
+            token=tok("scenario_tag", len(tags)),
+            lidar_pc_token=[pc_tok[int(f)] for f in tags.frame],
+            type=list(tags.type),
+            agent_track_token=[track_tok[int(a)] if a != NO_AGENT else None for a in tags.agent],
+        )
 
 
 def _write_agents(w: LogWriter, rec: Recording, pc_tok: list[str], tok) -> None:
@@ -152,8 +195,13 @@ def _write_agents(w: LogWriter, rec: Recording, pc_tok: list[str], tok) -> None:
     n = ag.num_tracks
     cat_tokens = tok("category", len(CATEGORY_NAMES))
     track_tok = tok("track", n)
-    w.write_tracks(token=track_tok, category_token=[cat_tokens[int(c)] for c in ag.category], width=ag.width,
-                   length=ag.length, height=ag.height)
+    w.write_tracks(
+        token=track_tok,
+        category_token=[cat_tokens[int(c)] for c in ag.category],
+        width=ag.width,
+        length=ag.length,
+        height=ag.height,
+    )
     # boxes in track-major order, so next/prev along a track are neighbours
     tr, fr = np.nonzero(ag.valid.T)
     box_tok = tok("lidar_box", len(tr))
@@ -162,20 +210,36 @@ def _write_agents(w: LogWriter, rec: Recording, pc_tok: list[str], tok) -> None:
     nxt = [box_tok[i + 1] if same_next[i] else None for i in range(len(tr))]
     prv = [box_tok[i - 1] if same_prev[i] else None for i in range(len(tr))]
     z = 0.5 * ag.height[tr]
-    w.write_lidar_boxes(token=box_tok, lidar_pc_token=[pc_tok[int(f)] for f in fr],
-                        track_token=[track_tok[int(t)] for t in tr], next_token=nxt, prev_token=prv,
-                        x=ag.x[fr, tr], y=ag.y[fr, tr], z=z, width=ag.width[tr], length=ag.length[tr],
-                        height=ag.height[tr], vx=ag.vx[fr, tr], vy=ag.vy[fr, tr], vz=np.zeros(len(tr)),
-                        yaw=ag.heading[fr, tr], confidence=np.ones(len(tr)))
+    w.write_lidar_boxes(
+        token=box_tok,
+        lidar_pc_token=[pc_tok[int(f)] for f in fr],
+        track_token=[track_tok[int(t)] for t in tr],
+        next_token=nxt,
+        prev_token=prv,
+        x=ag.x[fr, tr],
+        y=ag.y[fr, tr],
+        z=z,
+        width=ag.width[tr],
+        length=ag.length[tr],
+        height=ag.height[tr],
+        vx=ag.vx[fr, tr],
+        vy=ag.vy[fr, tr],
+        vz=np.zeros(len(tr)),
+        yaw=ag.heading[fr, tr],
+        confidence=np.ones(len(tr)),
+    )
 
 
 def _write_lights(w: LogWriter, rec: Recording, pc_tok: list[str], tok) -> None:
     li = rec.lights
     seen = li.observed if li.observed is not None else np.ones(li.status.shape, bool)
     fr, c = np.nonzero(seen)
-    w.write_traffic_lights(token=tok("traffic_light_status", len(fr)), lidar_pc_token=[pc_tok[int(f)] for f in fr],
-                           lane_connector_id=li.connector_ids[c],
-                           status=[LIGHT_STATUS_NAMES[int(s)] for s in li.status[fr, c]])
+    w.write_traffic_lights(
+        token=tok("traffic_light_status", len(fr)),
+        lidar_pc_token=[pc_tok[int(f)] for f in fr],
+        lane_connector_id=li.connector_ids[c],
+        status=[LIGHT_STATUS_NAMES[int(s)] for s in li.status[fr, c]],
+    )
 
 
 def _generate_one(args: tuple[SynthConfig, LogPlan, str]) -> tuple[str, int, dict[str, int]]:
@@ -204,10 +268,20 @@ def write_maps(root: Path, cfg: SynthConfig) -> None:
     write_map_root(map_root, maps, MAPS_VERSION)
 
 
-def generate(root: Path, cfg: SynthConfig, workers: Optional[int] = None, progress: bool = True) -> dict:
-    """Write the whole root (resuming), return a summary: logs written/skipped, frames, tag histogram."""
-    from tqdm import tqdm
+def generate(
+    root: Path,
+    cfg: SynthConfig,
+    workers: Optional[int] = None,
+    progress: bool = True,
+    executor: Optional[ExecutorConfig] = None,
+) -> dict:
+    """Write the whole root (resuming), return a summary: logs written/skipped, frames, tag histogram.
 
+    The logs are tasks of ``executor`` (None: ``cafe_ad.execution.unchecked_local``). A log that
+    fails after its retries is not written (a rerun writes it), is named in the failure ledger
+    ``<root>/task_failures.json``, and keeps the root's completion marker away; past the
+    executor's failure share TaskFailuresError is raised.
+    """
     root = Path(root)
     (root / COMPLETE_MARKER).unlink(missing_ok=True)
     write_maps(root, cfg)
@@ -218,28 +292,36 @@ def generate(root: Path, cfg: SynthConfig, workers: Optional[int] = None, progre
     n_workers = max(1, min(workers or cfg.workers, len(jobs) or 1))
     hist: dict[str, int] = {}
     frames = 0
-    bar = tqdm(total=len(jobs), desc="synth logs", unit="log", disable=not progress)
-    for _, n, h in _run(jobs, n_workers):
+    outcome = run_tasks(
+        _generate_one,
+        jobs,
+        executor or unchecked_local(),
+        n_workers,
+        "synth logs",
+        keys=[p.name for p in todo],
+        ledger=root / TASK_LEDGER_FILE,
+        progress=progress,
+        unit="log",
+        fresh_workers=True,  # spawned and recycled: a long run's workers do not gather memory
+    )
+    for res in outcome.results:
+        if res is None:
+            continue
+        _, n, h = res
         frames += n
         for k, v in h.items():
             hist[k] = hist.get(k, 0) + v
-        bar.update(1)
-    bar.close()
-    summary = {"logs": len(plans), "written": len(jobs), "skipped_existing": skipped,
-               "frames_written": frames, "seconds_written": frames * DT_S, "tag_histogram": dict(sorted(hist.items())),
-               "ego_geometry": {"length": Pacifica.LENGTH, "width": Pacifica.WIDTH}}
+    summary = {
+        "logs": len(plans),
+        "written": len(jobs) - len(outcome.failures),
+        "failed": [f.key for f in outcome.failures],
+        "skipped_existing": skipped,
+        "frames_written": frames,
+        "seconds_written": frames * DT_S,
+        "tag_histogram": dict(sorted(hist.items())),
+        "ego_geometry": {"length": Pacifica.LENGTH, "width": Pacifica.WIDTH},
+    }
+    if outcome.failures:
+        return summary
     write_json(root / COMPLETE_MARKER, {"logs": [p.name for p in plans], "split": cfg.split, "seed": cfg.seed})
     return summary
-
-
-def _run(jobs: list, n_workers: int) -> Iterator[tuple[str, int, dict[str, int]]]:
-    if n_workers <= 1:
-        yield from map(_generate_one, jobs)
-        return
-    # spawn: no inherited state; max_tasks_per_child bounds memory growth in long runs. A process
-    # pool executor (unlike multiprocessing.Pool) raises BrokenProcessPool if a worker dies,
-    # instead of waiting forever for its task.
-    with ProcessPoolExecutor(n_workers, mp_context=mp.get_context("spawn"), max_tasks_per_child=50) as pool:
-        futures = [pool.submit(_generate_one, job) for job in jobs]
-        for future in as_completed(futures):
-            yield future.result()

@@ -10,8 +10,9 @@ from cafe_ad.synth.recording import LightStatus
 from cafe_ad.synth.roadnet import Control, RoadNetwork
 
 
-def plan_status(t: np.ndarray | float, cycle: np.ndarray, offset: np.ndarray, green: np.ndarray,
-                yellow: np.ndarray) -> np.ndarray:
+def plan_status(
+    t: np.ndarray | float, cycle: np.ndarray, offset: np.ndarray, green: np.ndarray, yellow: np.ndarray
+) -> np.ndarray:
     """LightStatus (int8) at times ``t`` (s) of groups with the given plan arrays (broadcast).
 
     A group is green during [offset, offset + green) modulo the cycle, yellow for the next
@@ -45,12 +46,25 @@ class SignalTable:
         for fid in sorted(net.lanes):
             lane = net.lanes[fid]
             inter = net.intersections.get(lane.intersection_id) if lane.intersection_id is not None else None
-            if (not lane.is_connector or lane.signal_group is None or inter is None
-                    or inter.control != Control.TRAFFIC_LIGHT or inter.signal is None):
+            if (
+                not lane.is_connector
+                or lane.signal_group is None
+                or inter is None
+                or inter.control != Control.TRAFFIC_LIGHT
+                or inter.signal is None
+            ):
                 continue
             plan, g = inter.signal, lane.signal_group
-            rows.append((fid, plan.cycle_s, plan.offsets_s[g], plan.green_s[g], plan.yellow_s,
-                         *np.asarray(lane.centerline[0], dtype=np.float64)))
+            rows.append(
+                (
+                    fid,
+                    plan.cycle_s,
+                    plan.offsets_s[g],
+                    plan.green_s[g],
+                    plan.yellow_s,
+                    *np.asarray(lane.centerline[0], dtype=np.float64),
+                )
+            )
         arr = np.array(rows, dtype=np.float64).reshape(-1, 7)
         return cls(arr[:, 0].astype(np.int64), arr[:, 1], arr[:, 2], arr[:, 3], arr[:, 4], arr[:, 5:7])
 

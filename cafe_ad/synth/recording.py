@@ -18,11 +18,12 @@ from typing import Optional
 
 import numpy as np
 
+from cafe_ad.constants import LOG_ROW_HZ
 from cafe_ad.nuplan.schema import CATEGORY_TYPES, TRAFFIC_LIGHT_STRINGS, TrackedObjectType, TrafficLightStatusType
 from cafe_ad.nuplan.vehicle import PACIFICA
 
 # nuPlan's lidar_pc rate (devkit: _database_row_interval = 0.05 s).
-FRAME_RATE_HZ = 20
+FRAME_RATE_HZ = LOG_ROW_HZ  # the nuPlan row rate the recorder samples at
 DT_S = 1.0 / FRAME_RATE_HZ
 NO_LANE = -1
 NO_AGENT = -1
@@ -47,7 +48,9 @@ CATEGORY_NAMES: tuple[str, ...] = tuple(name for name, _ in sorted(CATEGORY_TYPE
 
 LightStatus = TrafficLightStatusType  # values 0..3 as the devkit's TrafficLightStatusType
 # traffic_light_status.status strings, indexed by LightStatus value.
-LIGHT_STATUS_NAMES: tuple[str, ...] = tuple(name for name, _ in sorted(TRAFFIC_LIGHT_STRINGS.items(), key=lambda kv: kv[1]))
+LIGHT_STATUS_NAMES: tuple[str, ...] = tuple(
+    name for name, _ in sorted(TRAFFIC_LIGHT_STRINGS.items(), key=lambda kv: kv[1])
+)
 
 
 @dataclass
@@ -138,7 +141,7 @@ class AgentTracks:
 
 
 @dataclass
-class TrafficLights:
+class SignalStates:
     """Signal state of every lane connector of a signalised intersection.
 
     Attributes:
@@ -178,7 +181,7 @@ class Scenes:
         """(T,) int64, the scene index of every frame."""
         out = np.empty(num_frames, dtype=np.int64)
         for s in range(self.num_scenes):
-            out[self.start[s]:self.stop[s]] = s
+            out[self.start[s] : self.stop[s]] = s
         return out
 
 
@@ -240,7 +243,7 @@ class Recording:
     epsg: int
     ego: EgoTrack
     agents: AgentTracks
-    lights: TrafficLights
+    lights: SignalStates
     scenes: Scenes
     episode: np.ndarray
     episode_names: tuple[str, ...]

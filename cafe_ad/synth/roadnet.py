@@ -17,6 +17,8 @@ from typing import Optional
 
 import numpy as np
 
+from cafe_ad.geometry import wrap_angle
+
 
 def polyline_s(xy: np.ndarray) -> np.ndarray:
     """(N,) float64 cumulative arclength of an (N, 2) polyline, metres (first value 0)."""
@@ -36,11 +38,6 @@ def polyline_pose_at(xy: np.ndarray, s_cum: np.ndarray, s: np.ndarray | float) -
     seg = np.clip(np.searchsorted(s_cum, s, side="right") - 1, 0, len(xy) - 2)
     d = xy[seg + 1] - xy[seg]
     return np.stack([x, y, np.arctan2(d[..., 1], d[..., 0])], axis=-1)
-
-
-def wrap_angle(a: np.ndarray | float) -> np.ndarray:
-    """Angles wrapped to [-pi, pi)."""
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 class Turn(enum.IntEnum):

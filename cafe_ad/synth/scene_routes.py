@@ -23,8 +23,9 @@ def _add(out: list[int], block: int) -> None:
         out.append(block)
 
 
-def extend_route(driven: Sequence[int], last_lane: int | None, planned_lanes: np.ndarray,
-                 table: LaneTable) -> tuple[int, ...]:
+def extend_route(
+    driven: Sequence[int], last_lane: int | None, planned_lanes: np.ndarray, table: LaneTable
+) -> tuple[int, ...]:
     """``driven`` (roadblock fids, in order) extended to MIN_ROUTE_ROADBLOCKS where the ego's way allows.
 
     Args:
@@ -40,7 +41,7 @@ def extend_route(driven: Sequence[int], last_lane: int | None, planned_lanes: np
         return tuple(out)
     index = int(np.searchsorted(table.ids, last_lane))  # ids ascend (LaneTable)
     at = np.flatnonzero(np.asarray(planned_lanes) == last_lane)
-    for fid in (np.asarray(planned_lanes)[at[0] + 1:] if len(at) else ()):
+    for fid in np.asarray(planned_lanes)[at[0] + 1 :] if len(at) else ():
         if len(out) >= MIN_ROUTE_ROADBLOCKS:
             break
         index = int(np.searchsorted(table.ids, int(fid)))

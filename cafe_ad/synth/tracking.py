@@ -35,8 +35,12 @@ def vertex_curvature(heading: np.ndarray, cum: np.ndarray) -> np.ndarray:
     return np.gradient(heading, np.maximum(cum, 0.0) + 1e-9 * np.arange(len(cum)))
 
 
-def curvature_command(lateral_error: np.ndarray | float, heading_error: np.ndarray | float,
-                      kappa_ref: np.ndarray | float, settle_m: np.ndarray | float) -> np.ndarray:
+def curvature_command(
+    lateral_error: np.ndarray | float,
+    heading_error: np.ndarray | float,
+    kappa_ref: np.ndarray | float,
+    settle_m: np.ndarray | float,
+) -> np.ndarray:
     """Commanded path curvature (1/m) of the critically damped law in the module docstring.
 
     ``lateral_error``: m, + left of the desired line; ``heading_error``: rad, + left of the path
@@ -44,4 +48,3 @@ def curvature_command(lateral_error: np.ndarray | float, heading_error: np.ndarr
     """
     d = np.asarray(settle_m, np.float64)
     return np.asarray(kappa_ref) - np.asarray(lateral_error) / d**2 - 2.0 * np.asarray(heading_error) / d
-

@@ -10,35 +10,62 @@ from __future__ import annotations
 
 import numpy as np
 
-from cafe_ad.synth.config import SimConfig
+from cafe_ad.constants import US_PER_S
+from cafe_ad.synth.config import WorldSimConfig
 from cafe_ad.synth.episodes import EPISODE_NAMES, Episode, EpisodeKind, schedule
 from cafe_ad.synth.expert import Expert
 from cafe_ad.synth.lights import SignalTable
-from cafe_ad.synth.recording import DT_S, NO_LANE, AgentTracks, Category, EgoTrack, Pacifica, Recording, \
-    Scenes, TrafficLights
+from cafe_ad.synth.recording import (
+    DT_S,
+    NO_LANE,
+    AgentTracks,
+    Category,
+    EgoTrack,
+    Pacifica,
+    Recording,
+    Scenes,
+    SignalStates,
+)
 from cafe_ad.synth.roadnet import RoadNetwork
 from cafe_ad.synth.scene_routes import extend_route
 from cafe_ad.synth.traffic.idm import idm_accel
 from cafe_ad.synth.traffic.lanegeom import NONE, LaneTable, arterial_lanes, nearest_lane_path
-from cafe_ad.synth.traffic.pedestrians import Crosswalks, Pedestrians, PedState, crosswalk_clear, \
-    crosswalk_obstacles, step_pedestrians
+from cafe_ad.synth.traffic.pedestrians import (
+    Crosswalks,
+    Pedestrians,
+    PedState,
+    crosswalk_clear,
+    crosswalk_obstacles,
+    step_pedestrians,
+)
 from cafe_ad.synth.traffic.statics import StaticStore, construction_zone, curb_objects
-from cafe_ad.synth.traffic.vehicles import EGO, Fleet, RightOfWay, desired_speed, fill_path, find_obstacles, \
-    lane_change_gaps_ok, start_lane_changes, step_fleet
+from cafe_ad.synth.traffic.vehicles import (
+    EGO,
+    Fleet,
+    RightOfWay,
+    desired_speed,
+    fill_path,
+    find_obstacles,
+    lane_change_gaps_ok,
+    start_lane_changes,
+    step_fleet,
+)
 
-US_PER_S = 1_000_000
 PED_CAPACITY = 64
-SCRIPT_AHEAD_M = (35.0, 90.0)  # scripted agents / stops are placed this far ahead on the route
 
 
 class TownContext:
     """Per-town precomputation shared by every log of a town (lane table, signals, crosswalks)."""
 
-    def __init__(self, net: RoadNetwork, cfg: SimConfig):
+    def __init__(self, net: RoadNetwork, cfg: WorldSimConfig):
         self.net = net
         self.table = LaneTable.from_network(net)
         self.signals = SignalTable.from_network(net)
-        self.signal_lane = self.table.index_of(self.signals.connector_ids) if len(self.signals.connector_ids) else np.zeros(0, np.int64)
+        self.signal_lane = (
+            self.table.index_of(self.signals.connector_ids)
+            if len(self.signals.connector_ids)
+            else np.zeros(0, np.int64)
+        )
         self.crosswalks = Crosswalks.from_network(net, self.table)
         ic = cfg.traffic.intersections
         self.right_of_way = RightOfWay(self.table, ic, ic.conflict_distance_m)
@@ -71,8 +98,16 @@ def pudo_lane_ranges(table: LaneTable, polygons: list) -> tuple[np.ndarray, np.n
 class World:
     """One drive: ``run()`` simulates ``duration_s`` seconds and returns the Recording."""
 
-    def __init__(self, ctx: TownContext, cfg: SimConfig, rng: np.random.Generator, duration_s: float,
-                 log_name: str, vehicle_name: str, start_time_us: int):
+    def __init__(
+        self,
+        ctx: TownContext,
+        cfg: WorldSimConfig,
+        rng: np.random.Generator,
+        duration_s: float,
+        log_name: str,
+        vehicle_name: str,
+        start_time_us: int,
+    ):
         self.ctx, self.cfg, self.rng = ctx, cfg, rng
         self.table = ctx.table
         tc = cfg.traffic
@@ -85,11 +120,16 @@ class World:
         self.peds = Pedestrians.empty(PED_CAPACITY)
         self.statics = StaticStore()
         self.visited = np.zeros(self.table.num_lanes, bool)
-        self.light_t0 = float(rng.uniform(0, 600.0))
+        self.light_t0 = float(rng.uniform(*tc.signal_clock_start_s))
         start = self._start_lane()
         self.expert = Expert(self.table, cfg.expert, rng, start, np.asarray(cfg.expert.turn_weights, np.float64))
         f = self.fleet
-        f.active[EGO], f.length[EGO], f.width[EGO], f.height[EGO] = True, Pacifica.LENGTH, Pacifica.WIDTH, Pacifica.HEIGHT
+        f.active[EGO], f.length[EGO], f.width[EGO], f.height[EGO] = (
+            True,
+            Pacifica.LENGTH,
+            Pacifica.WIDTH,
+            Pacifica.HEIGHT,
+        )
         self.episodes = schedule(cfg.episodes, duration_s, rng)
         self.episode: Episode = self.episodes[0]
         self.ep_index = -1
@@ -106,20 +146,27 @@ class World:
     # -- set-up ------------------------------------------------------------------------------
     def _start_lane(self) -> int:
         t = self.table
-        ok = np.flatnonzero(~t.is_connector & (t.length > 60.0))
+        ok = np.flatnonzero(~t.is_connector & (t.length > self.cfg.expert.start_lane_min_length_m))
         return int(self.rng.choice(ok if len(ok) else np.flatnonzero(~t.is_connector)))
 
     def _new_tracks(self, n: int, category, w, l, h, parked, long_, static) -> np.ndarray:
         ids = np.arange(self.n_tracks, self.n_tracks + n, dtype=np.int64)
         self.n_tracks += n
-        for row in zip(np.broadcast_to(category, n), np.broadcast_to(w, n), np.broadcast_to(l, n),
-                       np.broadcast_to(h, n), np.broadcast_to(parked, n), np.broadcast_to(long_, n),
-                       np.broadcast_to(static, n)):
+        for row in zip(
+            np.broadcast_to(category, n),
+            np.broadcast_to(w, n),
+            np.broadcast_to(l, n),
+            np.broadcast_to(h, n),
+            np.broadcast_to(parked, n),
+            np.broadcast_to(long_, n),
+            np.broadcast_to(static, n),
+        ):
             self.meta_rows.append(row)
         return ids
 
-    def spawn_vehicles(self, lanes: np.ndarray, s: np.ndarray, long_: np.ndarray, bike: np.ndarray,
-                       v_factor: np.ndarray) -> None:
+    def spawn_vehicles(
+        self, lanes: np.ndarray, s: np.ndarray, long_: np.ndarray, bike: np.ndarray, v_factor: np.ndarray
+    ) -> None:
         """Add road users at (lane, s), with a speed safe for the gap ahead; skip where full."""
         tc, f = self.cfg.traffic, self.fleet
         rows = f.free_rows(len(lanes))
@@ -130,19 +177,38 @@ class World:
         length = np.where(bike, cc.size_m[1], length)
         width = np.where(long_, vc.long_width_m, np.where(bike, cc.size_m[0], self.rng.uniform(*vc.car_width_m, n)))
         height = np.where(long_, vc.long_height_m, np.where(bike, cc.size_m[2], self.rng.uniform(*vc.car_height_m, n)))
-        # reject spawns that would overlap anyone on the same lane
-        occ_lane = f.path[f.active, 0]
-        occ_s, occ_half = f.s[f.active], 0.5 * f.length[f.active]
-        keep = np.ones(n, bool)
-        for i in range(n):
-            same = occ_lane == lanes[i]
-            clear = np.abs(occ_s[same] - s[i]) - occ_half[same] - 0.5 * length[i]
-            if (clear < tc.vehicles.lane_change_gap_m).any():
+        # reject spawns that would stand in anyone's way: a road user (the ego included) whose centre
+        # lies in the new vehicle's lane corridor closer than the two half lengths plus the gap, on
+        # whatever lane it is (one that just entered the next connector still reaches back)
+        act = np.flatnonzero(f.active)
+        ox, oy, _ = self.table.pose(f.path[act, 0], f.s[act], f.lateral()[act])
+        ox[act == EGO], oy[act == EGO] = self._ego_center()
+        o_half = 0.5 * f.length[act]
+        x, y, h = self.table.pose(lanes, s)
+        # ... nor past the point where it could still stand before a junction's entry
+        succ = self.table.succ[lanes]
+        ends_at_junction = ((succ != NONE) & self.table.is_connector[np.maximum(succ, 0)]).any(axis=1)
+        room = self.table.length[lanes] - tc.intersections.stop_margin_m - tc.idm.min_gap_m - (s + 0.5 * length)
+        keep = ~ends_at_junction | (room > 0.0)
+        for i in np.flatnonzero(keep):
+            dx, dy = ox - x[i], oy - y[i]
+            lon = np.abs(dx * np.cos(h[i]) + dy * np.sin(h[i]))
+            lat = np.abs(-dx * np.sin(h[i]) + dy * np.cos(h[i]))
+            near = (lat < self.table.half_width[lanes[i]]) & (
+                lon - o_half - 0.5 * length[i] < tc.vehicles.lane_change_gap_m
+            )
+            if near.any():
                 keep[i] = False
                 continue
-            occ_lane = np.append(occ_lane, lanes[i])
-            occ_s, occ_half = np.append(occ_s, s[i]), np.append(occ_half, 0.5 * length[i])
-        rows, lanes, s, length, width, height = rows[keep], lanes[keep], s[keep], length[keep], width[keep], height[keep]
+            ox, oy, o_half = np.append(ox, x[i]), np.append(oy, y[i]), np.append(o_half, 0.5 * length[i])
+        rows, lanes, s, length, width, height = (
+            rows[keep],
+            lanes[keep],
+            s[keep],
+            length[keep],
+            width[keep],
+            height[keep],
+        )
         long_, bike, v_factor = long_[keep], bike[keep], v_factor[keep]
         if not len(rows):
             return
@@ -154,11 +220,21 @@ class World:
         f.edge_lat[rows] = np.where(bike, self.table.curb_sign * cc.edge_offset_m, 0.0)
         f.lc_left[rows], f.aux_lane[rows], f.grant[rows], f.prev_conn[rows] = 0.0, NONE, NONE, NONE
         f.stop_clock[rows], f.lc_cooldown[rows] = 0.0, 0.0
-        obs = find_obstacles(f, self.table, np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+        # a new vehicle holds no connector grant yet: it must be able to stop before the next one's
+        # entry (a vehicle spawned at speed just before a red light ran it into the crossing traffic)
+        nxt = f.path[rows, 1]
+        at_conn = (nxt != NONE) & self.table.is_connector[np.maximum(nxt, 0)]
+        stop_s = np.maximum(self.table.length[lanes] - tc.intersections.stop_margin_m, 0.0)
+        obs = find_obstacles(f, self.table, rows[at_conn], lanes[at_conn], stop_s[at_conn])
         v0 = np.sqrt(np.maximum(obs.gap[rows] - tc.idm.min_gap_m, 0.0) * tc.idm.comfort_decel)
         f.v[rows] = np.minimum(v0, v_factor * self.table.speed_limit[lanes] * self.episode.cfg.traffic_speed_factor)
-        f.track[rows] = self._new_tracks(len(rows), np.where(bike, Category.BICYCLE, Category.VEHICLE), width, length,
-                                         height, False, long_, False)
+        f.track[rows] = self._new_tracks(
+            len(rows), np.where(bike, Category.BICYCLE, Category.VEHICLE), width, length, height, False, long_, False
+        )
+
+    def _ego_center(self) -> tuple[float, float]:
+        st, c = self.expert.state, Pacifica.REAR_AXLE_TO_CENTER
+        return st.x + c * np.cos(st.heading), st.y + c * np.sin(st.heading)
 
     def populate(self, first: bool) -> None:
         """Top up vehicles, curb objects and walking pedestrians on lanes near the ego."""
@@ -171,8 +247,9 @@ class World:
                 n = len(batch.x)
                 if n:
                     first_track = self.n_tracks
-                    self._new_tracks(n, batch.category, batch.width, batch.length, batch.height, batch.is_parked,
-                                     False, True)
+                    self._new_tracks(
+                        n, batch.category, batch.width, batch.length, batch.height, batch.is_parked, False, True
+                    )
                     self.statics.add(batch, first_track)
         self.visited[near] = True
         lanes = near[~t.is_connector[near]]
@@ -191,8 +268,11 @@ class World:
             n = len(lane_rep)
             bike = (rng.random(n) < tc.cyclists.fraction) & t.is_outer[lane_rep]
             long_ = (rng.random(n) < tc.vehicles.long_fraction) & ~bike
-            vf = np.where(bike, rng.uniform(*tc.cyclists.speed_mps, n) / np.maximum(t.speed_limit[lane_rep], 1.0),
-                          rng.uniform(*tc.vehicles.speed_factor, n))
+            vf = np.where(
+                bike,
+                rng.uniform(*tc.cyclists.speed_mps, n) / np.maximum(t.speed_limit[lane_rep], 1.0),
+                rng.uniform(*tc.vehicles.speed_factor, n),
+            )
             self.spawn_vehicles(lane_rep, s, long_, bike, vf)
         self._spawn_walkers(lanes[t.is_outer[lanes]], ep.pedestrian_factor)
         self._spawn_crossers(ego, ep.pedestrian_factor)
@@ -242,9 +322,10 @@ class World:
 
     # -- episodes ----------------------------------------------------------------------------
     def _route_point_ahead(self, need_outer: bool) -> tuple[int, float] | None:
-        """(route lane position, lane s) of a point SCRIPT_AHEAD_M ahead on a (outer) lane."""
+        """(route lane position, lane s) of a point ``expert.script_ahead_m`` ahead on a (outer) lane."""
         ex, t = self.expert, self.table
-        lo, hi = SCRIPT_AHEAD_M
+        lo, hi = self.cfg.expert.script_ahead_m
+        after, before = self.cfg.expert.script_lane_margins_m
         target = ex.state.s + self.rng.uniform(lo, hi)
         for pos in range(ex.lane_pos, len(ex.route.lanes)):
             lane = ex.route.lanes[pos]
@@ -252,7 +333,7 @@ class World:
             end = start + t.length[lane]
             if t.is_connector[lane] or (need_outer and not t.is_outer[lane]) or end < ex.state.s + lo:
                 continue
-            s = min(max(target, start + 10.0, ex.state.s + lo), end - 12.0)
+            s = min(max(target, start + after, ex.state.s + lo), end - before)
             if s > start:
                 return pos, s - start
         return None
@@ -272,7 +353,10 @@ class World:
         found = None
         for pos in range(ex.lane_pos, q + 1):  # a zone on the lanes already committed to
             lane = ex.route.lanes[pos]
-            if ctx.pudo_lane[lane] and ex.route.lane_start[pos] + ctx.pudo_range[lane, 1] > ex.state.s + cfg.pudo_min_ahead_m:
+            if (
+                ctx.pudo_lane[lane]
+                and ex.route.lane_start[pos] + ctx.pudo_range[lane, 1] > ex.state.s + cfg.pudo_min_ahead_m
+            ):
                 found = pos
                 break
         if found is None:
@@ -309,18 +393,25 @@ class World:
             pt = self._route_point_ahead(need_outer=False)
             if pt:
                 lane = ex.route.lanes[pt[0]]
-                self.spawn_vehicles(np.array([lane]), np.array([pt[1]]), np.array([True]), np.array([False]),
-                                    np.array([self.cfg.traffic.vehicles.scripted_long_speed_factor]))
+                self.spawn_vehicles(
+                    np.array([lane]),
+                    np.array([pt[1]]),
+                    np.array([True]),
+                    np.array([False]),
+                    np.array([self.cfg.traffic.vehicles.scripted_long_speed_factor]),
+                )
         elif k == EpisodeKind.CONSTRUCTION:
             pt = self._route_point_ahead(need_outer=True)
             if pt:
                 batch = construction_zone(t, ex.route.lanes[pt[0]], pt[1], rng, self.cfg.traffic.statics)
                 first = self.n_tracks
-                self._new_tracks(len(batch.x), batch.category, batch.width, batch.length, batch.height, False, False, True)
+                self._new_tracks(
+                    len(batch.x), batch.category, batch.width, batch.length, batch.height, False, False, True
+                )
                 self.statics.add(batch, first)
         elif k == EpisodeKind.CROSSING_PEDESTRIANS:
             cw = self.ctx.crosswalks
-            ahead = set(ex.route.lanes[ex.lane_pos + 1: ex.lane_pos + 6])
+            ahead = set(ex.route.lanes[ex.lane_pos + 1 : ex.lane_pos + 6])
             hits = [int(c) for c, l in zip(cw.pair_cw, cw.pair_lane) if int(l) in ahead]
             if hits:
                 self._spawn_crossers(np.zeros(2), 1.0, force_cw=hits[0], count=int(rng.integers(1, 4)))
@@ -336,12 +427,21 @@ class World:
         lane = ex.lane()
         if ex.lc_left > 0 or t.is_connector[lane] or self.pudo_stop is not None:
             return
-        if not forced and (ex.lc_cooldown > 0 or ex.state.v < cfg.lane_change_min_speed_mps
-                           or self.rng.random() >= cfg.lane_change_rate_per_s * DT_S):
+        if not forced and (
+            ex.lc_cooldown > 0
+            or ex.state.v < cfg.lane_change_min_speed_mps
+            or self.rng.random() >= cfg.lane_change_rate_per_s * DT_S
+        ):
             return
+        if ex.state.s - ex.route.lane_start[ex.lane_pos] < cfg.lane_change_min_lane_s_m:
+            return  # beside the target lane's very start the ego would track the lane it came from
         sides = [int(n) for n in (t.left[lane], t.right[lane]) if n != NONE]
         gap = self.cfg.traffic.vehicles.lane_change_gap_m
-        if not sides or ex.distance_to_lane_end() < ex.state.v * cfg.lane_change_duration_s + gap + Pacifica.LENGTH:
+        if (
+            not sides
+            or ex.distance_to_lane_end()
+            < ex.state.v * ex.lane_change_time(2.0 * float(t.half_width[lane])) + gap + Pacifica.LENGTH
+        ):
             return
         target = sides[int(self.rng.integers(len(sides)))]
         s_t = f.s[EGO] * t.length[target] / t.length[lane]
@@ -360,18 +460,24 @@ class World:
             return self._ego_stop()
         remaining = ex.route.lane_start[pos] + s - ex.state.s
         cfg = self.cfg.expert
-        if remaining < 40.0 and ex.state.offset_to == 0.0 and ex.state.v > 0.5:
-            ex.set_offset(self.table.curb_sign * cfg.pudo_offset_m, 4.0)
-        if ex.state.v < 0.05 and remaining < 8.0:
+        if remaining < cfg.pullover_start_m and ex.state.offset_to == 0.0 and ex.state.v > 0.5:
+            ex.set_offset(self.table.curb_sign * cfg.pudo_offset_m, cfg.pullover_s)
+        if ex.state.v < 0.05 and remaining < cfg.stop_reached_m:
             if not self.dwelling:
                 self.dwelling = True
                 c = Pacifica.REAR_AXLE_TO_CENTER
-                self.stop_events.append((self.frame, int(self.stop_kind), ex.state.x + c * np.cos(ex.state.heading),
-                                         ex.state.y + c * np.sin(ex.state.heading)))
+                self.stop_events.append(
+                    (
+                        self.frame,
+                        int(self.stop_kind),
+                        ex.state.x + c * np.cos(ex.state.heading),
+                        ex.state.y + c * np.sin(ex.state.heading),
+                    )
+                )
             self.pudo_wait -= DT_S
             if self.pudo_wait <= 0:
                 self.pudo_stop = None
-                ex.set_offset(0.0, 4.0)
+                ex.set_offset(0.0, cfg.pullover_s)
                 return self._ego_stop()
         return np.array([EGO]), np.array([ex.route.lanes[pos]]), np.array([s + 0.5 * Pacifica.LENGTH])
 
@@ -398,7 +504,7 @@ class World:
         prev_lane = f.path[EGO, 0]
         f.path[EGO], f.s[EGO], f.v[EGO] = ex.path(), ex.center_s_on_lane(), ex.state.v
         # a lane change in progress occupies the lane left too (followers there keep seeing the ego)
-        f.aux_lane[EGO], f.lc_left[EGO], f.lc_total[EGO] = ex.lc_origin, ex.lc_left, self.cfg.expert.lane_change_duration_s
+        f.aux_lane[EGO], f.lc_left[EGO], f.lc_total[EGO] = ex.lc_origin, ex.lc_left, ex.lc_total
         self._ego_reservations(prev_lane)
         if i % max(int(round(tc.spawn_interval_s / DT_S)), 1) == 0:
             self.populate(first=i == 0)
@@ -407,19 +513,40 @@ class World:
         lane_status[self.ctx.signal_lane] = status
         rows, lanes, ss = self.ctx.right_of_way.stop_lines(f, lane_status, DT_S)
         cl, cs = crosswalk_obstacles(self.peds, self.ctx.crosswalks)
-        if (self.episode.kind == EpisodeKind.PICKUP_DROPOFF and self.pudo_stop is None and not self.dwelling
-                and i % max(int(round(self.cfg.expert.pudo_retry_s / DT_S)), 1) == 0):
+        if (
+            self.episode.kind == EpisodeKind.PICKUP_DROPOFF
+            and self.pudo_stop is None
+            and not self.dwelling
+            and i % max(int(round(self.cfg.expert.pudo_retry_s / DT_S)), 1) == 0
+        ):
             self._set_stop(EpisodeKind.PICKUP_DROPOFF, self._pudo_stop_ahead(), self.cfg.expert.pudo_dwell_s)
         er, el, es = self._ego_stop()
-        obs = find_obstacles(f, t, np.concatenate([rows, np.full(len(cl), NONE), er]),
-                             np.concatenate([lanes, cl, el]), np.concatenate([ss, cs, es]))
+        obs = find_obstacles(
+            f,
+            t,
+            np.concatenate([rows, np.full(len(cl), NONE), er]),
+            np.concatenate([lanes, cl, el]),
+            np.concatenate([ss, cs, es]),
+        )
         scale = np.full(len(f.active), self.episode.cfg.traffic_speed_factor)
         scale[EGO] = 1.0
         v_des = desired_speed(f, t, scale, tc.idm.comfort_decel)
         ec = self.cfg.expert
-        v_des[EGO] = min(v_des[EGO], ex.route.curve_speed(ex.state.s, ec.max_lat_accel, ec.idm.comfort_decel, ec.curve_horizon_m))
-        acc = idm_accel(f.v, v_des, obs.gap, obs.v_lead, max_accel=f.max_accel, comfort_decel=f.comfort_decel,
-                        min_gap=f.min_gap, headway=f.headway, delta=tc.idm.delta, max_decel=f.max_decel)
+        v_des[EGO] = min(
+            v_des[EGO], ex.route.curve_speed(ex.state.s, ec.max_lat_accel, ec.idm.comfort_decel, ec.curve_horizon_m)
+        )
+        acc = idm_accel(
+            f.v,
+            v_des,
+            obs.gap,
+            obs.v_lead,
+            max_accel=f.max_accel,
+            comfort_decel=f.comfort_decel,
+            min_gap=f.min_gap,
+            headway=f.headway,
+            delta=tc.idm.delta,
+            max_decel=f.max_decel,
+        )
         start_lane_changes(f, t, tc.vehicles, obs, self.rng, DT_S, self.turn_w)
         self._ego_lane_change()
         dead = step_fleet(f, t, acc, DT_S, self.rng, self.turn_w)
@@ -430,7 +557,7 @@ class World:
         act = np.flatnonzero(f.active)
         act = act[act != EGO]
         x, y, _ = t.pose(f.path[act, 0], f.s[act])
-        far = np.hypot(x - ex.state.x, y - ex.state.y) > 1.2 * tc.spawn_radius_m
+        far = np.hypot(x - ex.state.x, y - ex.state.y) > tc.despawn_radius_factor * tc.spawn_radius_m
         f.active[act[far]] = False
         pd = self.peds
         waiting = np.unique(pd.cw[pd.active & (pd.state == PedState.WAITING)])
@@ -454,7 +581,9 @@ class World:
         xs, ys = np.concatenate([x, px, sb.x]), np.concatenate([y, py, sb.y])
         near = np.hypot(xs - st.x, ys - st.y) < R
         rec = (
-            np.concatenate(parts_track)[near], xs[near], ys[near],
+            np.concatenate(parts_track)[near],
+            xs[near],
+            ys[near],
             np.concatenate([h, ph, sb.heading])[near],
             np.concatenate([v * np.cos(h), pvx, np.zeros(len(sb.x))])[near],
             np.concatenate([v * np.sin(h), pvy, np.zeros(len(sb.x))])[near],
@@ -462,8 +591,17 @@ class World:
         )
         sig = self.ctx.signals
         seen = np.hypot(sig.xy[:, 0] - st.x, sig.xy[:, 1] - st.y) < R
-        ego = (st.x, st.y, st.heading, st.v, st.a, st.v * st.yaw_rate, st.yaw_rate, int(t.ids[ex.lane()]),
-               self.episode.kind)
+        ego = (
+            st.x,
+            st.y,
+            st.heading,
+            st.v,
+            st.a,
+            st.v * st.yaw_rate,
+            st.yaw_rate,
+            int(t.ids[ex.lane()]),
+            self.episode.kind,
+        )
         self.frames.append((ego, rec, seen))
 
     def run(self) -> Recording:
@@ -476,9 +614,19 @@ class World:
         T, N = self.n_frames, self.n_tracks
         ego = np.array([fr[0] for fr in self.frames], dtype=np.float64).reshape(T, 9)
         ts = t0 + np.arange(T, dtype=np.int64) * (US_PER_S // 20)
-        ego_track = EgoTrack(ts, ego[:, 0], ego[:, 1], ego[:, 2], ego[:, 3], np.zeros(T), ego[:, 4], ego[:, 5],
-                             ego[:, 6], ego[:, 7].astype(np.int64),
-                             self.table.ids[np.asarray(self.expert.route.lanes, np.int64)])
+        ego_track = EgoTrack(
+            ts,
+            ego[:, 0],
+            ego[:, 1],
+            ego[:, 2],
+            ego[:, 3],
+            np.zeros(T),
+            ego[:, 4],
+            ego[:, 5],
+            ego[:, 6],
+            ego[:, 7].astype(np.int64),
+            self.table.ids[np.asarray(self.expert.route.lanes, np.int64)],
+        )
         meta = np.array(self.meta_rows, dtype=np.float64).reshape(N, 7)
         valid = np.zeros((T, N), bool)
         arrays = {k: np.zeros((T, N)) for k in ("x", "y", "heading", "vx", "vy")}
@@ -490,16 +638,43 @@ class World:
                 arrays[k][i, tr] = col
             lane[i, tr] = rec[6]
         arrays["heading"] = np.angle(np.exp(1j * arrays["heading"]))
-        agents = AgentTracks(meta[:, 0].astype(np.int8), meta[:, 1], meta[:, 2], meta[:, 3], meta[:, 4].astype(bool),
-                             meta[:, 5].astype(bool), meta[:, 6].astype(bool), valid, arrays["x"], arrays["y"],
-                             arrays["heading"], arrays["vx"], arrays["vy"], lane)
+        agents = AgentTracks(
+            meta[:, 0].astype(np.int8),
+            meta[:, 1],
+            meta[:, 2],
+            meta[:, 3],
+            meta[:, 4].astype(bool),
+            meta[:, 5].astype(bool),
+            meta[:, 6].astype(bool),
+            valid,
+            arrays["x"],
+            arrays["y"],
+            arrays["heading"],
+            arrays["vx"],
+            arrays["vy"],
+            lane,
+        )
         sig = self.ctx.signals
-        status = np.stack([sig.status(self.light_t0 + i * DT_S) for i in range(T)]) if T else np.zeros((0, len(sig.cycle)), np.int8)
+        status = (
+            np.stack([sig.status(self.light_t0 + i * DT_S) for i in range(T)])
+            if T
+            else np.zeros((0, len(sig.cycle)), np.int8)
+        )
         seen = np.array([fr[2] for fr in self.frames], bool).reshape(T, len(sig.cycle))
-        lights = TrafficLights(sig.connector_ids, status.astype(np.int8), seen)
+        lights = SignalStates(sig.connector_ids, status.astype(np.int8), seen)
         scenes = make_scenes(T, self.cfg.scene_duration_s, ego_track, self.table)
-        return Recording(log_name, self.ctx.net.location, vehicle, self.ctx.net.epsg, ego_track, agents, lights,
-                         scenes, ego[:, 8].astype(np.int16), EPISODE_NAMES)
+        return Recording(
+            log_name,
+            self.ctx.net.location,
+            vehicle,
+            self.ctx.net.epsg,
+            ego_track,
+            agents,
+            lights,
+            scenes,
+            ego[:, 8].astype(np.int16),
+            EPISODE_NAMES,
+        )
 
 
 def pudo_stops_inside(world: "World") -> tuple[int, int]:

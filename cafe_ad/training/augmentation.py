@@ -28,13 +28,14 @@ import numpy as np
 import shapely
 
 from cafe_ad.features.causal import box_polygons
-from cafe_ad.features.containers import AgentCategory, FeatureSample, StateIndex, TrafficLightStatus
+from cafe_ad.features.containers import AgentCategory, FeatureSample, StateIndex
+from cafe_ad.nuplan.schema import TrafficLightStatusType
 from cafe_ad.nuplan.vehicle import PACIFICA
 from cafe_ad.training.config import AugmentationConfig
 from cafe_ad.training.sample_ops import append_agent, keep_agents, to_frame
 
 TOKEN_HEX_DIGITS = 15  # the token's first 15 hex digits fit a non-negative int64 seed word
-FLIP_TO = np.array([TrafficLightStatus.GREEN, TrafficLightStatus.UNKNOWN], np.int8)
+FLIP_TO = np.array([TrafficLightStatusType.GREEN, TrafficLightStatusType.UNKNOWN], np.int8)
 
 
 class Negative(enum.IntEnum):
@@ -59,8 +60,11 @@ def ego_collides(sample: FeatureSample, pose: np.ndarray, history: int, n_neares
     heading = np.array([pose[2]])
     centre = pose[None, :2] + PACIFICA.rear_axle_to_center * np.stack([np.cos(heading), np.sin(heading)], axis=-1)
     ego = box_polygons(centre, heading, np.array([[PACIFICA.width, PACIFICA.length]]))[0]
-    boxes = box_polygons(a.position[others, history].astype(np.float64), a.heading[others, history].astype(np.float64),
-                         a.shape[others, history].astype(np.float64))
+    boxes = box_polygons(
+        a.position[others, history].astype(np.float64),
+        a.heading[others, history].astype(np.float64),
+        a.shape[others, history].astype(np.float64),
+    )
     return bool(shapely.intersects(ego, boxes).any())
 
 
@@ -88,8 +92,13 @@ def perturb_state(
     return edited, pose
 
 
-def make_positive(sample: FeatureSample, cfg: AugmentationConfig, history: int, rng: np.random.Generator,
-                  cost_map_resolution_m: float | None) -> FeatureSample:
+def make_positive(
+    sample: FeatureSample,
+    cfg: AugmentationConfig,
+    history: int,
+    rng: np.random.Generator,
+    cost_map_resolution_m: float | None,
+) -> FeatureSample:
     edited, pose = perturb_state(sample, cfg, history, rng)
     out = to_frame(edited, pose, history, cost_map_resolution_m)
     if rng.random() < cfg.drop_probability:
@@ -131,8 +140,9 @@ def _flip_red_lights(sample: FeatureSample, rng: np.random.Generator) -> Feature
     return dataclasses.replace(sample, map=dataclasses.replace(m, polygon_tl_status=status))
 
 
-def _insert_agent(sample: FeatureSample, cfg: AugmentationConfig, history: int, dt_s: float,
-                  rng: np.random.Generator) -> FeatureSample:
+def _insert_agent(
+    sample: FeatureSample, cfg: AugmentationConfig, history: int, dt_s: float, rng: np.random.Generator
+) -> FeatureSample:
     a, c = sample.agents, sample.causal
     vehicles = np.flatnonzero((a.category == AgentCategory.VEHICLE) & a.valid_mask[:, history])
     src = int(rng.choice(vehicles))
@@ -154,8 +164,9 @@ def _insert_agent(sample: FeatureSample, cfg: AugmentationConfig, history: int, 
     return append_agent(sample, row, leading_distance=float(np.hypot(*point[:2])))
 
 
-def make_negative(sample: FeatureSample, cfg: AugmentationConfig, history: int, dt_s: float,
-                  rng: np.random.Generator) -> tuple[FeatureSample, Negative]:
+def make_negative(
+    sample: FeatureSample, cfg: AugmentationConfig, history: int, dt_s: float, rng: np.random.Generator
+) -> tuple[FeatureSample, Negative]:
     choices = applicable_negatives(sample, cfg, history)
     if not choices:
         return sample, Negative.NONE

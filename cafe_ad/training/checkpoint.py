@@ -6,14 +6,12 @@ out: the RNG states (torch CPU / CUDA, numpy, python ``random``), its CSFI gener
 step counter. The data order needs nothing: epoch e always reads in (seed, e) order and the
 augmentation draws per (seed, e, token).
 
-``model.pt`` is ``{"model": CafeModel, "state_dict", "model_config", "train_config", "variant",
-"n_types", "type_names"}``: the sim's ``resolve_model`` takes its ``"model"`` entry,
-``inference.load_planner`` rebuilds the model from the configs and the state dict.
+``model.pt`` is written by ``cafe_ad.model.export.export_model``: the state dict and the model,
+feature and training configurations, no pickled module (its docstring has the layout).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import random
 from pathlib import Path
 from typing import Any
@@ -22,12 +20,9 @@ import numpy as np
 import torch
 from lightning.pytorch.callbacks import ModelCheckpoint
 
-from cafe_ad.io import atomic_path
-
 LAST = "last"
 EPOCH_TEMPLATE = "epoch-{epoch:03d}"
 CKPT_SUFFIX = ".ckpt"
-MODEL_FILE = "model.pt"
 
 
 def epoch_checkpoints(directory: Path) -> ModelCheckpoint:
@@ -58,20 +53,3 @@ def restore_rng_state(state: dict[str, Any]) -> None:
     random.setstate(state["python"])
     if "cuda" in state and torch.cuda.is_available():
         torch.cuda.set_rng_state_all(state["cuda"])
-
-
-def export_model(path: Path, model: torch.nn.Module, model_config: Any, train_config: Any, variant: str,
-                 type_names: list[str]) -> None:
-    """Write the final weights and configs atomically (see the module docstring)."""
-    cpu = model.to("cpu").eval()
-    payload = {
-        "model": cpu,
-        "state_dict": cpu.state_dict(),
-        "model_config": dataclasses.asdict(model_config),
-        "train_config": dataclasses.asdict(train_config),
-        "variant": variant,
-        "n_types": len(type_names),
-        "type_names": list(type_names),
-    }
-    with atomic_path(Path(path)) as tmp:
-        torch.save(payload, tmp)

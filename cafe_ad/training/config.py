@@ -68,6 +68,7 @@ class TrainConfig:
         num_workers: DataLoader worker processes per device.
         accelerator: Lightning accelerator ('auto', 'cpu', 'gpu').
         devices: Lightning devices ('auto' or a count); several GPUs run DDP.
+        num_nodes: machines that train together (DDP over all their devices; docs/scale.md).
         precision: Lightning precision ('32-true': the release trains in fp32).
         train_splits / val_splits: ``split`` values of the feature store used for each.
         limit_train_batches / limit_val_batches: batches per epoch, null = all (tiny runs).
@@ -86,6 +87,7 @@ class TrainConfig:
     num_workers: int
     accelerator: str
     devices: int | str
+    num_nodes: int
     precision: str
     train_splits: tuple[str, ...]
     val_splits: tuple[str, ...]
@@ -104,6 +106,8 @@ class TrainConfig:
             raise ValueError("need batch_size >= 1, num_workers >= 0, log_every_n_steps >= 1")
         if isinstance(self.devices, str) and self.devices != "auto":
             raise ValueError("devices must be 'auto' or a count")
+        if self.num_nodes < 1:
+            raise ValueError("num_nodes must be >= 1")
         if not self.metric_horizons_s or min(self.metric_horizons_s) <= 0:
             raise ValueError("metric_horizons_s must be positive")
 

@@ -85,8 +85,16 @@ class FeatureDataModule(L.LightningDataModule):
         generator: the contrastive generator, None for plain batches.
     """
 
-    def __init__(self, store_root: Path, seed: int, batch_size: int, num_workers: int, train_splits: Sequence[str],
-                 val_splits: Sequence[str], generator: ContrastiveGenerator | None) -> None:
+    def __init__(
+        self,
+        store_root: Path,
+        seed: int,
+        batch_size: int,
+        num_workers: int,
+        train_splits: Sequence[str],
+        val_splits: Sequence[str],
+        generator: ContrastiveGenerator | None,
+    ) -> None:
         super().__init__()
         self.store = FeatureStore(Path(store_root))
         self.seed, self.batch_size, self.num_workers = seed, batch_size, num_workers
@@ -101,12 +109,18 @@ class FeatureDataModule(L.LightningDataModule):
         return trainer.current_epoch if trainer is not None else 0
 
     def _loader(self, dataset: IterableDataset, collate) -> DataLoader:
-        return DataLoader(dataset, batch_size=self.batch_size, num_workers=self.num_workers, collate_fn=collate,
-                          persistent_workers=False, pin_memory=torch.cuda.is_available())
+        return DataLoader(
+            dataset,
+            batch_size=self.batch_size,
+            num_workers=self.num_workers,
+            collate_fn=collate,
+            persistent_workers=False,
+            pin_memory=torch.cuda.is_available(),
+        )
 
     def train_dataloader(self) -> DataLoader:
         rank, world = self._rank()
-        base = ShardedFeatureDataset(self.store, self.seed, True, rank, world, self.train_splits)
+        base = ShardedFeatureDataset(self.store, self.seed, True, rank, world, self.train_splits, equal_ranks=True)
         base.set_epoch(self._epoch())
         if self.generator is None:
             return self._loader(base, collate_plain)

@@ -10,6 +10,7 @@ import torch
 from cafe_ad.config import from_mapping
 from cafe_ad.features.containers import FeatureBatch
 from cafe_ad.model.config import ModelConfig
+from cafe_ad.model.export import load_exported
 from cafe_ad.model.planner_model import CafeModel, TrajectoryChannel
 from cafe_ad.model.variants import get_variant
 from cafe_ad.training.checkpoint import CKPT_SUFFIX
@@ -23,19 +24,16 @@ def load_planner(checkpoint: Path, device: str | torch.device = "cpu") -> tuple[
     path = Path(checkpoint)
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such checkpoint")
-    obj = torch.load(path, map_location=device, weights_only=False)
-    if path.suffix == CKPT_SUFFIX:
-        if STATE_KEY not in obj:
-            raise ValueError(f"{path}: not a checkpoint of the train stage (no '{STATE_KEY}' entry)")
-        meta = obj[STATE_KEY]
-        state = {k[len(LIGHTNING_PREFIX):]: v for k, v in obj["state_dict"].items() if k.startswith(LIGHTNING_PREFIX)}
-        n_types = len(meta["type_names"])
-    else:
-        if "model_config" not in obj:
-            raise ValueError(f"{path}: not a model.pt of the train stage (no 'model_config' entry)")
-        meta, state, n_types = obj, obj["state_dict"], obj["n_types"]
+    if path.suffix != CKPT_SUFFIX:
+        exported = load_exported(path, device)
+        return exported.model, exported.model_config
+    obj = torch.load(path, map_location=device, weights_only=False)  # Lightning's: RNG states, optimisers
+    if STATE_KEY not in obj:
+        raise ValueError(f"{path}: not a checkpoint of the train stage (no '{STATE_KEY}' entry)")
+    meta = obj[STATE_KEY]
+    state = {k[len(LIGHTNING_PREFIX) :]: v for k, v in obj["state_dict"].items() if k.startswith(LIGHTNING_PREFIX)}
     cfg = from_mapping(ModelConfig, meta["model_config"], source=str(path), prefix="model_config.")
-    model = CafeModel(cfg, n_types, get_variant(meta["variant"]))
+    model = CafeModel(cfg, len(meta["type_names"]), get_variant(meta["variant"]))
     model.load_state_dict(state)
     return model.to(device).eval(), cfg
 

@@ -47,7 +47,9 @@ def displacement(pred_xy: torch.Tensor, target_xy: torch.Tensor) -> torch.Tensor
     return torch.linalg.vector_norm(pred_xy - target_xy, dim=-1)
 
 
-def ade_fde(err: torch.Tensor, valid: torch.Tensor, steps: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+def ade_fde(
+    err: torch.Tensor, valid: torch.Tensor, steps: int
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """Per-sample sums for ADE / FDE over the first ``steps`` steps of (B, T) errors.
 
     Returns (ade_sum (B,), ade_count (B,), fde (B,), fde_valid (B,)): ADE = sum / count over the
@@ -65,8 +67,9 @@ def selected_trajectory(out: PlannerOutput) -> torch.Tensor:
     return out.trajectory.reshape(b, r * m, *out.trajectory.shape[3:])[torch.arange(b), best]
 
 
-def min_ade(trajectory: torch.Tensor, line_present: torch.Tensor, target_xy: torch.Tensor,
-            valid: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+def min_ade(
+    trajectory: torch.Tensor, line_present: torch.Tensor, target_xy: torch.Tensor, valid: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
     """(B,) smallest ADE over the candidates of present lines, and (B,) "has one".
 
     Args: trajectory (B, R, M, T, >=2); line_present (B, R) bool; target_xy (B, T, 2); valid (B, T).
@@ -107,8 +110,14 @@ class OpenLoopAccumulator:
         self.sums[name] = self.sums.get(name, 0.0) + total
         self.counts[name] = self.counts.get(name, 0.0) + count
 
-    def update(self, out: PlannerOutput, target_xy: torch.Tensor, valid: torch.Tensor, line_present: torch.Tensor,
-               labels: torch.Tensor | None) -> None:
+    def update(
+        self,
+        out: PlannerOutput,
+        target_xy: torch.Tensor,
+        valid: torch.Tensor,
+        line_present: torch.Tensor,
+        labels: torch.Tensor | None,
+    ) -> None:
         """Add one batch: ``target_xy`` (B, T, 2) and ``valid`` (B, T) of the ego's future."""
         err = displacement(selected_trajectory(out)[..., XY], target_xy)
         self._add(SAMPLES, torch.ones(err.shape[0]), torch.ones(()))
@@ -145,8 +154,9 @@ class OpenLoopAccumulator:
         return out
 
     @staticmethod
-    def compute_from(state: dict[str, torch.Tensor], type_names: list[str] | None = None,
-                     horizon_s: float | None = None) -> dict[str, float]:
+    def compute_from(
+        state: dict[str, torch.Tensor], type_names: list[str] | None = None, horizon_s: float | None = None
+    ) -> dict[str, float]:
         """``{metric: value}``; per type (seen types only): ``classifier_accuracy/<type>``, and with
         ``horizon_s`` (the longest horizon) ``samples/<type>``, ``ade_<h>s/<type>``, ``fde_<h>s/<type>``.
         ``samples`` is the sample count itself, not a mean."""

@@ -45,22 +45,28 @@ class ModeHistogram:
     def as_json(self) -> dict:
         """Counts, shares of the samples with a line, and the bin edges (m)."""
         n = max(int(self.counts.sum()), 1)
-        return {"mode_interval_m": self.mode_interval_m, "counts": self.counts.tolist(),
-                "shares": [round(float(c) / n, 4) for c in self.counts], "without_line": self.without_line,
-                "bin_edges_m": [round(self.mode_interval_m * m, 6) for m in range(len(self.counts) + 1)]}
+        return {
+            "mode_interval_m": self.mode_interval_m,
+            "counts": self.counts.tolist(),
+            "shares": [round(float(c) / n, 4) for c in self.counts],
+            "without_line": self.without_line,
+            "bin_edges_m": [round(self.mode_interval_m * m, 6) for m in range(len(self.counts) + 1)],
+        }
 
 
 def target_modes(batch: FeatureBatch, cfg: ModelConfig) -> tuple[torch.Tensor, torch.Tensor]:
     """(B,) int64 target mode m* and (B,) bool "has a reference line", as the loss assigns them."""
-    _, valid = future_state(batch.agents, cfg.history_steps, cfg.future_steps)
+    _, valid = future_state(batch.agents, cfg.history_frames, cfg.future_steps)
     lines = at_least_one_line(batch.reference_lines)
-    _, m_star, has_line = assign_modes(lines.future_projection, lines.valid_mask, valid[:, EGO], cfg.num_modes,
-                                       cfg.mode_interval_m)
+    _, m_star, has_line = assign_modes(
+        lines.future_projection, lines.valid_mask, valid[:, EGO], cfg.num_modes, cfg.mode_interval_m
+    )
     return m_star, has_line
 
 
-def target_mode_histogram(store: FeatureStore, splits: tuple[str, ...], cfg: ModelConfig,
-                          batch_size: int) -> ModeHistogram:
+def target_mode_histogram(
+    store: FeatureStore, splits: tuple[str, ...], cfg: ModelConfig, batch_size: int
+) -> ModeHistogram:
     """The histogram over every sample of ``splits`` (read in store order, ``batch_size`` at a time)."""
     counts = np.zeros(cfg.num_modes, dtype=np.int64)
     without = 0

@@ -35,6 +35,7 @@ from cafe_ad.model.variants import get_variant
 from cafe_ad.training.checkpoint import capture_rng_state, restore_rng_state
 from cafe_ad.training.config import TrainConfig
 from cafe_ad.training.data import TrainBatch
+from cafe_ad.training.ddp import gather_objects
 from cafe_ad.training.metrics import OpenLoopAccumulator, horizon_steps
 
 STATE_KEY = "cafe_ad"  # our entries in the Lightning checkpoint
@@ -57,8 +58,16 @@ class PlannerModule(L.LightningModule):
         dt_s: the feature frame interval (metric horizons in steps).
     """
 
-    def __init__(self, model_cfg: ModelConfig, train_cfg: TrainConfig, variant: str, type_names: list[str],
-                 dominant: torch.Tensor, cost_map_resolution_m: float | None, dt_s: float) -> None:
+    def __init__(
+        self,
+        model_cfg: ModelConfig,
+        train_cfg: TrainConfig,
+        variant: str,
+        type_names: list[str],
+        dominant: torch.Tensor,
+        cost_map_resolution_m: float | None,
+        dt_s: float,
+    ) -> None:
         super().__init__()
         self.automatic_optimization = False
         self.model_cfg, self.train_cfg, self.type_names = model_cfg, train_cfg, list(type_names)
@@ -85,15 +94,18 @@ class PlannerModule(L.LightningModule):
     def configure_optimizers(self):
         o = self.train_cfg.optim
         planner_ids = {id(p) for p in self.model.planner_parameters()}
-        groups = [{**g, "params": [p for p in g["params"] if id(p) in planner_ids]}
-                  for g in parameter_groups(self.model, o.weight_decay)]
+        groups = [
+            {**g, "params": [p for p in g["params"] if id(p) in planner_ids]}
+            for g in parameter_groups(self.model, o.weight_decay)
+        ]
         # foreach: one multi-tensor kernel per op over the ~320 parameter tensors instead of a Python
         # loop (torch picks it on CUDA only); the same updates bit for bit (tests/training/test_module.py)
         planner = torch.optim.AdamW(groups, lr=o.lr, foreach=True)
         optimizers = [planner]
         if self.model.classifier is not None:
-            optimizers.append(torch.optim.AdamW(parameter_groups(self.model.classifier, o.weight_decay), lr=o.lr,
-                                                foreach=True))
+            optimizers.append(
+                torch.optim.AdamW(parameter_groups(self.model.classifier, o.weight_decay), lr=o.lr, foreach=True)
+            )
         return optimizers, [lr_scheduler(planner, o)]
 
     def planner_steps(self) -> int:
@@ -163,17 +175,20 @@ class PlannerModule(L.LightningModule):
     def validation_step(self, batch: TrainBatch, batch_idx: int) -> None:
         fb = batch.features
         out = self.model(fb, prune=False)
-        state, valid = future_state(fb.agents, self.model_cfg.history_steps, self.model_cfg.future_steps)
+        state, valid = future_state(fb.agents, self.model_cfg.history_frames, self.model_cfg.future_steps)
         # the model's own line mask: (B, R') with R' >= 1 even for a batch without reference lines
         self._val.update(out, state[:, 0, :, :2], valid[:, 0], out.line_valid, fb.meta.type_id)
         terms = planner_loss(out, fb, self.model_cfg, None, self.cost_map_resolution_m)
         self.log("val/loss", terms.total, batch_size=fb.batch_size, sync_dist=True)
 
     def on_validation_epoch_end(self) -> None:
-        state = {k: self.trainer.strategy.reduce(v.to(self.device), reduce_op="sum")
-                 for k, v in sorted(self._val.state().items())}
-        self.val_metrics = OpenLoopAccumulator.compute_from(state, self.type_names,
-                                                            max(self.train_cfg.metric_horizons_s))
+        state = {
+            k: self.trainer.strategy.reduce(v.to(self.device), reduce_op="sum")
+            for k, v in sorted(self._val.state().items())
+        }
+        self.val_metrics = OpenLoopAccumulator.compute_from(
+            state, self.type_names, max(self.train_cfg.metric_horizons_s)
+        )
         overall = {f"val/{k}": v for k, v in self.val_metrics.items() if "/" not in k}
         if overall:
             self.log_dict(overall, rank_zero_only=True)
@@ -181,9 +196,15 @@ class PlannerModule(L.LightningModule):
     # --- exact resume -----------------------------------------------------------------------
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        # every rank's RNG and CSFI-generator state; a collective: Lightning dumps the checkpoint on
+        # every rank and rank 0 writes it, so a multi-process run resumes each rank on its own
+        # streams. BatchNorm running statistics stay rank 0's (the exported model's): restoring
+        # rank 1's own at train start was tried and did not take effect under DDP
+        ranks = gather_objects({"rng": capture_rng_state(), "csfi_generator": self.csfi_generator.get_state()})
         checkpoint[STATE_KEY] = {
-            "rng": capture_rng_state(),
-            "csfi_generator": self.csfi_generator.get_state(),
+            "rng": ranks[0]["rng"],
+            "csfi_generator": ranks[0]["csfi_generator"],
+            "ranks": ranks,
             "relevance_step": self.relevance_step,
             "model_config": dataclasses.asdict(self.model_cfg),
             "train_config": dataclasses.asdict(self.train_cfg),
@@ -193,7 +214,19 @@ class PlannerModule(L.LightningModule):
         }
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        """Each rank takes its own saved states when the world size is the one saved; otherwise
+        (or from a single-process checkpoint) rank 0's RNG states and, on the other ranks, a CSFI
+        stream of their own (``generator_seed`` of the seed and rank, offset by the step)."""
         state = checkpoint[STATE_KEY]
-        restore_rng_state(state["rng"])
-        self.csfi_generator.set_state(state["csfi_generator"])
         self.relevance_step = int(state["relevance_step"])
+        ranks = state.get("ranks")
+        rank = self.global_rank
+        if ranks is not None and len(ranks) == self.trainer.world_size:
+            restore_rng_state(ranks[rank]["rng"])
+            self.csfi_generator.set_state(ranks[rank]["csfi_generator"])
+            return
+        restore_rng_state(state["rng"])
+        if rank == 0:
+            self.csfi_generator.set_state(state["csfi_generator"])
+        else:
+            self.csfi_generator.manual_seed(generator_seed(self.model_cfg.csfi_seed + self.relevance_step, rank))

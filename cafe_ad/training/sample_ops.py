@@ -18,7 +18,8 @@ from scipy.ndimage import map_coordinates
 
 from cafe_ad.features.agents import agent_targets
 from cafe_ad.features.containers import FeatureSample, PoseIndex
-from cafe_ad.features.transforms import project_to_polyline, rotate, wrap_angle
+from cafe_ad.features.transforms import project_to_polyline, rotate
+from cafe_ad.geometry import wrap_angle
 
 XY = slice(0, 2)
 
@@ -76,7 +77,9 @@ def _cost_map(cost: np.ndarray, d: np.ndarray, yaw: float, resolution_m: float) 
     return map_coordinates(cost, [row, col], order=1, mode="constant", cval=off_map).astype(np.float32)
 
 
-def to_frame(sample: FeatureSample, pose: np.ndarray, history: int, cost_map_resolution_m: float | None) -> FeatureSample:
+def to_frame(
+    sample: FeatureSample, pose: np.ndarray, history: int, cost_map_resolution_m: float | None
+) -> FeatureSample:
     """``sample`` in the frame of ``pose`` = (x, y, yaw) given in the sample's current frame."""
     d, yaw = np.asarray(pose[:2], np.float64), float(pose[2])
     a = sample.agents
@@ -103,15 +106,24 @@ def to_frame(sample: FeatureSample, pose: np.ndarray, history: int, cost_map_res
     causal = dataclasses.replace(c, free_path_points=_poses(c.free_path_points, d, yaw))
     meta = sample.meta
     gx, gy = rotate(d, meta.origin_yaw) + np.array([meta.origin_x, meta.origin_y])
-    meta = dataclasses.replace(meta, origin_x=float(gx), origin_y=float(gy),
-                               origin_yaw=float(wrap_angle(meta.origin_yaw + yaw)))
+    meta = dataclasses.replace(
+        meta, origin_x=float(gx), origin_y=float(gy), origin_yaw=float(wrap_angle(meta.origin_yaw + yaw))
+    )
     cost = sample.cost_map
     if cost is not None:
         if cost_map_resolution_m is None:
             raise ValueError("a sample with a cost map needs the cache's cost-map resolution")
         cost = _cost_map(cost, d, yaw, cost_map_resolution_m)
-    out = dataclasses.replace(sample, meta=meta, agents=agents, map=map_feats, static_objects=static,
-                              reference_lines=lines, causal=causal, cost_map=cost)
+    out = dataclasses.replace(
+        sample,
+        meta=meta,
+        agents=agents,
+        map=map_feats,
+        static_objects=static,
+        reference_lines=lines,
+        causal=causal,
+        cost_map=cost,
+    )
     lines = dataclasses.replace(lines, future_projection=expert_projection(out, history))
     return dataclasses.replace(out, reference_lines=lines)
 

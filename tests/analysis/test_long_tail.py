@@ -7,8 +7,13 @@ from tests.analysis.builders import TRAIN_COUNTS, eval_table, token
 
 def _table(planner, dominant_score, rare_score, failed=()):
     # write_cache's tokens: 100 * sorted-type-index + k; sorted types: following(0), starting(1), stationary(2), s_i_t(3)
-    scores = {token(0): dominant_score, token(1): dominant_score, token(200): dominant_score,
-              token(100): rare_score, token(300): rare_score}
+    scores = {
+        token(0): dominant_score,
+        token(1): dominant_score,
+        token(200): dominant_score,
+        token(100): rare_score,
+        token(300): rare_score,
+    }
     return eval_table(planner, scores, failed=failed)
 
 

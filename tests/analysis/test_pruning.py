@@ -4,8 +4,16 @@ import numpy as np
 import pandas as pd
 
 from cafe_ad.analysis.pruning import (
-    Group, LayerCapture, PruningTrace, agent_rows, final_kept, group_rows, kept_fractions, kept_vs_pruned,
-    trace_batch, trace_from_captures,
+    Group,
+    LayerCapture,
+    PruningTrace,
+    agent_rows,
+    final_kept,
+    group_rows,
+    kept_fractions,
+    kept_vs_pruned,
+    trace_batch,
+    trace_from_captures,
     within_group_rank,
 )
 from cafe_ad.features.dataset import collate_samples
@@ -56,9 +64,18 @@ def test_kept_fractions_on_a_real_pass_follow_ceil_of_the_ratio(cfg_model):
 
 
 def test_kept_vs_pruned_rates():
-    rows = pd.DataFrame({"scenario_type": "x", "layer": 0, "index": range(4), "rank": [0, 1, 2, 3],
-                         "kept": [True, True, False, False], "distance_m": [5.0, 15.0, 40.0, 60.0],
-                         "is_lead": [True, False, False, False], "is_interacting": [False, True, False, True]})
+    rows = pd.DataFrame(
+        {
+            "scenario_type": "x",
+            "layer": 0,
+            "index": range(4),
+            "rank": [0, 1, 2, 3],
+            "kept": [True, True, False, False],
+            "distance_m": [5.0, 15.0, 40.0, 60.0],
+            "is_lead": [True, False, False, False],
+            "is_interacting": [False, True, False, True],
+        }
+    )
     s = kept_vs_pruned(rows)
     kept = s[(s.scenario_type == "x") & s.kept].iloc[0]
     pruned = s[(s.scenario_type == "x") & ~s.kept].iloc[0]
@@ -70,8 +87,9 @@ def test_final_kept_never_returns_a_padded_slot():
     valid = np.array([[True, True, False, False], [True, True, True, True]])
     kept = np.array([[True, False, False, True], [False, True, True, False]])
     none = np.zeros((2, 0), bool)
-    trace = PruningTrace((1,), (none, valid, none), ((none, np.zeros((2, 4), np.int64), none),),
-                         ((none, kept, none),), ((0, 4, 0),))
+    trace = PruningTrace(
+        (1,), (none, valid, none), ((none, np.zeros((2, 4), np.int64), none),), ((none, kept, none),), ((0, 4, 0),)
+    )
     assert final_kept(trace, Group.MAP, 0).tolist() == [0]
     assert final_kept(trace, Group.MAP, 1).tolist() == [1, 2]
     no_layers = PruningTrace((), (none, valid, none), (), (), ())

@@ -3,7 +3,13 @@ import pandas as pd
 import torch
 
 from cafe_ad.analysis.relevance import (
-    Contributions, channel_table, group_overlap, jaccard_matrix, jaccard_table, relevant_mask, stability_table,
+    Contributions,
+    channel_table,
+    group_overlap,
+    jaccard_matrix,
+    jaccard_table,
+    relevant_mask,
+    stability_table,
     type_means,
 )
 from cafe_ad.model.csfi import relevant_channels
@@ -43,8 +49,13 @@ def test_type_means_and_channel_table():
     means, counts = type_means(values, np.array([2, 2, 0]), np.array([0, 1, 2]))
     assert counts.tolist() == [1, 0, 2]
     assert means[2, 0] == 2.0 and np.isnan(means[1]).all()
-    table = channel_table(Contributions(np.array(["a", "b", "c"], object), np.array([2, 2, 0]), values),
-                          ["t0", "t1", "t2"], [0, 1, 2], [True, False, False], [0.5])
+    table = channel_table(
+        Contributions(np.array(["a", "b", "c"], object), np.array([2, 2, 0]), values),
+        ["t0", "t1", "t2"],
+        [0, 1, 2],
+        [True, False, False],
+        [0.5],
+    )
     assert sorted(table["scenario_type"].unique()) == ["t0", "t2"]  # t1 has no sample
     t2 = table[table["scenario_type"] == "t2"]
     assert t2.loc[t2["relevant"], "channel"].tolist() == [0]
@@ -52,8 +63,11 @@ def test_type_means_and_channel_table():
 
 
 def _table(masks: dict[str, list[int]], q: float = 0.5) -> pd.DataFrame:
-    rows = [{"scenario_type": t, "type_id": i, "dominant": i == 0, "quantile": q, "channel": c, "relevant": bool(v)}
-            for i, (t, m) in enumerate(masks.items()) for c, v in enumerate(m)]
+    rows = [
+        {"scenario_type": t, "type_id": i, "dominant": i == 0, "quantile": q, "channel": c, "relevant": bool(v)}
+        for i, (t, m) in enumerate(masks.items())
+        for c, v in enumerate(m)
+    ]
     return pd.DataFrame(rows)
 
 

@@ -7,27 +7,38 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from cafe_ad import outputs as paths
 from cafe_ad.analysis import outputs
 from cafe_ad.analysis.config import AnalyzeConfig, ReportConfig
 from cafe_ad.analysis.pipeline import AnalyzeInputs, run_analyze
 from cafe_ad.analysis.readme import ReportInputs, build_readme
 from cafe_ad.config import load_section
 from cafe_ad.db import connect, views
-from cafe_ad.scenarios import paths
 from cafe_ad.sim.metrics.config import MetricsConfig
 from tests.analysis.builders import write_world
 
 PARAMS = Path(__file__).resolve().parents[2] / "params.yaml"
-INPUTS = AnalyzeInputs(Path("data/train"), Path("data/eval"), Path("data/cache"), paths.SCENARIOS,
-                       paths.DOMINANT_TYPES, ("stationary", "stationary_in_traffic"), 20, True)
+INPUTS = AnalyzeInputs(
+    Path("data/train"),
+    Path("data/eval"),
+    Path("data/cache"),
+    paths.SCENARIOS,
+    paths.DOMINANT_TYPES,
+    ("stationary", "stationary_in_traffic"),
+    20,
+    True,
+)
 
 
 def small_config() -> AnalyzeConfig:
     cfg = load_section(AnalyzeConfig, "analyze", PARAMS)
-    return dataclasses.replace(cfg, sample=dataclasses.replace(cfg.sample, per_type=2, batch_size=8),
-                               relevance=dataclasses.replace(cfg.relevance, variants=("cafe",)),
-                               pruning=dataclasses.replace(cfg.pruning, variants=("cafe",)),
-                               bootstrap=dataclasses.replace(cfg.bootstrap, resamples=200))
+    return dataclasses.replace(
+        cfg,
+        sample=dataclasses.replace(cfg.sample, per_type=2, batch_size=8),
+        relevance=dataclasses.replace(cfg.relevance, variants=("cafe",)),
+        pruning=dataclasses.replace(cfg.pruning, variants=("cafe",)),
+        bootstrap=dataclasses.replace(cfg.bootstrap, resamples=200),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -67,8 +78,9 @@ def test_report_tables_and_figures(world):
     evals = {p.stem: pd.read_parquet(p) for p in sorted((root / "data/eval").glob("*.parquet"))}
     tables = {n: outputs.read_table(root, n) for n in outputs.TABLES}
     figures = {p.stem: f"analysis/{p.name}" for p in (root / outputs.FIGURES_DIR).glob("*.png")}
-    inputs = ReportInputs(evals, doc, tables, figures, "**Data:** test", load_section(MetricsConfig, "metrics", PARAMS),
-                          True)
+    inputs = ReportInputs(
+        evals, doc, tables, figures, "**Data:** test", load_section(MetricsConfig, "metrics", PARAMS), True
+    )
     text = build_readme(cfg, inputs)
     assert "## Table I: Test14-hard" in text and "## Table II" in text and "**Data:** test" in text
     assert "not run: pdm_closed_reactive_hard.parquet" in text  # no PDM run in the world
@@ -83,9 +95,15 @@ def test_report_lists_each_failed_simulation_with_its_error(world):
     cfg = load_section(ReportConfig, "report", PARAMS)
     evals = {p.stem: pd.read_parquet(p) for p in sorted((root / "data/eval").glob("*.parquet"))}
     t = evals["cafe_reactive_hard"].copy()
-    t.loc[t.index[0], ["status", "traceback"]] = ["failed", "Traceback (most recent call last):\nRuntimeError: boom at 5"]
+    t.loc[t.index[0], ["status", "traceback"]] = [
+        "failed",
+        "Traceback (most recent call last):\nRuntimeError: boom at 5",
+    ]
     evals["cafe_reactive_hard"] = t
     inputs = ReportInputs(evals, doc, {}, {}, "**Data:** test", load_section(MetricsConfig, "metrics", PARAMS), False)
     text = build_readme(cfg, inputs)
     assert "1 simulations failed; they are left out of the scores" in text
-    assert f"| cafe_reactive_hard | {t['scenario_type'].iloc[0]} | {t['token'].iloc[0]} | RuntimeError: boom at 5 |" in text
+    assert (
+        f"| cafe_reactive_hard | {t['scenario_type'].iloc[0]} | {t['token'].iloc[0]} | RuntimeError: boom at 5 |"
+        in text
+    )

@@ -55,8 +55,9 @@ def test_missing_runs_are_not_run_with_the_reason(mcfg):
 
 def test_table1_ols_column_reads_the_open_loop_run(mcfg):
     tables = _tables()
-    tables["pdm_closed_open_loop_hard"] = eval_table("pdm_closed", {token(i): 0.4 for i in range(4)},
-                                                     observation="open_loop")
+    tables["pdm_closed_open_loop_hard"] = eval_table(
+        "pdm_closed", {token(i): 0.4 for i in range(4)}, observation="open_loop"
+    )
     assert TABLE1_COLUMNS[-1].header == "OLS"
     lines = build_table(ROWS, TABLE1_COLUMNS, "hard", tables, mcfg, True, "reactive")
     assert lines[0].cells[-1] == pytest.approx(40.0) and "open_loop: 4 scenarios" in lines[0].notes

@@ -44,8 +44,9 @@ def ego_positions(driver, url: str) -> tuple[str, str]:
     driver.get(url)
     canvas = driver.find_element("id", "canvas-a")
     before = canvas.get_attribute("data-ego-px")
-    driver.execute_script("const s = document.getElementById('slider'); s.value = s.max;"
-                          "s.dispatchEvent(new Event('input'));")
+    driver.execute_script(
+        "const s = document.getElementById('slider'); s.value = s.max;s.dispatchEvent(new Event('input'));"
+    )
     return before, canvas.get_attribute("data-ego-px")
 
 

@@ -20,11 +20,18 @@ def chromium_driver():
     binary = next((b for b in map(shutil.which, BINARIES) if b), None)
     driver = shutil.which("chromedriver")
     if binary is None or driver is None:
-        pytest.skip("no headless browser: chromium and chromedriver are not on PATH and could not be installed "
-                    "(`make test` installs Debian's chromium and chromium-driver where apt-get is available)")
+        pytest.skip(
+            "no headless browser: chromium and chromedriver are not on PATH and could not be installed "
+            "(`make test` installs Debian's chromium and chromium-driver where apt-get is available)"
+        )
     options = Options()
     options.binary_location = binary
-    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                f"--window-size={WINDOW[0]},{WINDOW[1]}"):
+    for arg in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-dev-shm-usage",
+        f"--window-size={WINDOW[0]},{WINDOW[1]}",
+    ):
         options.add_argument(arg)
     return webdriver.Chrome(service=Service(driver), options=options)

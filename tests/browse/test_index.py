@@ -15,14 +15,28 @@ def _results() -> pd.DataFrame:
     rows = []
     # (planner, split, token, type, score, collisions, progress)
     for planner, split, token, typ, score, col, prog in [
-        ("idm", "hard", "a1", "turn", 0.2, 0.0, 0.9), ("idm", "random", "a1", "turn", 0.2, 0.0, 0.9),
-        ("pdm", "hard", "a1", "turn", 0.9, 1.0, 0.9), ("idm", "hard", "b1", "turn", 0.5, 1.0, 0.5),
-        ("idm", "hard", "c1", "stop", 0.7, 1.0, np.nan), ("pdm", "hard", "c1", "stop", 1.0, 1.0, 1.0),
+        ("idm", "hard", "a1", "turn", 0.2, 0.0, 0.9),
+        ("idm", "random", "a1", "turn", 0.2, 0.0, 0.9),
+        ("pdm", "hard", "a1", "turn", 0.9, 1.0, 0.9),
+        ("idm", "hard", "b1", "turn", 0.5, 1.0, 0.5),
+        ("idm", "hard", "c1", "stop", 0.7, 1.0, np.nan),
+        ("pdm", "hard", "c1", "stop", 1.0, 1.0, 1.0),
         ("idm", "hard", "d1", "stop", np.nan, np.nan, np.nan),
     ]:
-        rows.append({"planner": planner, "split": split, "observation": "reactive", "token": token,
-                     "scenario_type": typ, "log_name": "log", "status": "failed" if np.isnan(score) else "ok",
-                     "score": score, METRICS[0]: col, METRICS[1]: prog})
+        rows.append(
+            {
+                "planner": planner,
+                "split": split,
+                "observation": "reactive",
+                "token": token,
+                "scenario_type": typ,
+                "log_name": "log",
+                "status": "failed" if np.isnan(score) else "ok",
+                "score": score,
+                METRICS[0]: col,
+                METRICS[1]: prog,
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -46,7 +60,7 @@ def test_pages_are_worst_first_one_type_at_a_time_and_capped():
 
 def test_index_has_one_row_per_run_and_links_only_written_pages():
     page = PageKey("reactive", "a1", "turn")
-    rows = index_rows(_results(), METRICS, 1.0, [page])
+    rows = index_rows(_results(), {"reactive": METRICS}, 1.0, [page])
     assert len(rows) == len(_results())
     linked = [r for r in rows if r["page"]]
     assert {(r["planner"], r["split"]) for r in linked} == {("idm", "hard"), ("idm", "random"), ("pdm", "hard")}
@@ -78,3 +92,18 @@ def test_delta_encoding_round_trips_with_gaps_and_trimmed_tails():
     assert _undelta(delta([3, 3, 3], trim=True), 3) == [3, 3, 3]
     line = [10, 20, 11, 22, 13, 21]
     assert delta_line(line) == [10, 20, 1, 2, 2, -1]
+
+
+def test_index_lists_only_the_metrics_of_each_runs_observation_model():
+    """An open-loop row lists its failing open-loop metrics only, a closed-loop row its CLS ones."""
+    ols = "planner_expert_average_l2_error_within_bound"
+    table = pd.concat(
+        [_results().assign(**{ols: 0.0}), _results().assign(observation="open_loop", **{ols: 0.2})], ignore_index=True
+    )
+    rows = index_rows(table, {"reactive": METRICS, "open_loop": [ols]}, 1.0, [])
+    closed = [r for r in rows if r["observation"] == "reactive"]
+    opened = [r for r in rows if r["observation"] == "open_loop"]
+    assert len(closed) == len(opened) == len(_results())
+    assert all(ols not in r["failing"] for r in closed)
+    assert all(r["failing"] == [ols] for r in opened)
+    assert any(METRICS[0] in r["failing"] for r in closed)

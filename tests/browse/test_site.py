@@ -25,8 +25,9 @@ def site(tmp_path_factory):
 
 def _embedded(path, element_id):
     text = path.read_text()
-    return json.loads(re.search(rf'<script type="application/json" id="{element_id}">(.*?)</script>', text,
-                                re.S).group(1))
+    return json.loads(
+        re.search(rf'<script type="application/json" id="{element_id}">(.*?)</script>', text, re.S).group(1)
+    )
 
 
 def test_index_lists_every_run_and_pages_are_one_per_scenario(site):
@@ -58,7 +59,7 @@ def test_page_replays_the_stored_history(site):
     run = scene["planners"]["idm"]
     xy = scene["scale"]["xy"]
     x = np.array(_undelta(run["x"], run["n"])) / xy + stored.ego_x[0]
-    np.testing.assert_allclose(x, stored.ego_x[::cfg.frame_stride], atol=1.0 / xy)
+    np.testing.assert_allclose(x, stored.ego_x[:: cfg.frame_stride], atol=1.0 / xy)
     assert len(run["plan"]) == run["n"] and all(len(p) >= 4 for p in run["plan"])
     assert scene["tracks"], "the moving vehicle and the pedestrian are drawn"
     assert scene["map"]["lanes"] and scene["metrics"]["names"]
@@ -66,7 +67,8 @@ def test_page_replays_the_stored_history(site):
     lights = scene["light_sets"][run["lights"]]
     assert set(lights) == {"0"} and set(lights["0"]) == {"R"} and len(lights["0"]) == run["n"]
     assert scene["metrics"]["by_planner"]["idm"]["score"] == pytest.approx(
-        results.query("planner == 'idm' and token == @row['token'] and split == 'hard'")["score"].iloc[0], abs=1e-4)
+        results.query("planner == 'idm' and token == @row['token'] and split == 'hard'")["score"].iloc[0], abs=1e-4
+    )
 
 
 def test_in_chromium_index_rows_slider_and_drawing(site, tmp_path):

@@ -1,4 +1,4 @@
-"""The feature builder on a known world (tests/features/conftest.py)."""
+"""The feature builder on a known world (tests/support/feature_world.py)."""
 
 from __future__ import annotations
 
@@ -6,14 +6,15 @@ import numpy as np
 import pytest
 
 from cafe_ad.features.builder import build_log_samples
-from cafe_ad.features.containers import AgentCategory, PolygonType, StateIndex, StaticCategory, TrafficLightStatus
+from cafe_ad.features.containers import AgentCategory, PolygonType, StateIndex, StaticCategory
+from cafe_ad.nuplan.schema import TrafficLightStatusType
+from tests.support.feature_world import CONE_X, EGO_SPEED, EGO_X0, LEAD_GAP, W, feature_config, split_rows, write_log
 
 CURRENT = 60  # 20 Hz log frame of the sample (3 s in)
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory, world_map, fw):
-    globals().update(vars(fw))  # the world's constants and helpers (conftest is not importable)
+def built(tmp_path_factory, world_map):
     path = tmp_path_factory.mktemp("logs") / "log-a.db"
     tokens = write_log(path)
     cfg = feature_config()
@@ -64,11 +65,13 @@ def test_map_polygons(built):
     np.testing.assert_allclose(np.abs(s.map.point_position[cw, 1:, :, 0] - 117.0), 2.0, atol=1e-4)
     lane1 = ids.index(1)
     assert s.map.polygon_type[lane1] == PolygonType.LANE and s.map.polygon_on_route[:cw].all()
-    assert s.map.polygon_tl_status[ids.index(10)] == TrafficLightStatus.RED
-    assert s.map.polygon_tl_status[ids.index(11)] == TrafficLightStatus.UNKNOWN
+    assert s.map.polygon_tl_status[ids.index(10)] == TrafficLightStatusType.RED
+    assert s.map.polygon_tl_status[ids.index(11)] == TrafficLightStatusType.UNKNOWN
     assert s.map.polygon_speed_limit[lane1] == pytest.approx(15.0) and not s.map.polygon_has_speed_limit[ids.index(2)]
     # lane 1 centreline at y = 0 in the ego frame, left boundary at +W/2, right at -W/2, all heading +x
-    np.testing.assert_allclose(s.map.point_position[lane1, :, :, 1], np.array([[0], [W / 2], [-W / 2]]) * np.ones(20), atol=1e-4)
+    np.testing.assert_allclose(
+        s.map.point_position[lane1, :, :, 1], np.array([[0], [W / 2], [-W / 2]]) * np.ones(20), atol=1e-4
+    )
     np.testing.assert_allclose(s.map.point_orientation[lane1], 0.0, atol=1e-6)
     assert s.map.valid_mask[lane1].all()
 

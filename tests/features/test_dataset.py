@@ -60,10 +60,12 @@ def test_ddp_ranks_disjoint_and_covering(tmp_path, make_sample):
 
 def test_shuffle_is_deterministic_for_seed_and_epoch(tmp_path, make_sample):
     store, _ = _store(tmp_path, make_sample)
+
     def order(seed, epoch):
         ds = ShardedFeatureDataset(store, seed=seed, shuffle=True)
         ds.set_epoch(epoch)
         return [s.meta.token for s in ds]
+
     assert order(0, 0) == order(0, 0)
     assert order(0, 0) != order(0, 1)
     plain = ShardedFeatureDataset(store, seed=0, shuffle=False)
@@ -92,14 +94,48 @@ def test_split_filter_skips_other_splits_row_groups_unread_and_keeps_the_order(t
     for splits in (("train",), ("val",), ("val", "test")):
         for rank, world in ((0, 1), (0, 2), (1, 2)):
             for epoch in (0, 1):
-                every = ShardedFeatureDataset(store, seed=3, shuffle=True, rank=rank, world_size=world)
+                every = ShardedFeatureDataset(store, seed=3, shuffle=True)  # one process: filter as it reads
                 every.set_epoch(epoch)
-                expected = [s.meta.token for s in every if s.meta.split in splits]
+                wanted = [s.meta.token for s in every if s.meta.split in splits]
+                n = len(wanted)  # several ranks: a contiguous part of the wanted samples each
+                expected = wanted[rank * n // world : (rank + 1) * n // world]
                 ds = ShardedFeatureDataset(store, seed=3, shuffle=True, rank=rank, world_size=world, splits=splits)
                 ds.set_epoch(epoch)
                 reads.clear()
                 got = [s.meta.token for s in ds]
                 assert got == expected
-                groups = [set(split_of[4 * g: 4 * g + 4]) for g in range(len(ds.refs))]
+                groups = [set(split_of[4 * g : 4 * g + 4]) for g in range(len(ds.refs))]
                 assert all(not groups[g].isdisjoint(splits) for g in reads)  # no other split's group read
-    assert ShardedFeatureDataset(store, 0, False, splits=("train",)).wanted.tolist() == [True, True, False, True, False, True]
+    assert ShardedFeatureDataset(store, 0, False, splits=("train",)).wanted.tolist() == [
+        True,
+        True,
+        False,
+        True,
+        False,
+        True,
+    ]
+
+
+def test_ddp_training_ranks_get_equal_shares_of_the_wanted_split(tmp_path, make_sample):
+    """Every DDP step all-reduces one batch per rank: with equal_ranks each rank gets n // W of the
+    split's samples (disjoint; the remainder sits the epoch out), however the split's rows lie in
+    the shards (here: all val rows at the end, which a slice of all rows would give to one rank)."""
+    import dataclasses
+
+    store = FeatureStore(tmp_path)
+    split_of = ["train"] * 11 + ["val"] * 6
+    samples = [make_sample(i, 2, 3, 1, 1, 1, seed=i) for i in range(len(split_of))]
+    samples = [dataclasses.replace(s, meta=dataclasses.replace(s.meta, split=sp)) for s, sp in zip(samples, split_of)]
+    write_shard(store.shards_dir / "a-0000.parquet", samples, [], 4)
+    for splits, n in ((("train",), 11), (("val",), 6)):
+        for world in (2, 3, 4):
+            seen = []
+            for rank in range(world):
+                ds = ShardedFeatureDataset(store, 5, True, rank, world, splits, equal_ranks=True)
+                ds.set_epoch(1)
+                toks = [s.meta.token for s in ds]
+                assert len(toks) == len(ds) == n // world
+                seen += toks
+            assert len(set(seen)) == len(seen) == world * (n // world)
+            val = [len(list(ShardedFeatureDataset(store, 5, False, r, world, splits))) for r in range(world)]
+            assert sum(val) == n and max(val) - min(val) <= 1 and min(val) >= 1

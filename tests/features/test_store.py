@@ -50,8 +50,9 @@ def test_failures_index_and_duckdb_metadata(tmp_path, make_sample):
     index = pq.read_table(store.write_index()).to_pandas()
     assert list(index["token"]) == [x.meta.token for x in s]
     assert list(index["row"]) == [0, 1, 2, 0]
-    rows = duckdb.sql(f"SELECT split, count(*) AS n FROM read_parquet('{store.shard_glob}') "
-                      "GROUP BY split ORDER BY split").fetchall()
+    rows = duckdb.sql(
+        f"SELECT split, count(*) AS n FROM read_parquet('{store.shard_glob}') GROUP BY split ORDER BY split"
+    ).fetchall()
     assert rows == [("train", 2), ("val", 2)]
 
 

@@ -7,8 +7,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cafe_ad.features.transforms import (
-    global_to_local, local_to_global, polyline_arclength, project_to_polyline, ragged_resample,
-    resample_polyline, wrap_angle,
+    global_to_local,
+    local_to_global,
+    polyline_arclength,
+    project_to_polyline,
+    ragged_resample,
+    resample_polyline,
+    wrap_angle,
 )
 
 coord = st.floats(-1e6, 1e6, allow_nan=False)

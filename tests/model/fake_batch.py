@@ -17,7 +17,6 @@ from cafe_ad.features.containers import (
     StaticBatch,
 )
 
-
 HISTORY, FUTURE, POINTS, LINE_POINTS, PROJECTIONS = 21, 80, 20, 30, 8
 
 
@@ -82,9 +81,7 @@ def make_batch(
     )
     rl_present = _present(b, r, g, at_least=1)
     rl_valid = rl_present[..., None] & (torch.arange(LINE_POINTS) < LINE_POINTS - 3)
-    proj = torch.stack(
-        [torch.rand(b, r, PROJECTIONS, generator=g) * 120, rnd(b, r, PROJECTIONS, scale=2.0)], dim=-1
-    )
+    proj = torch.stack([torch.rand(b, r, PROJECTIONS, generator=g) * 120, rnd(b, r, PROJECTIONS, scale=2.0)], dim=-1)
     lines = ReferenceLineBatch(
         position=rnd(b, r, LINE_POINTS, 2, scale=10.0),
         vector=rnd(b, r, LINE_POINTS, 2),

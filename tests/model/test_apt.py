@@ -8,7 +8,6 @@ import torch
 
 from cafe_ad.model.apt import KeptTokens, TokenGroups, kept_count, select_tokens
 from cafe_ad.model.encoder import PruneSettings, SceneEncoder
-
 from tests.model.fake_batch import make_batch
 
 
@@ -47,8 +46,12 @@ def test_indices_compose_over_two_blocks():
     g = torch.Generator().manual_seed(1)
     b = 2
     kept = KeptTokens.identity(b, TokenGroups(8, 6, 4), torch.device("cpu"))
-    first = tuple(torch.stack([torch.randperm(n, generator=g)[:k] for _ in range(b)]) for n, k in ((8, 6), (6, 5), (4, 4)))
-    second = tuple(torch.stack([torch.randperm(n, generator=g)[:k] for _ in range(b)]) for n, k in ((6, 3), (5, 2), (4, 3)))
+    first = tuple(
+        torch.stack([torch.randperm(n, generator=g)[:k] for _ in range(b)]) for n, k in ((8, 6), (6, 5), (4, 4))
+    )
+    second = tuple(
+        torch.stack([torch.randperm(n, generator=g)[:k] for _ in range(b)]) for n, k in ((6, 3), (5, 2), (4, 3))
+    )
     composed = kept.compose(first).compose(second)
     for got, i1, i2 in zip((composed.agent, composed.map, composed.static), first, second):
         for s in range(b):
@@ -87,9 +90,19 @@ def test_encoder_pruning_keeps_consistent_masks(cfg):
         n = tuple(kept_count(x, cfg.apt.keep_ratio) for x in n)
     assert out.groups.sizes == n
     # the key-padding mask travelled with the composed indices
-    agent_pad, map_pad, static_pad = pad0[:, 1 : 1 + groups.agents], pad0[:, 1 + groups.agents : 1 + groups.agents + groups.map], pad0[:, -groups.static :]
+    agent_pad, map_pad, static_pad = (
+        pad0[:, 1 : 1 + groups.agents],
+        pad0[:, 1 + groups.agents : 1 + groups.agents + groups.map],
+        pad0[:, -groups.static :],
+    )
     expect = torch.cat(
-        [pad0[:, :1], agent_pad.gather(1, out.kept.agent), map_pad.gather(1, out.kept.map), static_pad.gather(1, out.kept.static)], dim=1
+        [
+            pad0[:, :1],
+            agent_pad.gather(1, out.kept.agent),
+            map_pad.gather(1, out.kept.map),
+            static_pad.gather(1, out.kept.static),
+        ],
+        dim=1,
     )
     assert torch.equal(out.key_padding, expect)
     # padded tokens go first: a group keeps every real token it has room for

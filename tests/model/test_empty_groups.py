@@ -13,7 +13,6 @@ from cafe_ad.model.decoder import PADDED_LINE_LOGIT
 from cafe_ad.model.losses import planner_loss
 from cafe_ad.model.planner_model import CafeModel
 from cafe_ad.model.variants import get_variant
-
 from tests.model.fake_batch import EMPTIABLE, FUTURE, make_batch, without
 
 N_TYPES = 5

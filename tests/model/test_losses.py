@@ -13,7 +13,6 @@ from cafe_ad.model.losses import TripletLayout, assign_modes, contrastive_loss, 
 from cafe_ad.model.planner_model import CafeModel
 from cafe_ad.model.schedule import relevance_quantile
 from cafe_ad.model.variants import VARIANTS, get_variant
-
 from tests.model.fake_batch import make_batch
 
 

@@ -12,7 +12,6 @@ from cafe_ad.model.encoder import PruneSettings
 from cafe_ad.model.losses import planner_loss
 from cafe_ad.model.planner_model import CafeModel, PlannerOutput
 from cafe_ad.model.variants import get_variant
-
 from tests.model.fake_batch import make_batch
 
 N_TYPES = 5

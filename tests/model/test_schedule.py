@@ -9,7 +9,6 @@ import torch
 
 from cafe_ad.model.schedule import lr_scheduler, parameter_groups, relevance_quantile, warmup_cos_lr
 from cafe_ad.training.config import load_train_config
-
 from tests.model.conftest import PARAMS
 
 
@@ -27,7 +26,10 @@ def test_warmup_cos():
     assert all(a >= b for a, b in zip(lrs[o.warmup_epochs :], lrs[o.warmup_epochs + 1 :]))
     mid = o.warmup_epochs + (o.epochs - o.warmup_epochs) / 2
     assert warmup_cos_lr(int(mid), o) == pytest.approx(
-        o.min_lr + 0.5 * (o.lr - o.min_lr) * (1 + math.cos(math.pi * (int(mid) - o.warmup_epochs) / (o.epochs - o.warmup_epochs)))
+        o.min_lr
+        + 0.5
+        * (o.lr - o.min_lr)
+        * (1 + math.cos(math.pi * (int(mid) - o.warmup_epochs) / (o.epochs - o.warmup_epochs)))
     )
     assert warmup_cos_lr(o.epochs, o) == pytest.approx(o.min_lr)
     model = torch.nn.Sequential(torch.nn.Linear(2, 2), torch.nn.LayerNorm(2))

@@ -9,7 +9,6 @@ from cafe_ad.model.apt import kept_count
 from cafe_ad.model.csfi import CsfiInputs
 from cafe_ad.model.planner_model import CafeModel
 from cafe_ad.model.variants import VARIANTS, get_variant
-
 from tests.model.fake_batch import FUTURE, make_batch
 
 N_TYPES = 5

@@ -1,4 +1,4 @@
-"""A small reusable nuPlan log builder for the tests (written with the project's LogWriter).
+"""A small reusable nuPlan log builder for the tests (random values, on tests/support/nuplan_log).
 
 ``make_log(path, ...)`` writes a log of ``len(scene_names)`` scenes of ``frames_per_scene``
 frames at 20 Hz, ``n_agents`` boxes per frame (category cycling through nuPlan's names),
@@ -15,11 +15,10 @@ from typing import Callable, Mapping, Optional, Sequence
 import numpy as np
 import pytest
 
-from cafe_ad.nuplan.log_writer import LogWriter, yaw_to_quaternion
 from cafe_ad.nuplan.schema import CATEGORY_NAMES
 from cafe_ad.nuplan.tokens import derive_tokens
+from tests.support.nuplan_log import FRAME_US, BoxRows, EgoRows, LightRows, SceneRows, TrackRows, write_synthetic_log
 
-FRAME_US = 50_000  # 20 Hz lidar_pc
 EGO_POSE_LAG_US = 333  # ego_pose.timestamp differs from lidar_pc.timestamp, as in real logs
 MAP_NAME = "us-nv-las-vegas-strip"
 LIGHT_STATUS = ("green", "yellow", "red", "unknown")
@@ -62,10 +61,8 @@ def make_log(
     ns = path.stem
     n_scenes, n_frames = len(scene_names), len(scene_names) * frames_per_scene
     log_token = derive_tokens(ns, "log", [0])[0]
-    lidar_token = derive_tokens(ns, "lidar", [0])[0]
     scene_tokens = derive_tokens(ns, "scene", range(n_scenes))
     frame_tokens = np.array(derive_tokens(ns, "lidar_pc", range(n_frames)), dtype=object)
-    pose_tokens = derive_tokens(ns, "ego_pose", range(n_frames))
     frame_scene = np.repeat(np.arange(n_scenes), frames_per_scene)
     timestamps = start_us + FRAME_US * np.arange(n_frames, dtype=np.int64)
     heading = rng.uniform(-np.pi, np.pi, n_frames)
@@ -75,7 +72,6 @@ def make_log(
     roadblocks = [[str(100 + i), str(200 + i)] if i % 2 == 0 else [str(300 + i)] for i in range(n_scenes)]
     track_tokens = derive_tokens(ns, "track", range(n_agents))
     track_category = [CATEGORY_NAMES[i % len(CATEGORY_NAMES)] for i in range(n_agents)]
-    cat_tokens = dict(zip(CATEGORY_NAMES, derive_tokens(ns, "category", range(len(CATEGORY_NAMES)))))
     n_box = n_frames * n_agents
     box = {k: rng.normal(0, 100, n_box) for k in ("x", "y", "z", "yaw", "width", "length", "height", "vx", "vy")}
     box["token"] = np.array(derive_tokens(ns, "lidar_box", range(n_box)), dtype=object)
@@ -87,45 +83,56 @@ def make_log(
         "lane_connector_id": rng.integers(0, 10_000, n_tl),
         "status": rng.choice(LIGHT_STATUS, n_tl),
     }
-    tag_list = [(f, t, track_tokens[0] if (n_agents and k % 2 == 0) else None)
-                for f, types in (tags or {}).items() for k, t in enumerate(types)]
+    tag_list = [
+        (f, t, track_tokens[0] if (n_agents and k % 2 == 0) else None)
+        for f, types in (tags or {}).items()
+        for k, t in enumerate(types)
+    ]
 
-    qw, qx, qy, qz = yaw_to_quaternion(heading)
-    zeros = np.zeros(n_frames)
-    nxt = [*frame_tokens[1:], None]
-    prv = [None, *frame_tokens[:-1]]
-    with LogWriter(path) as w:
-        w.write_log(token=log_token, vehicle_name="test-vehicle", date="2021-09-01", timestamp=start_us,
-                    logfile=ns, location="las_vegas", map_version=MAP_NAME)
-        w.write_lidar(token=lidar_token, log_token=log_token, model="test", translation=[0.0, 0.0, 1.5],
-                      rotation=[1.0, 0.0, 0.0, 0.0])
-        w.write_categories(cat_tokens, {n: f"{n}." for n in cat_tokens})
-        w.write_scenes(token=scene_tokens, log_token=log_token, name=list(scene_names),
-                       goal_ego_pose_token=[None if g is None else pose_tokens[g] for g in goal_frame],
-                       roadblock_ids=roadblocks)
-        w.write_ego_poses(token=pose_tokens, timestamp=timestamps + EGO_POSE_LAG_US, x=ego["x"], y=ego["y"],
-                          z=zeros, qw=qw, qx=qx, qy=qy, qz=qz, vx=ego["vx"], vy=ego["vy"], vz=zeros,
-                          acceleration_x=ego["ax"], acceleration_y=ego["ay"], acceleration_z=zeros,
-                          angular_rate_x=zeros, angular_rate_y=zeros, angular_rate_z=zeros,
-                          epsg=32611, log_token=log_token)
-        w.write_lidar_pcs(token=frame_tokens, next_token=nxt, prev_token=prv, ego_pose_token=pose_tokens,
-                          lidar_token=lidar_token, scene_token=[scene_tokens[s] for s in frame_scene],
-                          filename=[f"pc_{i}.pcd" for i in range(n_frames)], timestamp=timestamps)
-        w.write_tracks(token=track_tokens, category_token=[cat_tokens[c] for c in track_category],
-                       width=np.ones(n_agents), length=np.ones(n_agents), height=np.ones(n_agents))
-        w.write_lidar_boxes(token=box["token"], lidar_pc_token=frame_tokens[box["frame"]],
-                            track_token=[track_tokens[t] for t in box["track"]], next_token=[None] * n_box,
-                            prev_token=[None] * n_box, x=box["x"], y=box["y"], z=box["z"], width=box["width"],
-                            length=box["length"], height=box["height"], vx=box["vx"], vy=box["vy"],
-                            vz=np.zeros(n_box), yaw=box["yaw"], confidence=np.ones(n_box))
-        w.write_traffic_lights(token=derive_tokens(ns, "traffic_light_status", range(n_tl)),
-                               lidar_pc_token=frame_tokens[light["frame"]],
-                               lane_connector_id=light["lane_connector_id"], status=light["status"])
-        w.write_scenario_tags(token=derive_tokens(ns, "scenario_tag", range(len(tag_list))),
-                              lidar_pc_token=[frame_tokens[f] for f, _, _ in tag_list],
-                              type=[t for _, t, _ in tag_list], agent_track_token=[a for _, _, a in tag_list])
-    return BuiltLog(path, log_token, scene_tokens, list(scene_names), roadblocks, goal_frame, frame_tokens,
-                    frame_scene, timestamps, ego, box, track_tokens, track_category, light, tag_list)
+    write_synthetic_log(
+        path,
+        start_us=start_us,
+        ego_pose_lag_us=EGO_POSE_LAG_US,
+        map_version=MAP_NAME,
+        vehicle_name="test-vehicle",
+        category_descriptions={n: f"{n}." for n in CATEGORY_NAMES},
+        pc_filename="pc_{}.pcd",
+        ego=EgoRows(ego["x"], ego["y"], heading, ego["vx"], ego["vy"], ego["ax"], ego["ay"]),
+        scenes=SceneRows(list(scene_names), frame_scene, goal_frame, roadblocks),
+        tracks=TrackRows(track_category, np.ones(n_agents), np.ones(n_agents), np.ones(n_agents)),
+        boxes=BoxRows(
+            box["frame"],
+            box["track"],
+            box["x"],
+            box["y"],
+            box["yaw"],
+            box["vx"],
+            box["vy"],
+            box["width"],
+            box["length"],
+            box["height"],
+            box["z"],
+        ),
+        lights=LightRows(light["frame"], light["lane_connector_id"], light["status"]),
+        tags=[(f, t, None if a is None else 0) for f, t, a in tag_list],
+    )
+    return BuiltLog(
+        path,
+        log_token,
+        scene_tokens,
+        list(scene_names),
+        roadblocks,
+        goal_frame,
+        frame_tokens,
+        frame_scene,
+        timestamps,
+        ego,
+        box,
+        track_tokens,
+        track_category,
+        light,
+        tag_list,
+    )
 
 
 @pytest.fixture

@@ -54,7 +54,9 @@ def connector_layers(draw):
     n = draw(st.integers(0, 12))
     fid = draw(st.lists(st.integers(0, 2**40), min_size=n, max_size=n, unique=True))
     return MapLayer.build(
-        Layer.LANE_CONNECTORS, fid, draw(st.lists(linestrings(), min_size=n, max_size=n)),
+        Layer.LANE_CONNECTORS,
+        fid,
+        draw(st.lists(linestrings(), min_size=n, max_size=n)),
         exit_lane_fid=draw(st.lists(st.integers(-(2**40), 2**40), min_size=n, max_size=n)),
         entry_lane_fid=draw(st.lists(st.integers(0, 10**6), min_size=n, max_size=n)),
         lane_group_connector_fid=draw(st.lists(st.integers(0, 10**6), min_size=n, max_size=n)),
@@ -70,9 +72,15 @@ def lane_layers(draw):
     fid = draw(st.lists(st.integers(1, 10**9), min_size=n, max_size=n, unique=True))
     ints = lambda: draw(st.lists(st.integers(0, 10**6), min_size=n, max_size=n))  # noqa: E731
     layer = MapLayer.build(
-        Layer.LANES, fid, draw(st.lists(polygons(), min_size=n, max_size=n)),
-        lane_fid=fid, lane_group_fid=ints(), lane_index=ints(), left_boundary_fid=ints(),
-        right_boundary_fid=ints(), speed_limit_mps=draw(st.lists(opt_float, min_size=n, max_size=n)),
+        Layer.LANES,
+        fid,
+        draw(st.lists(polygons(), min_size=n, max_size=n)),
+        lane_fid=fid,
+        lane_group_fid=ints(),
+        lane_index=ints(),
+        left_boundary_fid=ints(),
+        right_boundary_fid=ints(),
+        speed_limit_mps=draw(st.lists(opt_float, min_size=n, max_size=n)),
     )
     layer.columns["extra_note"] = np.array(draw(st.lists(opt_text, min_size=n, max_size=n)) or [], dtype=object)
     return layer
@@ -132,10 +140,12 @@ def test_empty_and_null_geometry_encoding():
 
 
 def test_equal_input_gives_equal_bytes(tmp_path):
-    layer = MapLayer.build(Layer.BOUNDARIES, [3, 1], [LineString([(0, 0), (1, 2)]), LineString([(5, 5), (6, 6)])],
-                           boundary_type_fid=[2, 1])
-    same = MapLayer.build(Layer.BOUNDARIES, [3, 1], [LineString([(0, 0), (1, 2)]), LineString([(5, 5), (6, 6)])],
-                          boundary_type_fid=[2, 1])
+    layer = MapLayer.build(
+        Layer.BOUNDARIES, [3, 1], [LineString([(0, 0), (1, 2)]), LineString([(5, 5), (6, 6)])], boundary_type_fid=[2, 1]
+    )
+    same = MapLayer.build(
+        Layer.BOUNDARIES, [3, 1], [LineString([(0, 0), (1, 2)]), LineString([(5, 5), (6, 6)])], boundary_type_fid=[2, 1]
+    )
     write_gpkg(tmp_path / "a.gpkg", [layer], EPSG, {"a": "1", "b": "2"})
     write_gpkg(tmp_path / "b.gpkg", [same], EPSG, {"b": "2", "a": "1"})
     assert (tmp_path / "a.gpkg").read_bytes() == (tmp_path / "b.gpkg").read_bytes()
@@ -146,7 +156,9 @@ def test_equal_input_gives_equal_bytes(tmp_path):
 
 def test_required_tables_and_meta(tmp_path):
     path = tmp_path / "m.gpkg"
-    write_gpkg(path, [MapLayer.build(Layer.WALKWAYS, [1], [box(0, 0, 1, 1)])], EPSG, {"geographicCoordSystem": "EPSG:4326"})
+    write_gpkg(
+        path, [MapLayer.build(Layer.WALKWAYS, [1], [box(0, 0, 1, 1)])], EPSG, {"geographicCoordSystem": "EPSG:4326"}
+    )
     assert read_meta(path) == {"projectedCoordSystem": "EPSG:32611", "geographicCoordSystem": "EPSG:4326"}
     with sqlite3.connect(path) as con:
         assert con.execute("PRAGMA application_id").fetchone()[0] == APPLICATION_ID == 0x47504B47

@@ -52,8 +52,9 @@ def test_directory(tmp_path: Path) -> None:
     _expect(tmp_path / "folder.db", "not a regular file")
 
 
-@pytest.mark.parametrize("content", [b"", b"hello, this is not a database\n" * 10, os.urandom(4096)],
-                         ids=["empty", "text", "random"])
+@pytest.mark.parametrize(
+    "content", [b"", b"hello, this is not a database\n" * 10, os.urandom(4096)], ids=["empty", "text", "random"]
+)
 def test_not_sqlite(tmp_path: Path, content: bytes) -> None:
     path = tmp_path / "junk.db"
     path.write_bytes(content)
@@ -66,7 +67,9 @@ def test_missing_table(good_log: Path, table: str) -> None:
     _expect(good_log, "missing table", table)
 
 
-@pytest.mark.parametrize("table, column", [("lidar_pc", "filename"), ("ego_pose", "qw"), ("scene", "roadblock_ids"), ("lidar_box", "yaw")])
+@pytest.mark.parametrize(
+    "table, column", [("lidar_pc", "filename"), ("ego_pose", "qw"), ("scene", "roadblock_ids"), ("lidar_box", "yaw")]
+)
 def test_missing_column(good_log: Path, table: str, column: str) -> None:
     _edit(good_log, f"ALTER TABLE {table} DROP COLUMN {column}")
     _expect(good_log, table, column, "missing column")
@@ -95,7 +98,7 @@ def test_empty_log_table(good_log: Path) -> None:
     _edit(good_log, "DELETE FROM log")
     with LogDB(good_log) as db:
         with pytest.raises(NuPlanFormatError, match="one row"):
-            db.log
+            _ = db.log
 
 
 def test_unknown_category(good_log: Path) -> None:

@@ -69,8 +69,15 @@ def test_ego_state(db: LogDB, expected: dict, first_tag: str) -> None:
     ego = db.ego_state(first_tag)
     assert len(ego) == 1 and ego.token[0] == want["token"]
     assert int(ego.timestamp_us[0]) == want["time_us"]
-    got = {"rear_axle_x": ego.x, "rear_axle_y": ego.y, "heading": ego.heading,
-           "vx": ego.vx, "vy": ego.vy, "ax": ego.ax, "ay": ego.ay}
+    got = {
+        "rear_axle_x": ego.x,
+        "rear_axle_y": ego.y,
+        "heading": ego.heading,
+        "vx": ego.vx,
+        "vy": ego.vy,
+        "ax": ego.ax,
+        "ay": ego.ay,
+    }
     for key, value in got.items():
         assert value[0] == pytest.approx(want[key], abs=1e-12), key
 
@@ -78,10 +85,30 @@ def test_ego_state(db: LogDB, expected: dict, first_tag: str) -> None:
 def test_tracked_objects(db: LogDB, expected: dict, first_tag: str) -> None:
     objs = db.tracked_objects(first_tag)
     got = [
-        {"type": TrackedObjectType(int(c)).name, "token": t, "track_token": tr, "x": x, "y": y, "heading": h,
-         "width": w, "length": l, "vx": vx, "vy": vy}
-        for c, t, tr, x, y, h, w, l, vx, vy in zip(objs.category, objs.token, objs.track_token, objs.x, objs.y,
-                                                  objs.heading, objs.width, objs.length, objs.vx, objs.vy)
+        {
+            "type": TrackedObjectType(int(c)).name,
+            "token": t,
+            "track_token": tr,
+            "x": x,
+            "y": y,
+            "heading": h,
+            "width": w,
+            "length": l,
+            "vx": vx,
+            "vy": vy,
+        }
+        for c, t, tr, x, y, h, w, l, vx, vy in zip(
+            objs.category,
+            objs.token,
+            objs.track_token,
+            objs.x,
+            objs.y,
+            objs.heading,
+            objs.width,
+            objs.length,
+            objs.vx,
+            objs.vy,
+        )
     ]
     assert got == expected["tracked_objects_at_first_tag"]
     assert set(objs.frame.tolist()) == {0} and set(objs.lidar_pc_token) == {first_tag}
@@ -89,8 +116,10 @@ def test_tracked_objects(db: LogDB, expected: dict, first_tag: str) -> None:
 
 def test_traffic_lights(db: LogDB, expected: dict, first_tag: str) -> None:
     lights = db.traffic_lights(first_tag)
-    got = [{"lane_connector_id": int(i), "status": TrafficLightStatusType(int(s)).name}
-           for i, s in zip(lights.lane_connector_id, lights.status)]
+    got = [
+        {"lane_connector_id": int(i), "status": TrafficLightStatusType(int(s)).name}
+        for i, s in zip(lights.lane_connector_id, lights.status)
+    ]
     assert got == expected["traffic_lights_at_first_tag"]
 
 

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from cafe_ad.nuplan.log_reader import LogDB
 from cafe_ad.nuplan.log_writer import LogWriter, yaw_to_quaternion
@@ -27,29 +28,63 @@ def logs(draw) -> dict:
     n_frames = draw(st.integers(1, 6))
     n_scenes = draw(st.integers(1, 3))
     n_tracks = draw(st.integers(1, 4))
-    boxes = draw(st.lists(st.tuples(st.integers(0, n_frames - 1), st.integers(0, n_tracks - 1),
-                                    finite, finite, maybe, finite, finite, finite, finite, finite, finite),
-                          max_size=12))
-    lights = draw(st.lists(st.tuples(st.integers(0, n_frames - 1), st.integers(-2**40, 2**40),
-                                     st.sampled_from(sorted(TRAFFIC_LIGHT_STRINGS))), max_size=8))
+    boxes = draw(
+        st.lists(
+            st.tuples(
+                st.integers(0, n_frames - 1),
+                st.integers(0, n_tracks - 1),
+                finite,
+                finite,
+                maybe,
+                finite,
+                finite,
+                finite,
+                finite,
+                finite,
+                finite,
+            ),
+            max_size=12,
+        )
+    )
+    lights = draw(
+        st.lists(
+            st.tuples(
+                st.integers(0, n_frames - 1),
+                st.integers(-(2**40), 2**40),
+                st.sampled_from(sorted(TRAFFIC_LIGHT_STRINGS)),
+            ),
+            max_size=8,
+        )
+    )
     tags = draw(st.lists(st.tuples(st.integers(0, n_frames - 1), type_names, st.booleans()), max_size=6))
     n_tokens = 2 * n_frames + n_scenes + n_tracks + len(boxes) + len(lights) + len(tags) + 3 + len(CATEGORY_NAMES)
     raw = draw(st.lists(st.binary(min_size=8, max_size=8), min_size=n_tokens, max_size=n_tokens, unique=True))
     tokens = iter(b.hex() for b in raw)
     take = lambda n: [next(tokens) for _ in range(n)]  # noqa: E731
     return {
-        "log": next(tokens), "lidar": next(tokens), "frames": take(n_frames), "poses": take(n_frames),
-        "scenes": take(n_scenes), "tracks": take(n_tracks), "box_tokens": take(len(boxes)),
-        "light_tokens": take(len(lights)), "tag_tokens": take(len(tags)), "categories": take(len(CATEGORY_NAMES)),
+        "log": next(tokens),
+        "lidar": next(tokens),
+        "frames": take(n_frames),
+        "poses": take(n_frames),
+        "scenes": take(n_scenes),
+        "tracks": take(n_tracks),
+        "box_tokens": take(len(boxes)),
+        "light_tokens": take(len(lights)),
+        "tag_tokens": take(len(tags)),
+        "categories": take(len(CATEGORY_NAMES)),
         "timestamps": np.cumsum(draw(st.lists(st.integers(1, 10**7), min_size=n_frames, max_size=n_frames))),
         "ego": np.array(draw(st.lists(st.tuples(*[finite] * 6), min_size=n_frames, max_size=n_frames))),
         "yaw": np.array(draw(st.lists(st.floats(-10, 10), min_size=n_frames, max_size=n_frames))),
         "frame_scene": draw(st.lists(st.integers(0, n_scenes - 1), min_size=n_frames, max_size=n_frames)),
         "scene_names": draw(st.lists(type_names, min_size=n_scenes, max_size=n_scenes)),
         "roadblocks": draw(st.lists(st.lists(roadblock_id, max_size=4), min_size=n_scenes, max_size=n_scenes)),
-        "goal": draw(st.lists(st.one_of(st.none(), st.integers(0, n_frames - 1)), min_size=n_scenes, max_size=n_scenes)),
+        "goal": draw(
+            st.lists(st.one_of(st.none(), st.integers(0, n_frames - 1)), min_size=n_scenes, max_size=n_scenes)
+        ),
         "track_category": draw(st.lists(st.sampled_from(CATEGORY_NAMES), min_size=n_tracks, max_size=n_tracks)),
-        "boxes": boxes, "lights": lights, "tags": tags,
+        "boxes": boxes,
+        "lights": lights,
+        "tags": tags,
     }
 
 
@@ -60,36 +95,95 @@ def _write(path: Path, g: dict) -> None:
     cats = dict(zip(CATEGORY_NAMES, g["categories"]))
     bx = list(zip(*g["boxes"])) if g["boxes"] else [[]] * 11
     with LogWriter(path) as w:
-        w.write_log(token=g["log"], vehicle_name="v", date="2021-01-01", timestamp=0, logfile="f",
-                    location="loc", map_version="us-ma-boston")
+        w.write_log(
+            token=g["log"],
+            vehicle_name="v",
+            date="2021-01-01",
+            timestamp=0,
+            logfile="f",
+            location="loc",
+            map_version="us-ma-boston",
+        )
         w.write_lidar(token=g["lidar"], log_token=g["log"], model="m", translation=[0, 0, 0], rotation=[1, 0, 0, 0])
         w.write_categories(cats)
-        w.write_scenes(token=g["scenes"], log_token=g["log"], name=g["scene_names"],
-                       goal_ego_pose_token=[None if i is None else g["poses"][i] for i in g["goal"]],
-                       roadblock_ids=g["roadblocks"])
+        w.write_scenes(
+            token=g["scenes"],
+            log_token=g["log"],
+            name=g["scene_names"],
+            goal_ego_pose_token=[None if i is None else g["poses"][i] for i in g["goal"]],
+            roadblock_ids=g["roadblocks"],
+        )
         # Streamed in two chunks, as the generator does.
         for part in (slice(0, n // 2), slice(n // 2, n)):
-            w.write_ego_poses(token=g["poses"][part], timestamp=g["timestamps"][part], x=ego[part, 0], y=ego[part, 1],
-                              z=zeros[part], qw=qw[part], qx=qx[part], qy=qy[part], qz=qz[part], vx=ego[part, 2],
-                              vy=ego[part, 3], vz=zeros[part], acceleration_x=ego[part, 4], acceleration_y=ego[part, 5],
-                              acceleration_z=zeros[part], angular_rate_x=zeros[part], angular_rate_y=zeros[part],
-                              angular_rate_z=zeros[part], epsg=32619, log_token=g["log"])
-            w.write_lidar_pcs(token=g["frames"][part], next_token=[None] * len(g["frames"][part]),
-                              prev_token=[None] * len(g["frames"][part]), ego_pose_token=g["poses"][part],
-                              lidar_token=g["lidar"], scene_token=[g["scenes"][s] for s in g["frame_scene"][part]],
-                              filename=["f"] * len(g["frames"][part]), timestamp=g["timestamps"][part])
-        w.write_tracks(token=g["tracks"], category_token=[cats[c] for c in g["track_category"]],
-                       width=[1.0] * len(g["tracks"]), length=[2.0] * len(g["tracks"]), height=[3.0] * len(g["tracks"]))
-        w.write_lidar_boxes(token=g["box_tokens"], lidar_pc_token=[g["frames"][f] for f in bx[0]],
-                            track_token=[g["tracks"][t] for t in bx[1]], next_token=[None] * len(bx[0]),
-                            prev_token=[None] * len(bx[0]), x=bx[2], y=bx[3], z=bx[4], yaw=bx[5], width=bx[6],
-                            length=bx[7], height=bx[8], vx=bx[9], vy=bx[10], vz=[0.0] * len(bx[0]),
-                            confidence=[1.0] * len(bx[0]))
-        w.write_traffic_lights(token=g["light_tokens"], lidar_pc_token=[g["frames"][f] for f, _, _ in g["lights"]],
-                               lane_connector_id=[i for _, i, _ in g["lights"]], status=[s for _, _, s in g["lights"]])
-        w.write_scenario_tags(token=g["tag_tokens"], lidar_pc_token=[g["frames"][f] for f, _, _ in g["tags"]],
-                              type=[t for _, t, _ in g["tags"]],
-                              agent_track_token=[g["tracks"][0] if a else None for _, _, a in g["tags"]])
+            w.write_ego_poses(
+                token=g["poses"][part],
+                timestamp=g["timestamps"][part],
+                x=ego[part, 0],
+                y=ego[part, 1],
+                z=zeros[part],
+                qw=qw[part],
+                qx=qx[part],
+                qy=qy[part],
+                qz=qz[part],
+                vx=ego[part, 2],
+                vy=ego[part, 3],
+                vz=zeros[part],
+                acceleration_x=ego[part, 4],
+                acceleration_y=ego[part, 5],
+                acceleration_z=zeros[part],
+                angular_rate_x=zeros[part],
+                angular_rate_y=zeros[part],
+                angular_rate_z=zeros[part],
+                epsg=32619,
+                log_token=g["log"],
+            )
+            w.write_lidar_pcs(
+                token=g["frames"][part],
+                next_token=[None] * len(g["frames"][part]),
+                prev_token=[None] * len(g["frames"][part]),
+                ego_pose_token=g["poses"][part],
+                lidar_token=g["lidar"],
+                scene_token=[g["scenes"][s] for s in g["frame_scene"][part]],
+                filename=["f"] * len(g["frames"][part]),
+                timestamp=g["timestamps"][part],
+            )
+        w.write_tracks(
+            token=g["tracks"],
+            category_token=[cats[c] for c in g["track_category"]],
+            width=[1.0] * len(g["tracks"]),
+            length=[2.0] * len(g["tracks"]),
+            height=[3.0] * len(g["tracks"]),
+        )
+        w.write_lidar_boxes(
+            token=g["box_tokens"],
+            lidar_pc_token=[g["frames"][f] for f in bx[0]],
+            track_token=[g["tracks"][t] for t in bx[1]],
+            next_token=[None] * len(bx[0]),
+            prev_token=[None] * len(bx[0]),
+            x=bx[2],
+            y=bx[3],
+            z=bx[4],
+            yaw=bx[5],
+            width=bx[6],
+            length=bx[7],
+            height=bx[8],
+            vx=bx[9],
+            vy=bx[10],
+            vz=[0.0] * len(bx[0]),
+            confidence=[1.0] * len(bx[0]),
+        )
+        w.write_traffic_lights(
+            token=g["light_tokens"],
+            lidar_pc_token=[g["frames"][f] for f, _, _ in g["lights"]],
+            lane_connector_id=[i for _, i, _ in g["lights"]],
+            status=[s for _, _, s in g["lights"]],
+        )
+        w.write_scenario_tags(
+            token=g["tag_tokens"],
+            lidar_pc_token=[g["frames"][f] for f, _, _ in g["tags"]],
+            type=[t for _, t, _ in g["tags"]],
+            agent_track_token=[g["tracks"][0] if a else None for _, _, a in g["tags"]],
+        )
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -176,8 +270,10 @@ def test_listing_without_filter_has_every_frame_of_valid_scenes(seven_scene_log)
     assert np.all(np.diff(rows.timestamp_us) > 0)
     typed = {t: s for t, s in zip(rows.token, rows.scenario_type) if s is not None}
     # MAX(type) over every tag of the frame, unknown type strings included.
-    assert typed == {built.frame_tokens[frame_in("scene-d", 200)]: "zz_unknown_type",
-                     built.frame_tokens[frame_in("scene-c", 10)]: "high_magnitude_speed"}
+    assert typed == {
+        built.frame_tokens[frame_in("scene-d", 200)]: "zz_unknown_type",
+        built.frame_tokens[frame_in("scene-c", 10)]: "high_magnitude_speed",
+    }
     assert set(rows.map_name) == {"us-nv-las-vegas-strip"}
 
 
@@ -189,8 +285,9 @@ def test_listing_with_type_filter_uses_max_of_allowed_tags(seven_scene_log) -> N
         assert rows.scenario_type.tolist() == ["stationary"]
         both = db.scenarios(types=["stationary", "high_magnitude_speed"])
         assert both.scenario_type.tolist() == ["stationary", "high_magnitude_speed"]  # by timestamp: d before c
-        only = db.scenarios(types=["stationary", "high_magnitude_speed"],
-                            tokens=[built.frame_tokens[frame_in("scene-c", 10)]])
+        only = db.scenarios(
+            types=["stationary", "high_magnitude_speed"], tokens=[built.frame_tokens[frame_in("scene-c", 10)]]
+        )
         assert only.scenario_type.tolist() == ["high_magnitude_speed"]
         assert len(db.scenarios(map_names=["us-ma-boston"])) == 0
         # Scenes whose index % 3 == 0 have no goal pose (see conftest): scene-b (0), scene-d (3), scene-e (6).
@@ -208,7 +305,7 @@ def test_window_is_15s_at_10hz(seven_scene_log) -> None:
     with LogDB(built.path) as db:
         tokens = db.window_tokens(built.frame_tokens[anchor], cfg.duration_s, cfg.offset_s, cfg.subsample_ratio)
         assert len(tokens) == 151
-        assert tokens == built.frame_tokens[anchor - 60: anchor + 241: 2].tolist()
+        assert tokens == built.frame_tokens[anchor - 60 : anchor + 241 : 2].tolist()
         # Off-grid start: 300 frames in range, 150 kept.
         shifted = db.window_tokens(built.frame_tokens[anchor], 15.0, -3.01, 0.5)
         assert len(shifted) == 150 and shifted[0] == built.frame_tokens[anchor - 60]
@@ -219,7 +316,10 @@ def test_window_is_15s_at_10hz(seven_scene_log) -> None:
             want = db.window_tokens(str(ego.token[a]), cfg.duration_s, cfg.offset_s, cfg.subsample_ratio)
             assert window_tokens(ego.token, ego.timestamp_us, int(ego.timestamp_us[a]), cfg) == want
             assert ego.token[index[row][valid[row]]].tolist() == want
-            assert window_indices(ego.timestamp_us, int(ego.timestamp_us[a]), cfg).tolist() == index[row][valid[row]].tolist()
+            assert (
+                window_indices(ego.timestamp_us, int(ego.timestamp_us[a]), cfg).tolist()
+                == index[row][valid[row]].tolist()
+            )
 
 
 def test_sampled_ego_states_use_row_offsets(seven_scene_log) -> None:
@@ -248,8 +348,7 @@ def test_writer_crash_leaves_no_file(tmp_path: Path) -> None:
     target = tmp_path / "crash.db"
     with pytest.raises(RuntimeError, match="boom"):
         with LogWriter(target) as w:
-            w.write_log(token="00", vehicle_name="v", date="d", timestamp=0, logfile="f", location="l",
-                        map_version="m")
+            w.write_log(token="00", vehicle_name="v", date="d", timestamp=0, logfile="f", location="l", map_version="m")
             raise RuntimeError("boom")
     assert list(tmp_path.iterdir()) == []
 
@@ -258,12 +357,14 @@ def test_writer_rejects_bad_rows(tmp_path: Path) -> None:
     target = tmp_path / "bad.db"
     with pytest.raises(ValueError, match="differ in length"):
         with LogWriter(target) as w:
-            w.write_tracks(token=["00", "01"], category_token=["02"], width=[1.0, 1.0], length=[1.0, 1.0],
-                           height=[1.0, 1.0])
+            w.write_tracks(
+                token=["00", "01"], category_token=["02"], width=[1.0, 1.0], length=[1.0, 1.0], height=[1.0, 1.0]
+            )
     with pytest.raises(ValueError, match="space-free"):
         with LogWriter(target) as w:
-            w.write_scenes(token=["00"], log_token="01", name=["s"], goal_ego_pose_token=[None],
-                           roadblock_ids=[["1 2"]])
+            w.write_scenes(
+                token=["00"], log_token="01", name=["s"], goal_ego_pose_token=[None], roadblock_ids=[["1 2"]]
+            )
     with pytest.raises(ValueError, match="traffic light status"):
         with LogWriter(target) as w:
             w.write_traffic_lights(token=["00"], lidar_pc_token=["01"], lane_connector_id=[1], status=["blue"])

@@ -8,11 +8,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
 from cafe_ad.nuplan.log_writer import LogWriter, quaternion_to_yaw, yaw_to_quaternion
 from cafe_ad.nuplan.schema import (
-    CATEGORY_NAMES, CATEGORY_TYPES, INDEXES, REQUIRED_TABLES, TABLES, TrackedObjectType,
+    CATEGORY_NAMES,
+    CATEGORY_TYPES,
+    INDEXES,
+    REQUIRED_TABLES,
+    TABLES,
+    TrackedObjectType,
     TrafficLightStatusType,
 )
 
@@ -72,10 +78,23 @@ def test_required_tables_are_known() -> None:
 
 def test_enums_match_devkit() -> None:
     assert [t.name for t in sorted(TrackedObjectType)] == [
-        "VEHICLE", "PEDESTRIAN", "BICYCLE", "TRAFFIC_CONE", "BARRIER", "CZONE_SIGN", "GENERIC_OBJECT", "EGO"]
+        "VEHICLE",
+        "PEDESTRIAN",
+        "BICYCLE",
+        "TRAFFIC_CONE",
+        "BARRIER",
+        "CZONE_SIGN",
+        "GENERIC_OBJECT",
+        "EGO",
+    ]
     assert [int(t) for t in sorted(TrackedObjectType)] == list(range(8))
     assert {n: CATEGORY_TYPES[n].name.lower() for n in CATEGORY_NAMES} == {n: n for n in CATEGORY_NAMES}
-    assert [(s.name, int(s)) for s in TrafficLightStatusType] == [("GREEN", 0), ("YELLOW", 1), ("RED", 2), ("UNKNOWN", 3)]
+    assert [(s.name, int(s)) for s in TrafficLightStatusType] == [
+        ("GREEN", 0),
+        ("YELLOW", 1),
+        ("RED", 2),
+        ("UNKNOWN", 3),
+    ]
 
 
 angles = st.floats(-50.0, 50.0, allow_nan=False)

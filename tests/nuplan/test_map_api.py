@@ -35,19 +35,28 @@ def build_network(dangling: bool = False) -> MapData:
     does not exist (and which has no baseline path).
     """
     lanes = MapLayer.build(
-        Layer.LANES, [1, 2, 3, 4],
+        Layer.LANES,
+        [1, 2, 3, 4],
         [_box(X0, W, X1, 2 * W), _box(X0, 0, X1, W), _box(X2, W, X3, 2 * W), _box(X2, 0, X3, W)],
-        lane_fid=[1, 2, 3, 4], lane_group_fid=[100, 100, 200, 200], lane_index=[0, 1, 0, 1],
-        left_boundary_fid=[1002, 1001, 1005, 1004], right_boundary_fid=[1001, 1000, 1004, 1003],
+        lane_fid=[1, 2, 3, 4],
+        lane_group_fid=[100, 100, 200, 200],
+        lane_index=[0, 1, 0, 1],
+        left_boundary_fid=[1002, 1001, 1005, 1004],
+        right_boundary_fid=[1001, 1000, 1004, 1003],
         speed_limit_mps=[15.0, None, 15.0, 15.0],
     )
-    conn_ends = {10: ((X1, 1.5 * W), (X2, 1.5 * W)), 11: ((X1, 0.5 * W), (X2, 0.5 * W)),
-                 12: ((X1, 0.5 * W), (X2, 1.5 * W))}
+    conn_ends = {
+        10: ((X1, 1.5 * W), (X2, 1.5 * W)),
+        11: ((X1, 0.5 * W), (X2, 0.5 * W)),
+        12: ((X1, 0.5 * W), (X2, 1.5 * W)),
+    }
     conn_fids = [10, 11, 12] + ([13] if dangling else [])
     if dangling:
         conn_ends[13] = ((X1, 0.5 * W), (X2, 0.5 * W))
     connectors = MapLayer.build(
-        Layer.LANE_CONNECTORS, conn_fids, [_line(*conn_ends[f]) for f in conn_fids],
+        Layer.LANE_CONNECTORS,
+        conn_fids,
+        [_line(*conn_ends[f]) for f in conn_fids],
         exit_lane_fid=[1, 2, 2] + ([99] if dangling else []),
         entry_lane_fid=[3, 4, 3] + ([4] if dangling else []),
         lane_group_connector_fid=[300] * len(conn_fids),
@@ -56,35 +65,58 @@ def build_network(dangling: bool = False) -> MapData:
         intersection_fid=[400] * len(conn_fids),
     )
     lc_polys = MapLayer.build(
-        Layer.LANE_CONNECTOR_POLYGONS, [20, 21, 22] + ([23] if dangling else []),
+        Layer.LANE_CONNECTOR_POLYGONS,
+        [20, 21, 22] + ([23] if dangling else []),
         [_line(*conn_ends[f]).buffer(W / 2, cap_style="flat") for f in conn_fids],
-        lane_connector_fid=conn_fids, left_boundary_fid=[1006] * len(conn_fids),
+        lane_connector_fid=conn_fids,
+        left_boundary_fid=[1006] * len(conn_fids),
         right_boundary_fid=[1006] * len(conn_fids),
     )
-    paths = {1: ((X0, 1.5 * W), (X1, 1.5 * W)), 2: ((X0, 0.5 * W), (X1, 0.5 * W)),
-             3: ((X2, 1.5 * W), (X3, 1.5 * W)), 4: ((X2, 0.5 * W), (X3, 0.5 * W))}
+    paths = {
+        1: ((X0, 1.5 * W), (X1, 1.5 * W)),
+        2: ((X0, 0.5 * W), (X1, 0.5 * W)),
+        3: ((X2, 1.5 * W), (X3, 1.5 * W)),
+        4: ((X2, 0.5 * W), (X3, 0.5 * W)),
+    }
     baselines = MapLayer.build(
-        Layer.BASELINE_PATHS, [31, 32, 33, 34, 40, 41, 42],
+        Layer.BASELINE_PATHS,
+        [31, 32, 33, 34, 40, 41, 42],
         [_line(*paths[f]) for f in (1, 2, 3, 4)] + [_line(*conn_ends[f]) for f in (10, 11, 12)],
         lane_fid=[1, 2, 3, 4, None, None, None],
         lane_connector_fid=[None, None, None, None, 10, 11, 12],
     )
     bounds = MapLayer.build(
-        Layer.BOUNDARIES, [1000, 1001, 1002, 1003, 1004, 1005, 1006],
+        Layer.BOUNDARIES,
+        [1000, 1001, 1002, 1003, 1004, 1005, 1006],
         [_line((X0, y), (X1, y)) for y in (0, W, 2 * W)]
-        + [_line((X2, y), (X3, y)) for y in (0, W, 2 * W)] + [_line((X1, 0), (X2, 0))],
+        + [_line((X2, y), (X3, y)) for y in (0, W, 2 * W)]
+        + [_line((X1, 0), (X2, 0))],
         boundary_type_fid=[0] * 7,
     )
     groups = MapLayer.build(Layer.LANE_GROUPS, [100, 200], [_box(X0, 0, X1, 2 * W), _box(X2, 0, X3, 2 * W)])
     lgc = MapLayer.build(
-        Layer.LANE_GROUP_CONNECTORS, [300], [_box(X1, 0, X2, 2 * W)],
-        from_lane_group_fid=[100], to_lane_group_fid=[200], intersection_fid=[400],
+        Layer.LANE_GROUP_CONNECTORS,
+        [300],
+        [_box(X1, 0, X2, 2 * W)],
+        from_lane_group_fid=[100],
+        to_lane_group_fid=[200],
+        intersection_fid=[400],
     )
     layers = layers_from(
-        lanes, connectors, lc_polys, baselines, bounds, groups, lgc,
+        lanes,
+        connectors,
+        lc_polys,
+        baselines,
+        bounds,
+        groups,
+        lgc,
         MapLayer.build(Layer.INTERSECTIONS, [400], [_box(X1, 0, X2, 2 * W)], intersection_type_fid=[1]),
-        MapLayer.build(Layer.STOP_POLYGONS, [500], [_box(X1 - 1, W, X1, 2 * W)],
-                       stop_polygon_type_fid=[int(StopPolygonType.TRAFFIC_LIGHT)]),
+        MapLayer.build(
+            Layer.STOP_POLYGONS,
+            [500],
+            [_box(X1 - 1, W, X1, 2 * W)],
+            stop_polygon_type_fid=[int(StopPolygonType.TRAFFIC_LIGHT)],
+        ),
         MapLayer.build(Layer.CROSSWALKS, [600], [_box(70, 0, 72, 2 * W)]),
         MapLayer.build(Layer.WALKWAYS, [700], [_box(X0, -4, X3, -1)]),
         MapLayer.build(Layer.ROAD_SEGMENTS, [800, 801], [_box(X0, 0, X1, 2 * W), _box(X2, 0, X3, 2 * W)]),
@@ -173,8 +205,9 @@ def test_point_in_lane_or_connector(api):
 
 
 def test_objects_within(api):
-    found = api.objects_within(OX + 71, OY + 3, 2.0, [Layer.CROSSWALKS, Layer.LANES, Layer.STOP_POLYGONS,
-                                                      Layer.WALKWAYS])
+    found = api.objects_within(
+        OX + 71, OY + 3, 2.0, [Layer.CROSSWALKS, Layer.LANES, Layer.STOP_POLYGONS, Layer.WALKWAYS]
+    )
     assert found[Layer.CROSSWALKS] == ("600",)
     assert found[Layer.LANES] == ("3", "4")
     assert found[Layer.STOP_POLYGONS] == () and found[Layer.WALKWAYS] == ()
@@ -206,9 +239,13 @@ def test_check_graph_missing_group_and_extra_baseline():
     data = build_network()
     data.layers[Layer.LANE_GROUPS.value] = data.layers[Layer.LANE_GROUPS.value].take(np.array([0]))
     bp = data.layers[Layer.BASELINE_PATHS.value]
-    dup = MapLayer.build(Layer.BASELINE_PATHS, np.append(bp.fid, 99), np.append(bp.geometry, bp.geometry[0]),
-                         lane_fid=np.append(bp.columns["lane_fid"], 1.0),
-                         lane_connector_fid=np.append(bp.columns["lane_connector_fid"], np.nan))
+    dup = MapLayer.build(
+        Layer.BASELINE_PATHS,
+        np.append(bp.fid, 99),
+        np.append(bp.geometry, bp.geometry[0]),
+        lane_fid=np.append(bp.columns["lane_fid"], 1.0),
+        lane_connector_fid=np.append(bp.columns["lane_connector_fid"], np.nan),
+    )
     data.layers[Layer.BASELINE_PATHS.value] = dup
     data.layers[Layer.LANE_CONNECTORS.value].columns["traffic_light_stop_line_fids"][1] = "500, 777"
     problems = MapAPI(data).check_graph()

@@ -16,9 +16,12 @@ from cafe_ad.nuplan.map_io import json_path, load_map, map_gpkg_path, open_map_r
 from cafe_ad.nuplan.map_layers import LOCATIONS, Layer, MapData, MapLayer, layers_from
 
 # Local UTM origins (metres) well inside each zone, so a 4326 round trip is accurate.
-ORIGIN = {"sg-one-north": (365_000.0, 143_000.0), "us-ma-boston": (330_000.0, 4_690_000.0),
-          "us-nv-las-vegas-strip": (664_000.0, 3_997_000.0),
-          "us-pa-pittsburgh-hazelwood": (588_000.0, 4_474_000.0)}
+ORIGIN = {
+    "sg-one-north": (365_000.0, 143_000.0),
+    "us-ma-boston": (330_000.0, 4_690_000.0),
+    "us-nv-las-vegas-strip": (664_000.0, 3_997_000.0),
+    "us-pa-pittsburgh-hazelwood": (588_000.0, 4_474_000.0),
+}
 
 
 def small_map(location: str, drop: tuple[str, ...] = ()) -> MapData:
@@ -28,22 +31,58 @@ def small_map(location: str, drop: tuple[str, ...] = ()) -> MapData:
     line = lambda x0, x1: LineString([(ox + x0, oy + 1.75), (ox + x1, oy + 1.75)])  # noqa: E731
     rect = lambda x0, y0, x1, y1: box(ox + x0, oy + y0, ox + x1, oy + y1)  # noqa: E731
     layers = layers_from(
-        MapLayer.build(Layer.LANES, [1, 2], [rect(0, 0, 20, 3.5), rect(30, 0, 50, 3.5)], lane_fid=[1, 2],
-                       lane_group_fid=[100, 200], lane_index=[0, 0], left_boundary_fid=[5, 7],
-                       right_boundary_fid=[6, 8], speed_limit_mps=[12.0, None]),
-        MapLayer.build(Layer.LANE_CONNECTORS, [10], [line(20, 30)], exit_lane_fid=[1], entry_lane_fid=[2],
-                       lane_group_connector_fid=[300], speed_limit_mps=[8.0],
-                       traffic_light_stop_line_fids=[None], intersection_fid=[None]),
-        MapLayer.build(Layer.LANE_CONNECTOR_POLYGONS, [11], [rect(20, 0, 30, 3.5)], lane_connector_fid=[10],
-                       left_boundary_fid=[5], right_boundary_fid=[6]),
-        MapLayer.build(Layer.BASELINE_PATHS, [21, 22, 23], [line(0, 20), line(30, 50), line(20, 30)],
-                       lane_fid=[1, 2, None], lane_connector_fid=[None, None, 10]),
-        MapLayer.build(Layer.BOUNDARIES, [5, 6, 7, 8],
-                       [LineString([(ox + a, oy + y), (ox + b, oy + y)]) for a, b in ((0, 20), (30, 50))
-                        for y in (3.5, 0.0)], boundary_type_fid=[1, 1, 1, 1]),
+        MapLayer.build(
+            Layer.LANES,
+            [1, 2],
+            [rect(0, 0, 20, 3.5), rect(30, 0, 50, 3.5)],
+            lane_fid=[1, 2],
+            lane_group_fid=[100, 200],
+            lane_index=[0, 0],
+            left_boundary_fid=[5, 7],
+            right_boundary_fid=[6, 8],
+            speed_limit_mps=[12.0, None],
+        ),
+        MapLayer.build(
+            Layer.LANE_CONNECTORS,
+            [10],
+            [line(20, 30)],
+            exit_lane_fid=[1],
+            entry_lane_fid=[2],
+            lane_group_connector_fid=[300],
+            speed_limit_mps=[8.0],
+            traffic_light_stop_line_fids=[None],
+            intersection_fid=[None],
+        ),
+        MapLayer.build(
+            Layer.LANE_CONNECTOR_POLYGONS,
+            [11],
+            [rect(20, 0, 30, 3.5)],
+            lane_connector_fid=[10],
+            left_boundary_fid=[5],
+            right_boundary_fid=[6],
+        ),
+        MapLayer.build(
+            Layer.BASELINE_PATHS,
+            [21, 22, 23],
+            [line(0, 20), line(30, 50), line(20, 30)],
+            lane_fid=[1, 2, None],
+            lane_connector_fid=[None, None, 10],
+        ),
+        MapLayer.build(
+            Layer.BOUNDARIES,
+            [5, 6, 7, 8],
+            [LineString([(ox + a, oy + y), (ox + b, oy + y)]) for a, b in ((0, 20), (30, 50)) for y in (3.5, 0.0)],
+            boundary_type_fid=[1, 1, 1, 1],
+        ),
         MapLayer.build(Layer.LANE_GROUPS, [100, 200], [rect(0, 0, 20, 3.5), rect(30, 0, 50, 3.5)]),
-        MapLayer.build(Layer.LANE_GROUP_CONNECTORS, [300], [rect(20, 0, 30, 3.5)], from_lane_group_fid=[100],
-                       to_lane_group_fid=[200], intersection_fid=[None]),
+        MapLayer.build(
+            Layer.LANE_GROUP_CONNECTORS,
+            [300],
+            [rect(20, 0, 30, 3.5)],
+            from_lane_group_fid=[100],
+            to_lane_group_fid=[200],
+            intersection_fid=[None],
+        ),
         MapLayer.build(Layer.CROSSWALKS, [40], [rect(40, -1, 43, 4.5)]),
     )
     return MapData(location, loc.version, loc.epsg, {k: v for k, v in layers.items() if k not in drop})
@@ -107,8 +146,9 @@ def test_one_location_broken_leaves_the_others_loading(tmp_path):
     for root in (full, gone):
         write_map_root(root, [small_map(loc) for loc in LOCATIONS])
     map_gpkg_path(gone, "us-ma-boston", LOCATIONS["us-ma-boston"].version).unlink()
-    write_map_root(dropped, [small_map(loc, drop=(Layer.LANES.value,) if loc == "us-ma-boston" else ())
-                             for loc in LOCATIONS])
+    write_map_root(
+        dropped, [small_map(loc, drop=(Layer.LANES.value,) if loc == "us-ma-boston" else ()) for loc in LOCATIONS]
+    )
     with pytest.raises(NuPlanFormatError, match="us-ma-boston: map.gpkg not found"):
         load_map(gone, "us-ma-boston")
     with pytest.raises(NuPlanFormatError, match="us-ma-boston: missing layer 'lanes_polygons'"):
@@ -164,5 +204,6 @@ def test_layer_in_wgs84_is_reprojected(tmp_path):
     with sqlite3.connect(path) as con:
         assert con.execute("SELECT srs_id FROM gpkg_geometry_columns").fetchone() == (4326,)
     back = read_gpkg_layer(path, Layer.LANES)
-    np.testing.assert_allclose(shapely.get_coordinates(back.geometry), shapely.get_coordinates(lanes.geometry),
-                               atol=1e-4)
+    np.testing.assert_allclose(
+        shapely.get_coordinates(back.geometry), shapely.get_coordinates(lanes.geometry), atol=1e-4
+    )

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from shapely import affinity
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from shapely import affinity
 
 from cafe_ad.nuplan.polygon_index import PolygonIndex
 
@@ -19,12 +19,17 @@ def _brute(geoms: list, xy: np.ndarray) -> set[tuple[int, int]]:
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.tuples(coord, coord, st.floats(0.5, 30.0), st.floats(0.5, 30.0), st.floats(0, 3.1)),
-                min_size=0, max_size=6),
-       st.lists(st.tuples(coord, coord), min_size=0, max_size=40))
+@given(
+    st.lists(
+        st.tuples(coord, coord, st.floats(0.5, 30.0), st.floats(0.5, 30.0), st.floats(0, 3.1)), min_size=0, max_size=6
+    ),
+    st.lists(st.tuples(coord, coord), min_size=0, max_size=40),
+)
 def test_pairs_match_brute_force(boxes: list, points: list) -> None:
-    geoms = [affinity.rotate(shapely.box(x, y, x + w, y + h), a, origin="centroid", use_radians=True)
-             for x, y, w, h, a in boxes]
+    geoms = [
+        affinity.rotate(shapely.box(x, y, x + w, y + h), a, origin="centroid", use_radians=True)
+        for x, y, w, h, a in boxes
+    ]
     xy = np.array(points, dtype=np.float64).reshape(-1, 2)
     q, g = PolygonIndex(geoms).pairs(xy)
     assert set(zip(q.tolist(), g.tolist())) == _brute(geoms, xy)

@@ -1,4 +1,4 @@
-"""Fixtures of the scenario tests (the log builder is in logbuilder.py)."""
+"""Fixtures of the scenario tests (the log builder is tests/support/scenario_logs.py)."""
 
 from __future__ import annotations
 

@@ -11,14 +11,25 @@ from cafe_ad.nuplan.polygon_index import PolygonIndex
 from cafe_ad.nuplan.schema import TrackedObjectType as T
 from cafe_ad.scenarios.config import DescriptorConfig
 from cafe_ad.scenarios.descriptors import (
-    EGO_LENGTH_M, EGO_REAR_AXLE_TO_CENTER_M, future_displacement, future_lateral, next_true_index, object_descriptors,
+    EGO_LENGTH_M,
+    EGO_REAR_AXLE_TO_CENTER_M,
+    future_displacement,
+    future_lateral,
+    next_true_index,
+    object_descriptors,
     route_descriptors,
 )
 from cafe_ad.scenarios.route_map import RouteMap, traversal_connectors
 
-CFG = DescriptorConfig(radius_m=50.0, lead_corridor_half_width_m=1.75, lead_max_gap_m=80.0,
-                       light_lookahead_m=60.0, intersection_horizon_m=100.0, future_horizon_s=8.0,
-                       moving_threshold_m=1.0)
+CFG = DescriptorConfig(
+    radius_m=50.0,
+    lead_corridor_half_width_m=1.75,
+    lead_max_gap_m=80.0,
+    light_lookahead_m=60.0,
+    intersection_horizon_m=100.0,
+    future_horizon_s=8.0,
+    moving_threshold_m=1.0,
+)
 UNKNOWN = 3
 
 
@@ -32,21 +43,35 @@ def _objects(heading: float, boxes: list[tuple[int, T, float, float, float]]):
     ahead_axle = ahead + EGO_REAR_AXLE_TO_CENTER_M
     x = ex[f] + np.cos(heading) * ahead_axle - np.sin(heading) * left
     y = ey[f] + np.sin(heading) * ahead_axle + np.cos(heading) * left
-    return object_descriptors(ex, ey, h, f, np.array([int(b[1]) for b in boxes]), x, y,
-                              np.array([b[4] for b in boxes]), np.full(len(f), 2.0), np.zeros(len(f)), CFG)
+    return object_descriptors(
+        ex,
+        ey,
+        h,
+        f,
+        np.array([int(b[1]) for b in boxes]),
+        x,
+        y,
+        np.array([b[4] for b in boxes]),
+        np.full(len(f), 2.0),
+        np.zeros(len(f)),
+        CFG,
+    )
 
 
 @pytest.mark.parametrize("heading", [0.0, 1.0, -2.5])
 def test_lead_vehicle_20m_ahead_and_60m_not_counted(heading: float) -> None:
-    d = _objects(heading, [
-        (0, T.VEHICLE, 20.0, 0.3, 4.0),      # lead
-        (0, T.VEHICLE, 60.0, 0.0, 4.0),      # further ahead, outside the 50 m count
-        (0, T.VEHICLE, 10.0, 5.0, 4.0),      # adjacent lane: counted, not the lead
-        (0, T.PEDESTRIAN, -30.0, 20.0, 0.5),
-        (0, T.TRAFFIC_CONE, 3.0, -3.0, 0.3),
-        (0, T.BICYCLE, 49.0, 0.0, 1.8),       # inside 50 m
-        (1, T.VEHICLE, -10.0, 0.0, 4.0),     # behind: no lead
-    ])
+    d = _objects(
+        heading,
+        [
+            (0, T.VEHICLE, 20.0, 0.3, 4.0),  # lead
+            (0, T.VEHICLE, 60.0, 0.0, 4.0),  # further ahead, outside the 50 m count
+            (0, T.VEHICLE, 10.0, 5.0, 4.0),  # adjacent lane: counted, not the lead
+            (0, T.PEDESTRIAN, -30.0, 20.0, 0.5),
+            (0, T.TRAFFIC_CONE, 3.0, -3.0, 0.3),
+            (0, T.BICYCLE, 49.0, 0.0, 1.8),  # inside 50 m
+            (1, T.VEHICLE, -10.0, 0.0, 4.0),  # behind: no lead
+        ],
+    )
     assert d.num_vehicles.tolist() == [2, 1]
     assert d.num_pedestrians.tolist() == [1, 0]
     assert d.num_cyclists.tolist() == [1, 0]
@@ -88,14 +113,15 @@ def test_next_true_index() -> None:
 
 def test_route_descriptors_light_and_distance() -> None:
     t = 50
-    s = np.arange(t, dtype=float) * 2.0           # 2 m per pose
+    s = np.arange(t, dtype=float) * 2.0  # 2 m per pose
     inside = np.zeros(t, bool)
-    inside[20:25] = True                          # intersection entered at s = 40 m
+    inside[20:25] = True  # intersection entered at s = 40 m
     conn = np.where(inside, 7, -1)
     frames = np.array([0, 10, 22, 30])
     # statuses exist for connector 7 at frames 1 and 2 (index into `frames`), another connector at 0
-    r = route_descriptors(s, inside, conn, frames, np.array([0, 1, 1, 2]), np.array([9, 7, 9, 7]),
-                          np.array([2, 2, 0, 1]), CFG, UNKNOWN)
+    r = route_descriptors(
+        s, inside, conn, frames, np.array([0, 1, 1, 2]), np.array([9, 7, 9, 7]), np.array([2, 2, 0, 1]), CFG, UNKNOWN
+    )
     assert r.intersection_distance_m[:3].tolist() == [40.0, 20.0, 0.0]
     assert np.isnan(r.intersection_distance_m[3])  # past the last intersection
     assert r.light_connector_id.tolist() == [7, 7, 7, -1]
@@ -106,20 +132,32 @@ def test_route_lookahead_limits() -> None:
     s = np.arange(100, dtype=float) * 2.0
     inside = np.zeros(100, bool)
     inside[80:] = True  # at 160 m
-    r = route_descriptors(s, inside, np.where(inside, 3, -1), np.array([0, 20, 60]),
-                          np.zeros(0, int), np.zeros(0, int), np.zeros(0, int), CFG, UNKNOWN)
-    assert np.isnan(r.intersection_distance_m[0])            # 160 m > 100 m horizon
+    r = route_descriptors(
+        s,
+        inside,
+        np.where(inside, 3, -1),
+        np.array([0, 20, 60]),
+        np.zeros(0, int),
+        np.zeros(0, int),
+        np.zeros(0, int),
+        CFG,
+        UNKNOWN,
+    )
+    assert np.isnan(r.intersection_distance_m[0])  # 160 m > 100 m horizon
     assert r.intersection_distance_m[2] == 40.0
-    assert np.isnan(r.intersection_distance_m[1])            # 120 m > 100 m
-    assert r.light_connector_id.tolist() == [-1, -1, 3]     # only 40 m is within the 60 m lookahead
+    assert np.isnan(r.intersection_distance_m[1])  # 120 m > 100 m
+    assert r.light_connector_id.tolist() == [-1, -1, 3]  # only 40 m is within the 60 m lookahead
 
 
 def test_traversal_connector_is_the_branch_driven() -> None:
     # Two connectors share the entry point (0, 0): straight to (20, 0) and left to (10, 10).
     straight = shapely.linestrings([[0, 0], [10, 0], [20, 0]])
     left = shapely.linestrings([[0, 0], [7, 3], [10, 10]])
-    rm = RouteMap(PolygonIndex([shapely.box(0, -5, 20, 12)]), np.array([11, 12]),
-                  STRtree(np.array([straight, left], dtype=object)))
+    rm = RouteMap(
+        PolygonIndex([shapely.box(0, -5, 20, 12)]),
+        np.array([11, 12]),
+        STRtree(np.array([straight, left], dtype=object)),
+    )
     xy = np.stack([np.arange(-5, 25, 1.0), np.zeros(30)], axis=1)  # the ego drives straight
     inside = rm.in_intersection(xy)
     conn = traversal_connectors(inside, xy, rm)

@@ -11,8 +11,7 @@ import pytest
 
 from cafe_ad.cli import main
 from cafe_ad.scenarios.descriptors import EGO_LENGTH_M, EGO_REAR_AXLE_TO_CENTER_M
-
-from tests.scenarios.logbuilder import Box, write_log, write_params
+from tests.support.scenario_logs import Box, write_log, write_params
 
 # 6 scenes of 20 frames: the devkit keeps scenes 3 and 4 by name, i.e. frames 40..79.
 VALID = range(40, 80)
@@ -24,10 +23,20 @@ JOIN o ON o.token = lp.scene_token CROSS JOIN n WHERE o.r >= 3 AND o.r < n.c - 1
 
 
 def _three_logs(logs_dir: Path) -> None:
-    write_log(logs_dir / "log-a.db", tags={10: ["stationary"], 45: ["stationary", "high_magnitude_speed"],
-                                           46: ["stationary", "stationary"], 60: ["changing_lane"]})
-    write_log(logs_dir / "log-b.db", tags={41: ["stationary"], 50: ["high_magnitude_speed"], 79: ["stationary"],
-                                           80: ["stationary"]}, map_version="us-ma-boston")
+    write_log(
+        logs_dir / "log-a.db",
+        tags={
+            10: ["stationary"],
+            45: ["stationary", "high_magnitude_speed"],
+            46: ["stationary", "stationary"],
+            60: ["changing_lane"],
+        },
+    )
+    write_log(
+        logs_dir / "log-b.db",
+        tags={41: ["stationary"], 50: ["high_magnitude_speed"], 79: ["stationary"], 80: ["stationary"]},
+        map_version="us-ma-boston",
+    )
     write_log(logs_dir / "log-c.db", tags={f: ["high_magnitude_speed"] for f in range(40, 70, 3)})
 
 
@@ -52,7 +61,10 @@ def test_counts_equal_direct_sql(tmp_path: Path, logs_dir: Path) -> None:
     # frame 45 of log-a has two types: two rows, the MAX one flagged
     two = table[table["num_types_at_token"] == 2]
     assert sorted(two["scenario_type"]) == ["high_magnitude_speed", "stationary"]
-    assert two.set_index("scenario_type")["is_max_type"].to_dict() == {"high_magnitude_speed": False, "stationary": True}
+    assert two.set_index("scenario_type")["is_max_type"].to_dict() == {
+        "high_magnitude_speed": False,
+        "stationary": True,
+    }
     assert table.groupby("token")["is_max_type"].sum().eq(1).all()
     logs = pd.read_parquet(tmp_path / "data/scenarios/logs.parquet").set_index("log_name")
     assert logs.loc["log-a", "num_tags"] == 6 and logs.loc["log-a", "num_scenarios"] == 4
@@ -85,15 +97,23 @@ def test_strict_mode_fails_naming_the_file(tmp_path: Path, logs_dir: Path, capsy
 
 def test_descriptors_in_the_table(tmp_path: Path, logs_dir: Path) -> None:
     ahead = 20.0 + EGO_REAR_AXLE_TO_CENTER_M  # 20 m ahead of the ego box centre
-    speed = [0.0] * 50 + [5.0] * 70           # still until frame 50, then 5 m/s
-    write_log(logs_dir / "d.db", speed=speed, tags={42: ["stationary"], 60: ["following_lane_with_lead"]},
-              objects=[Box(42, "pedestrian", 10.0, 8.0), Box(42, "vehicle", 60.0 + EGO_REAR_AXLE_TO_CENTER_M, 0.0),
-                       Box(60, "vehicle", ahead, 0.5, length=4.0, speed=4.0), Box(60, "barrier", 5.0, -4.0)])
+    speed = [0.0] * 50 + [5.0] * 70  # still until frame 50, then 5 m/s
+    write_log(
+        logs_dir / "d.db",
+        speed=speed,
+        tags={42: ["stationary"], 60: ["following_lane_with_lead"]},
+        objects=[
+            Box(42, "pedestrian", 10.0, 8.0),
+            Box(42, "vehicle", 60.0 + EGO_REAR_AXLE_TO_CENTER_M, 0.0),
+            Box(60, "vehicle", ahead, 0.5, length=4.0, speed=4.0),
+            Box(60, "barrier", 5.0, -4.0),
+        ],
+    )
     assert _run(tmp_path) == 0
     t = pd.read_parquet(tmp_path / "data/scenarios/scenarios.parquet").set_index("scenario_type")
     still, follow = t.loc["stationary"], t.loc["following_lane_with_lead"]
     assert still["ego_speed_mps"] == 0.0 and follow["ego_speed_mps"] == 5.0
-    assert (still["num_pedestrians"], still["num_vehicles"]) == (1, 0)      # the 60 m vehicle is not counted
+    assert (still["num_pedestrians"], still["num_vehicles"]) == (1, 0)  # the 60 m vehicle is not counted
     assert still["has_lead"] and still["lead_gap_m"] == pytest.approx(60.0 - EGO_LENGTH_M / 2 - 2.0)
     assert follow["has_lead"] and follow["lead_gap_m"] == pytest.approx(20.0 - EGO_LENGTH_M / 2 - 2.0)
     assert follow["lead_speed_mps"] == 4.0 and follow["num_static"] == 1 and follow["num_vehicles"] == 1

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
 from cafe_ad.scenarios.stats import count_types, dominant_mask, entropy_bits, gini, static_share, stats_report
 

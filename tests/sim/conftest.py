@@ -7,8 +7,8 @@ import pytest
 from cafe_ad.nuplan.map_io import load_map
 from cafe_ad.nuplan.scenario import load_scenario_config
 from cafe_ad.sim.config import load_sim_config
-from tests.features.conftest import PARAMS
 from tests.sim import world
+from tests.support.feature_world import PARAMS
 
 
 @pytest.fixture(scope="session")

@@ -38,9 +38,16 @@ def ego_trace(cx, cy, heading, speed, ax=None) -> EgoTrace:
     ax = np.zeros_like(cx) if ax is None else np.asarray(ax, dtype=np.float64)
     return EgoTrace(
         timestamp_us=np.arange(len(cx), dtype=np.int64) * DT_US + 1_000_000,
-        x=OX + cx - d * np.cos(heading), y=OY + cy - d * np.sin(heading), heading=heading.copy(), speed=speed.copy(),
-        center_ax=ax, center_ay=np.zeros_like(cx), accel_magnitude=np.abs(ax),
-        length=PACIFICA.length, width=PACIFICA.width, rear_axle_to_center=d,
+        x=OX + cx - d * np.cos(heading),
+        y=OY + cy - d * np.sin(heading),
+        heading=heading.copy(),
+        speed=speed.copy(),
+        center_ax=ax,
+        center_ay=np.zeros_like(cx),
+        accel_magnitude=np.abs(ax),
+        length=PACIFICA.length,
+        width=PACIFICA.width,
+        rear_axle_to_center=d,
     )
 
 
@@ -55,8 +62,7 @@ def tracks(rows: list[tuple]) -> TrackFrames:
         return TrackFrames.empty()
     full = [r + (CAR_LEN, CAR_WID) if len(r) == 7 else r for r in rows]
     f, tok, cat, x, y, h, v, length, width = (np.array(c) for c in zip(*full))
-    return TrackFrames.build(f, tok.astype(str), cat, OX + x, OY + y, h, length, width,
-                             v * np.cos(h), v * np.sin(h))
+    return TrackFrames.build(f, tok.astype(str), cat, OX + x, OY + y, h, length, width, v * np.cos(h), v * np.sin(h))
 
 
 def scenario(ego: EgoTrace, trks: TrackFrames = None, expert_xy=None, expert_heading=None) -> ScenarioTrace:
@@ -66,4 +72,8 @@ def scenario(ego: EgoTrace, trks: TrackFrames = None, expert_xy=None, expert_hea
     return ScenarioTrace(ego, TrackFrames.empty() if trks is None else trks, expert, np.asarray(expert_heading, float))
 
 
-VEHICLE, PED, CONE = int(TrackedObjectType.VEHICLE), int(TrackedObjectType.PEDESTRIAN), int(TrackedObjectType.TRAFFIC_CONE)
+VEHICLE, PED, CONE = (
+    int(TrackedObjectType.VEHICLE),
+    int(TrackedObjectType.PEDESTRIAN),
+    int(TrackedObjectType.TRAFFIC_CONE),
+)

@@ -13,7 +13,7 @@ from cafe_ad.sim.planner import Planner, PlannerInitialization, PlannerInput, Si
 from cafe_ad.sim.planners.config import load_planner_config
 from cafe_ad.sim.simulator import step_ego
 from cafe_ad.sim.state import EgoStateArray, Observation, TrafficLightFrame
-from tests.features.conftest import OX, OY, PARAMS, W, build_map
+from tests.support.feature_world import OX, OY, PARAMS, W, build_map
 
 ROUTE = ("100", "300", "200")
 LANE1_Y = OY + 0.5 * W
@@ -47,9 +47,19 @@ def objects(xs_local, ys=None, speeds=None, types=None, time_us: int = 0) -> Obs
     speeds = np.zeros(n) if speeds is None else np.asarray(speeds, float)
     types = [TrackedObjectType.VEHICLE] * n if types is None else types
     length = np.array([4.5 if t == TrackedObjectType.VEHICLE else 0.5 for t in types])
-    return Observation(time_us, np.array([f"t{i}" for i in range(n)], dtype=object),
-                       np.array([int(t) for t in types], dtype=np.int8), OX + np.asarray(xs_local, float), ys,
-                       np.zeros(n), length, np.where(length > 1, 2.0, 0.5), np.ones(n), speeds, np.zeros(n))
+    return Observation(
+        time_us,
+        np.array([f"t{i}" for i in range(n)], dtype=object),
+        np.array([int(t) for t in types], dtype=np.int8),
+        OX + np.asarray(xs_local, float),
+        ys,
+        np.zeros(n),
+        length,
+        np.where(length > 1, 2.0, 0.5),
+        np.ones(n),
+        speeds,
+        np.zeros(n),
+    )
 
 
 def lights(red: bool, time_us: int = 0) -> TrafficLightFrame:

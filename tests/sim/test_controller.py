@@ -6,10 +6,10 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from cafe_ad.sim.config import load_sim_config
 from cafe_ad.sim.controller import TwoStageController, fit_profiles, propagate, resample_times
 from cafe_ad.sim.state import EgoStateArray, Trajectory
-from tests.features.conftest import PARAMS
-from cafe_ad.sim.config import load_sim_config
+from tests.support.feature_world import PARAMS
 
 CFG = load_sim_config(PARAMS)
 CTRL = TwoStageController(CFG.lqr, CFG.bicycle)
@@ -28,7 +28,9 @@ def test_straight_line_converges_from_an_offset():
     v = 8.0
     traj = lambda s: Trajectory.from_arrays(HORIZON, s.x + v * HORIZON, 0.0 * HORIZON, 0.0 * HORIZON)  # noqa: E731
     states = _closed_loop(EgoStateArray.build(0, 0.0, 0.5, 0.0, v), traj)
-    assert np.abs(states.y[50:]).max() < 0.06 and np.abs(states.y[100:]).max() < 0.015  # 0.5 m offset: 5.2 cm after 5 s, 1.0 cm after 10 s
+    assert (
+        np.abs(states.y[50:]).max() < 0.06 and np.abs(states.y[100:]).max() < 0.015
+    )  # 0.5 m offset: 5.2 cm after 5 s, 1.0 cm after 10 s
     assert np.abs(states.vx[-50:] - v).max() < 0.05
 
 
@@ -60,7 +62,7 @@ def test_stopping_controller_near_standstill():
 def test_profile_fit_recovers_constant_accel_and_curvature(v0, a, kappa):
     dt = CFG.lqr.discretization_time_s
     t = np.arange(81) * dt
-    s = v0 * t + 0.5 * a * t ** 2
+    s = v0 * t + 0.5 * a * t**2
     speed = v0 + a * t
     if np.any(speed < 0.5):
         return
@@ -94,7 +96,7 @@ def test_batch_simulation_equals_single_runs():
     batch = CTRL.simulate(init, t, x, y, np.zeros_like(x), 40)
     assert batch.shape == (3, 41)
     for b in range(3):
-        single = CTRL.simulate(init, t, x[b:b + 1], y[b:b + 1], np.zeros_like(x[:1]), 40)
+        single = CTRL.simulate(init, t, x[b : b + 1], y[b : b + 1], np.zeros_like(x[:1]), 40)
         np.testing.assert_allclose(batch.y[b], single.y[0], atol=1e-12)
     assert batch.y[0, -1] < -0.5 and batch.y[2, -1] > 0.5  # moving toward the offset references
 

@@ -9,14 +9,23 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from cafe_ad.geometry import wrap_angle
 from cafe_ad.nuplan.vehicle import PACIFICA
 from cafe_ad.sim.config import load_sim_config
 from cafe_ad.sim.controller import (
-    TwoStageController, _integration_matrix, _profile, _velocity_solver, build_reference, fit_profiles, interp_rows,
-    lqr_commands, propagate, resample_times,
+    TwoStageController,
+    _integration_matrix,
+    _profile,
+    _velocity_solver,
+    build_reference,
+    fit_profiles,
+    interp_rows,
+    lqr_commands,
+    propagate,
+    resample_times,
 )
-from cafe_ad.sim.state import EgoStateArray, Trajectory, wrap_angle
-from tests.features.conftest import PARAMS
+from cafe_ad.sim.state import EgoStateArray, Trajectory
+from tests.support.feature_world import PARAMS
 
 CFG = load_sim_config(PARAMS)
 CTRL = TwoStageController(CFG.lqr, CFG.bicycle)
@@ -112,14 +121,21 @@ def _references(seed: int, batch: int, samples: int, slow: bool):
     h = h + rng.normal(0.0, 0.01, h.shape)
     x = 1000.0 + np.cumsum(np.cos(h) * speed * 0.1, axis=1) + rng.normal(0.0, 0.05, h.shape)
     y = -500.0 + np.cumsum(np.sin(h) * speed * 0.1, axis=1)
-    state = EgoStateArray.build(0, x[0, 0] + rng.normal(0, 0.5), y[0, 0] + rng.normal(0, 0.5),
-                                h[0, 0] + rng.normal(0, 0.1), max(float(v[0, 0]) + rng.normal(0, 1.0), 0.0),
-                                ax=rng.normal(), steering_angle=rng.normal(0, 0.1), yaw_rate=rng.normal(0, 0.1))
+    state = EgoStateArray.build(
+        0,
+        x[0, 0] + rng.normal(0, 0.5),
+        y[0, 0] + rng.normal(0, 0.5),
+        h[0, 0] + rng.normal(0, 0.1),
+        max(float(v[0, 0]) + rng.normal(0, 1.0), 0.0),
+        ax=rng.normal(),
+        steering_angle=rng.normal(0, 0.1),
+        yaw_rate=rng.normal(0, 0.1),
+    )
     return t, x, y, wrap_angle(h), state
 
 
 @settings(max_examples=40, deadline=None)
-@given(xq=st.lists(st.floats(-2.0, 12.0), min_size=1, max_size=20), seed=st.integers(0, 2 ** 16))
+@given(xq=st.lists(st.floats(-2.0, 12.0), min_size=1, max_size=20), seed=st.integers(0, 2**16))
 def test_interp_rows_is_numpy_interp(xq, seed):
     rng = np.random.default_rng(seed)
     xp = np.cumsum(rng.uniform(0.01, 1.0, 12))
@@ -130,7 +146,7 @@ def test_interp_rows_is_numpy_interp(xq, seed):
 
 
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 2 ** 16), batch=st.integers(1, 15), samples=st.integers(3, 81), slow=st.booleans())
+@given(seed=st.integers(0, 2**16), batch=st.integers(1, 15), samples=st.integers(3, 81), slow=st.booleans())
 def test_reference_fit_equals_dense_fit(seed, batch, samples, slow):
     t, x, y, h, _ = _references(seed, batch, samples, slow)
     ref = build_reference(t, x, y, h, CFG.lqr)
@@ -143,8 +159,13 @@ def test_reference_fit_equals_dense_fit(seed, batch, samples, slow):
 
 
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 2 ** 16), batch=st.integers(1, 15), samples=st.integers(5, 81),
-       steps=st.integers(1, 40), slow=st.booleans())
+@given(
+    seed=st.integers(0, 2**16),
+    batch=st.integers(1, 15),
+    samples=st.integers(5, 81),
+    steps=st.integers(1, 40),
+    slow=st.booleans(),
+)
 def test_batch_simulation_equals_reference_loop(seed, batch, samples, steps, slow):
     t, x, y, h, state = _references(seed, batch, samples, slow)
     got = CTRL.simulate(state, t, x, y, h, steps)
@@ -157,7 +178,7 @@ def test_batch_simulation_equals_reference_loop(seed, batch, samples, steps, slo
 
 
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 2 ** 16), samples=st.integers(3, 81), slow=st.booleans(), now_steps=st.integers(0, 30))
+@given(seed=st.integers(0, 2**16), samples=st.integers(3, 81), slow=st.booleans(), now_steps=st.integers(0, 30))
 def test_step_and_commands_equal_reference(seed, samples, slow, now_steps):
     t, x, y, h, state = _references(seed, 1, samples, slow)
     traj = Trajectory.from_arrays(t, x[0], y[0], h[0])

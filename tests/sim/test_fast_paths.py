@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.signal import savgol_filter
 
+from cafe_ad.geometry import box_corners, corner_polygons
 from cafe_ad.nuplan.vehicle import PACIFICA
 from cafe_ad.sim.idm_path import Path2D, _close
 from cafe_ad.sim.planner import SimulationIteration
@@ -24,11 +25,11 @@ from cafe_ad.sim.planners.pdm.map_index import DrivableIndex
 from cafe_ad.sim.planners.pdm.proposals import LeadIndex, _PathStack, ego_boxes, find_leads
 from cafe_ad.sim.planners.pdm.scorer import N_CORNERS, ego_areas
 from cafe_ad.sim.simulator import HistoryBuffer
-from cafe_ad.sim.state import EgoStateArray, box_corners, corner_polygons
-from tests.features.conftest import OX, OY
+from cafe_ad.sim.state import EgoStateArray
 from tests.sim.planner_world import world_api
+from tests.support.feature_world import OX, OY
 
-seeds = st.integers(0, 2 ** 16)
+seeds = st.integers(0, 2**16)
 
 
 def _random_path(rng, n: int) -> PathArray:
@@ -74,7 +75,9 @@ def test_path2d_pose_is_numpy_interp(seed, n):
 
 
 @settings(max_examples=50, deadline=None)
-@given(a=st.tuples(st.floats(-1e6, 1e6), st.floats(-1e6, 1e6)), d=st.tuples(st.floats(-1e-3, 1e-3), st.floats(-1e-3, 1e-3)))
+@given(
+    a=st.tuples(st.floats(-1e6, 1e6), st.floats(-1e6, 1e6)), d=st.tuples(st.floats(-1e-3, 1e-3), st.floats(-1e-3, 1e-3))
+)
 def test_close_is_allclose(a, d):
     a = np.array(a)
     for b in (a + np.array(d), a + np.array(d) * 1e-5, a.copy()):
@@ -89,7 +92,9 @@ def test_box_polygon_equals_box_corners(seed):
     x, y, h = rng.uniform(-1e5, 1e5), rng.uniform(-1e5, 1e5), rng.uniform(-4.0, 4.0)
     half_l, half_w = rng.uniform(0.1, 10.0, 2)
     expect = corner_polygons(box_corners(x, y, h, half_l, half_l, half_w))
-    assert np.array_equal(shapely.get_coordinates(box_polygon(x, y, h, half_l, half_w)), shapely.get_coordinates(expect))
+    assert np.array_equal(
+        shapely.get_coordinates(box_polygon(x, y, h, half_l, half_w)), shapely.get_coordinates(expect)
+    )
 
 
 @settings(max_examples=30, deadline=None)
@@ -130,8 +135,9 @@ def test_find_leads_equals_per_proposal_loop(seed, n_hits):
     rng = np.random.default_rng(seed)
     n_obj, n_maps, P = 12, 5, 15
     polygons = corner_polygons(box_corners(*rng.uniform(0, 60, (2, n_obj)), rng.uniform(-3, 3, n_obj), 2.0, 2.0, 1.0))
-    hits = tuple((rng.integers(0, n_maps, n_hits), rng.integers(0, n_obj, n_hits), rng.uniform(0, 60, n_hits))
-                 for _ in range(3))
+    hits = tuple(
+        (rng.integers(0, n_maps, n_hits), rng.integers(0, n_obj, n_hits), rng.uniform(0, 60, n_hits)) for _ in range(3)
+    )
     index = LeadIndex(polygons, rng.normal(size=(n_obj, 2)), hits)
     path_index = np.repeat(np.arange(3), 5)
     progress = rng.uniform(0, 40, P)
@@ -152,8 +158,9 @@ def test_savgol_operator_equals_scipy(seed, window, order, deriv):
     if w <= order:
         return
     expect = savgol_filter(x, w, order, deriv=deriv, delta=0.1, axis=-1)
-    np.testing.assert_allclose(_savgol(x, window, order, deriv, 0.1), expect, rtol=0,
-                               atol=1e-10 * max(1.0, np.abs(expect).max()))
+    np.testing.assert_allclose(
+        _savgol(x, window, order, deriv, 0.1), expect, rtol=0, atol=1e-10 * max(1.0, np.abs(expect).max())
+    )
 
 
 def _ref_multiple_lanes(corners, center, index):
@@ -196,7 +203,10 @@ def test_history_buffer_equals_full_concatenation():
         got = buffer.planner_input(SimulationIteration(k, 0), None).ego_history
         expect = EgoStateArray.concat(list(reference))
         for f in EgoStateArray.__dataclass_fields__:
-            assert np.array_equal(getattr(got, f), getattr(expect, f)) and getattr(got, f).dtype == getattr(expect, f).dtype
+            assert (
+                np.array_equal(getattr(got, f), getattr(expect, f))
+                and getattr(got, f).dtype == getattr(expect, f).dtype
+            )
         state = EgoStateArray.build((5 + k) * 100_000, 5.0 + k, 0.1 * k, 0.0, 1.0 + k)
         buffer.append(state, None)
         reference.append(state)

@@ -21,11 +21,22 @@ def _recorded(tmp_path, sim_cfg, scenario_cfg, maps_root, workers, types=("chang
     """Log replay of the curvy log, once per scenario type, recorded under tmp_path/hist."""
     tokens = world.write_log(tmp_path / "curvy.db", world.curvy_expert(N_FRAMES))
     refs = [ScenarioRef(tmp_path / "curvy.db", tokens[ANCHOR], t) for t in types]
-    recorder = HistoryRecorder(_frames, tmp_path / "hist", "replay",
-                               HistoryConfig(out_dir="unused", trajectory_stride=STRIDE))
-    results = run_scenarios(refs, log_replay_factory(sim_cfg.log_replay), "nonreactive", workers,
-                            progress=False, config=sim_cfg, scenario_cfg=scenario_cfg, maps_root=maps_root,
-                            maps_version="nuplan-maps-v1.0", on_history=recorder, keep_history=True)
+    recorder = HistoryRecorder(
+        _frames, tmp_path / "hist", "replay", HistoryConfig(out_dir="unused", trajectory_stride=STRIDE)
+    )
+    results = run_scenarios(
+        refs,
+        log_replay_factory(sim_cfg.log_replay),
+        "nonreactive",
+        workers,
+        progress=False,
+        config=sim_cfg,
+        scenario_cfg=scenario_cfg,
+        maps_root=maps_root,
+        maps_version="nuplan-maps-v1.0",
+        on_history=recorder,
+        keep_history=True,
+    )
     assert all(r.status == STATUS_OK for r in results), [r.error for r in results]
     return refs[0], results[0]
 

@@ -6,19 +6,23 @@ import numpy as np
 import pytest
 import torch
 
+from cafe_ad.config import load_section
+from cafe_ad.features.config import FeatureConfig
 from cafe_ad.model.config import load_model_config
 from cafe_ad.model.planner_model import CafeModel
 from cafe_ad.model.variants import PLUTO
+from cafe_ad.sim.config import load_sim_config
 from cafe_ad.sim.planners import planner_factory
 from cafe_ad.sim.planners.hybrid import Candidates, HybridEvaluator, select
-from cafe_ad.sim.planners.pdm.emergency import hybrid_brake_mode
 from cafe_ad.sim.planners.pdm.centerline import pdm_centerline
+from cafe_ad.sim.planners.pdm.emergency import hybrid_brake_mode
 from cafe_ad.sim.planners.pdm.forecast import constant_velocity_forecast
 from cafe_ad.sim.planners.pdm.map_index import DrivableIndex
 from cafe_ad.sim.planners.route import RouteLanes
-from cafe_ad.sim.config import load_sim_config
-from tests.features.conftest import OX, PARAMS
 from tests.sim.planner_world import LANE1_Y, ROUTE, closed_loop, controller, ego_at, objects, planner_cfg, world_api
+from tests.support.feature_world import OX, PARAMS
+
+FEATURES = load_section(FeatureConfig, "cache", PARAMS)  # the features the untrained model is run with
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +53,7 @@ def test_rescoring_picks_best_combined(api):
     fc = constant_velocity_forecast(objects([45.0]), np.array([OX + 21.5, LANE1_Y]), [], cfg.pdm.forecast)
     t = np.arange(81) * 0.1
     go = OX + 20.0 + 8.0 * t  # runs into the stopped car at x = 45
-    stop = OX + 20.0 + np.where(t < 4.0, 8.0 * t - t ** 2, 16.0)
+    stop = OX + 20.0 + np.where(t < 4.0, 8.0 * t - t**2, 16.0)
     x = np.stack([go, stop, stop])
     y = np.stack([np.full(81, LANE1_Y), np.full(81, LANE1_Y), np.full(81, LANE1_Y - 2.5)])
     cand = Candidates(t, x, y, np.zeros_like(x), np.array([0.9, 0.05, 0.05]))
@@ -78,16 +82,16 @@ def test_fallback_counted_without_centerline_or_reference_line(api, model, monke
     obs = tuple(objects([60.0]) for _ in range(21))
     inp = PlannerInput(SimulationIteration(0, 2_000_000), ego, obs, lights(False))
     # 1) a route the map does not know: neither reference lines nor a centreline
-    planner = planner_factory("hybrid", cfg, load_sim_config(PARAMS), model)(None)
+    planner = planner_factory("hybrid", cfg, load_sim_config(PARAMS), model, FEATURES)(None)
     planner.initialize(PlannerInitialization(api, ("424242",), None))
     assert len(planner.compute_trajectory(inp)) == 81 and planner.fallback_count == 1
     # 2) reference lines but no centreline (Dijkstra found nothing): the learned argmax, counted
     monkeypatch.setattr(hybrid_mod, "pdm_centerline", lambda *args: (None, []))
-    planner = planner_factory("hybrid", cfg, load_sim_config(PARAMS), model)(None)
+    planner = planner_factory("hybrid", cfg, load_sim_config(PARAMS), model, FEATURES)(None)
     planner.initialize(PlannerInitialization(api, ROUTE, None))
-    learned = planner_factory("learned", cfg, load_sim_config(PARAMS), model)(None)
+    learned = planner_factory("learned", cfg, load_sim_config(PARAMS), model, FEATURES)(None)
     learned.initialize(PlannerInitialization(api, ROUTE, None))
-    for k in range(2):
+    for _ in range(2):
         traj = planner.compute_trajectory(inp)
     assert planner.fallback_count == 2 and planner.last_final is None
     assert np.allclose(traj.x, learned.compute_trajectory(inp).x)
@@ -97,9 +101,10 @@ def test_hybrid_runs_on_route_and_is_deterministic(api, model):
     cfg = planner_cfg()
     runs = []
     for _ in range(2):
-        planner = planner_factory("hybrid", cfg, load_sim_config(PARAMS), model)(None)
-        runs.append(closed_loop(planner, api, ego_at(20.0, 5.0, n=21, time_us=2_000_000), lambda t: objects([60.0]),
-                                False, 3))
+        planner = planner_factory("hybrid", cfg, load_sim_config(PARAMS), model, FEATURES)(None)
+        runs.append(
+            closed_loop(planner, api, ego_at(20.0, 5.0, n=21, time_us=2_000_000), lambda t: objects([60.0]), False, 3)
+        )
         assert planner.fallback_count == 0
         n_modes = load_model_config(PARAMS).num_modes
         assert 2 <= len(planner.last_final) <= cfg.hybrid.top_k + 1 and len(planner.last_final) <= 3 * n_modes + 1
@@ -108,6 +113,6 @@ def test_hybrid_runs_on_route_and_is_deterministic(api, model):
 
 def test_learned_planner_output_is_global(api, model):
     cfg = planner_cfg()
-    planner = planner_factory("learned", cfg, load_sim_config(PARAMS), model)(None)
+    planner = planner_factory("learned", cfg, load_sim_config(PARAMS), model, FEATURES)(None)
     states = closed_loop(planner, api, ego_at(20.0, 5.0, n=21, time_us=2_000_000), lambda t: objects([80.0]), False, 2)
     assert np.all(np.isfinite(states.x)) and abs(states.x[0] - (OX + 20.0)) < 1e-6

@@ -10,8 +10,8 @@ from cafe_ad.sim.config import load_sim_config
 from cafe_ad.sim.planners import planner_factory
 from cafe_ad.sim.planners.idm import IdmPlanner
 from cafe_ad.sim.planners.route import RouteLanes, bfs_route_plan, start_lane_devkit
-from tests.features.conftest import OX, OY, PARAMS
-from tests.sim.planner_world import ROUTE, closed_loop, ego_at, lights, objects, planner_cfg, world_api
+from tests.sim.planner_world import ROUTE, closed_loop, ego_at, objects, planner_cfg, world_api
+from tests.support.feature_world import OX, OY, PARAMS
 
 
 @pytest.fixture(scope="module")
@@ -41,12 +41,14 @@ def test_idm_stops_behind_stopped_lead(api):
 
 
 def test_idm_stops_at_red_light_and_goes_on_green(api):
-    red_states = closed_loop(IdmPlanner(planner_cfg().idm), api, ego_at(70.0, 6.0), lambda t: objects([]),
-                             red=True, steps=100)
+    red_states = closed_loop(
+        IdmPlanner(planner_cfg().idm), api, ego_at(70.0, 6.0), lambda t: objects([]), red=True, steps=100
+    )
     front = red_states.x - OX + PACIFICA.front_length
     assert red_states.vx[-1] < 0.3 and front.max() <= 100.0 + 0.1  # connector 10 starts at x = 100
-    green = closed_loop(IdmPlanner(planner_cfg().idm), api, ego_at(70.0, 6.0), lambda t: objects([]),
-                        red=False, steps=100)
+    green = closed_loop(
+        IdmPlanner(planner_cfg().idm), api, ego_at(70.0, 6.0), lambda t: objects([]), red=False, steps=100
+    )
     assert green.x[-1] - OX > 110.0
 
 

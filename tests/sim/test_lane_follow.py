@@ -8,13 +8,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from cafe_ad.geometry import wrap_angle
 from cafe_ad.nuplan.map_api import MapAPI
 from cafe_ad.sim.planners.lane_follow import lane_follow_trajectory, straight_trajectory
 from cafe_ad.sim.planners.path import PathArray
-from cafe_ad.sim.state import wrap_angle
 from cafe_ad.synth.town import SITES, build_town, load_town_config
 from cafe_ad.synth.town.to_map import network_to_map
-from tests.features.conftest import PARAMS
+from tests.support.feature_world import PARAMS
 
 LOCATION = "us-pa-pittsburgh-hazelwood"
 MIN_TURN_RAD = 1.2  # a left / right turn connector changes heading by about pi/2
@@ -56,7 +56,9 @@ def test_the_fallback_follows_the_turning_connector(api):
     ego = _ego_before(api, lane, 5.0, 6.0)  # 48 m in 8 s: through the turn into the exit lane
     route = frozenset({lane, conn, exit_lane})
     traj = lane_follow_trajectory(api, ego, route, N_STEPS, DT_S, np.pi / 2, 15)
-    chain = PathArray.from_points(np.concatenate([api.lane_or_connector(i).centerline for i in (lane, conn, exit_lane)]))
+    chain = PathArray.from_points(
+        np.concatenate([api.lane_or_connector(i).centerline for i in (lane, conn, exit_lane)])
+    )
     pts = np.stack([traj.x, traj.y], axis=1)
     assert len(traj) == N_STEPS + 1 and pts[0] == pytest.approx([ego.x, ego.y])
     assert _distance_to(pts, chain).max() < ON_LANE_M
@@ -77,6 +79,8 @@ def test_a_standing_ego_stays_and_no_fitting_lane_means_straight(api):
     assert np.allclose(traj.x, ego.x, atol=1e-6) and np.allclose(traj.y, ego.y, atol=1e-6)
     # a heading bound no lane meets (0 rad): the straight line is all that is left
     moving = _ego_before(api, lane, 20.0, 5.0)
-    got, ref = (lane_follow_trajectory(api, moving, frozenset(), N_STEPS, DT_S, 0.0, 15),
-                straight_trajectory(moving, N_STEPS, DT_S))
+    got, ref = (
+        lane_follow_trajectory(api, moving, frozenset(), N_STEPS, DT_S, 0.0, 15),
+        straight_trajectory(moving, N_STEPS, DT_S),
+    )
     assert np.allclose(got.x, ref.x) and np.allclose(got.y, ref.y) and np.allclose(got.heading, ref.heading)

@@ -19,11 +19,11 @@ from cafe_ad.config import load_section, read_yaml
 from cafe_ad.nuplan.log_reader import LogDB
 from cafe_ad.nuplan.scenario import load_scenario_config
 from cafe_ad.sim.config import load_sim_config
+from cafe_ad.sim.evaluation import build_planner_factory
 from cafe_ad.sim.metrics.config import MetricsConfig
 from cafe_ad.sim.results import MetricsEvaluator, results_table
 from cafe_ad.sim.runner import ScenarioRef, run_scenarios
-from cafe_ad.stages.evaluate import build_planner_factory
-from tests.features.conftest import PARAMS
+from tests.support.feature_world import PARAMS
 
 LOG_S = 90.0
 SPACING_S, LEAD_S, WINDOW_S = 15.0, 3.0, 15.0  # anchors every 15 s with their whole window in the log
@@ -48,11 +48,19 @@ def synth_root(tmp_path_factory) -> tuple[Path, list[ScenarioRef]]:
 
 def _replay(synth_root, observation: str, workers: int) -> pd.DataFrame:
     root, refs = synth_root
-    res = run_scenarios(refs, build_planner_factory("log_replay", PARAMS), observation, workers, False,
-                        config=load_sim_config(PARAMS), scenario_cfg=load_scenario_config(PARAMS),
-                        maps_root=root / "maps", maps_version=MAPS_VERSION,
-                        on_history=MetricsEvaluator(load_section(MetricsConfig, "metrics", PARAMS)),
-                        keep_history=False)
+    res = run_scenarios(
+        refs,
+        build_planner_factory("log_replay", PARAMS),
+        observation,
+        workers,
+        False,
+        config=load_sim_config(PARAMS),
+        scenario_cfg=load_scenario_config(PARAMS),
+        maps_root=root / "maps",
+        maps_version=MAPS_VERSION,
+        on_history=MetricsEvaluator(load_section(MetricsConfig, "metrics", PARAMS)),
+        keep_history=False,
+    )
     return results_table(res, [r.db_path.stem for r in refs], "log_replay", observation, "synth")
 
 
@@ -64,8 +72,17 @@ def nonreactive(synth_root) -> pd.DataFrame:
 def test_log_replay_scores_high_on_the_synthetic_world(nonreactive):
     t = nonreactive
     assert len(t) >= 5 and (t["status"] == "ok").all(), t["traceback"].dropna().tolist()
-    print(t[["token", "score", "drivable_area_compliance", "time_to_collision_within_bound",
-             "ego_progress_along_expert_route"]].to_string())
+    print(
+        t[
+            [
+                "token",
+                "score",
+                "drivable_area_compliance",
+                "time_to_collision_within_bound",
+                "ego_progress_along_expert_route",
+            ]
+        ].to_string()
+    )
     # the expert never drives against traffic, always makes progress and keeps (almost) to the
     # limits: its speed factor reaches 1.05 x the limit, far below the 2.23 m/s tolerance
     for m in ("driving_direction_compliance", "ego_is_making_progress"):

@@ -7,8 +7,19 @@ import pytest
 
 from cafe_ad.sim.metrics import compute_metrics
 from cafe_ad.sim.metrics.collisions import CollisionType, collision_score
-from tests.sim.metric_fixtures import (CAR_LEN, CONE, LANE1_Y, PED, VEHICLE, W, metrics_config, network,
-                                       scenario, straight_ego, tracks)
+from tests.sim.metric_fixtures import (
+    CAR_LEN,
+    CONE,
+    LANE1_Y,
+    PED,
+    VEHICLE,
+    W,
+    metrics_config,
+    network,
+    scenario,
+    straight_ego,
+    tracks,
+)
 
 EGO_HALF = 5.176 / 2
 
@@ -34,7 +45,12 @@ def test_collision_type_numbers_are_the_devkits():
     """devkit collision_utils.CollisionType: STOPPED_EGO 0, STOPPED_TRACK 1, ACTIVE_FRONT 2,
     ACTIVE_REAR 3, ACTIVE_LATERAL 4."""
     assert {t.name: int(t) for t in CollisionType} == {
-        "STOPPED_EGO": 0, "STOPPED_TRACK": 1, "ACTIVE_FRONT": 2, "ACTIVE_REAR": 3, "ACTIVE_LATERAL": 4}
+        "STOPPED_EGO": 0,
+        "STOPPED_TRACK": 1,
+        "ACTIVE_FRONT": 2,
+        "ACTIVE_REAR": 3,
+        "ACTIVE_LATERAL": 4,
+    }
 
 
 def test_rear_end_by_other_car_is_not_at_fault(api, cfg):

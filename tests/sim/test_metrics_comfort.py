@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
+from cafe_ad.geometry import centred_box_corners, polygons_overlap
 from cafe_ad.sim.metrics import compute_metrics
 from cafe_ad.sim.metrics.comfort import comfort_signals, within_bounds
-from cafe_ad.sim.metrics.geometry import box_corners, polygons_overlap
 from tests.sim.metric_fixtures import DT_US, ego_trace, metrics_config, network, scenario, straight_ego
 
 
@@ -53,7 +54,7 @@ box = st.tuples(st.floats(-5, 5), st.floats(-5, 5), st.floats(-np.pi, np.pi), st
 @settings(max_examples=200, deadline=None)
 @given(box, box)
 def test_overlap_matches_shapely(a, b):
-    ca, cb = box_corners(*a), box_corners(*b)
+    ca, cb = centred_box_corners(*a), centred_box_corners(*b)
     expected = shapely.Polygon(ca).intersects(shapely.Polygon(cb))
     distance = shapely.Polygon(ca).distance(shapely.Polygon(cb))
     if distance > 1e-9 or shapely.Polygon(ca).intersection(shapely.Polygon(cb)).area > 1e-9:

@@ -19,8 +19,14 @@ ANCHOR = 60
 def _straight(n: int) -> world.LogSpec:
     t = np.arange(n) * world.FRAME_US * 1e-6
     v = np.full(n, 8.0)
-    return world.LogSpec(10.0 + 8.0 * t, np.full(n, 0.5 * world.W), np.zeros(n), v, np.zeros(n),
-                         tracks=[world.moving(n, 60.0, 0.5 * world.W, 8.0), world.moving(n, 30.0, 1.5 * world.W, 9.0)])
+    return world.LogSpec(
+        10.0 + 8.0 * t,
+        np.full(n, 0.5 * world.W),
+        np.zeros(n),
+        v,
+        np.zeros(n),
+        tracks=[world.moving(n, 60.0, 0.5 * world.W, 8.0), world.moving(n, 30.0, 1.5 * world.W, 9.0)],
+    )
 
 
 @pytest.mark.parametrize("spec_fn", [_straight, world.curvy_expert], ids=["straight", "lane_change"])
@@ -28,14 +34,30 @@ def test_log_replay_scores_high(tmp_path, maps_root, sim_cfg, scenario_cfg, spec
     db = tmp_path / "replay.db"
     tokens = world.write_log(db, spec_fn(N_FRAMES))
     cfg: MetricsConfig = metrics_config()
-    res = run_scenarios([ScenarioRef(db, tokens[ANCHOR], "unknown")], log_replay_factory(sim_cfg.log_replay),
-                        "nonreactive", 1, False, config=sim_cfg, scenario_cfg=scenario_cfg, maps_root=maps_root,
-                        maps_version="nuplan-maps-v1.0", on_history=MetricsEvaluator(cfg), keep_history=False)
+    res = run_scenarios(
+        [ScenarioRef(db, tokens[ANCHOR], "unknown")],
+        log_replay_factory(sim_cfg.log_replay),
+        "nonreactive",
+        1,
+        False,
+        config=sim_cfg,
+        scenario_cfg=scenario_cfg,
+        maps_root=maps_root,
+        maps_version="nuplan-maps-v1.0",
+        on_history=MetricsEvaluator(cfg),
+        keep_history=False,
+    )
     table = results_table(res, ["replay"], "log_replay", "nonreactive", "test")
     row = table.iloc[0]
     assert row["status"] == "ok", row["traceback"]
-    for m in ("no_ego_at_fault_collisions", "drivable_area_compliance", "driving_direction_compliance",
-              "ego_is_making_progress", "time_to_collision_within_bound", "speed_limit_compliance"):
+    for m in (
+        "no_ego_at_fault_collisions",
+        "drivable_area_compliance",
+        "driving_direction_compliance",
+        "ego_is_making_progress",
+        "time_to_collision_within_bound",
+        "speed_limit_compliance",
+    ):
         assert row[m] == 1.0, m
     assert row["ego_progress_along_expert_route"] > 0.95
     assert row["score"] > 0.85

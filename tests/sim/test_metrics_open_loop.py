@@ -13,9 +13,13 @@ from cafe_ad.sim.metrics.aggregate import scenario_score
 from cafe_ad.sim.metrics.inputs import OpenLoopSource
 from tests.sim.metric_fixtures import metrics_config, network, scenario, straight_ego
 
-OLS_METRICS = ("planner_expert_average_l2_error_within_bound", "planner_expert_final_l2_error_within_bound",
-               "planner_expert_average_heading_error_within_bound", "planner_expert_final_heading_error_within_bound",
-               "planner_miss_rate_within_bound")
+OLS_METRICS = (
+    "planner_expert_average_l2_error_within_bound",
+    "planner_expert_final_l2_error_within_bound",
+    "planner_expert_average_heading_error_within_bound",
+    "planner_expert_final_heading_error_within_bound",
+    "planner_miss_rate_within_bound",
+)
 D = PACIFICA.rear_axle_to_center
 
 
@@ -43,8 +47,15 @@ def _run(api, plans: dict[int, tuple], ego_frames: int, expert_frames: int):
     expert's own otherwise) and whose expert is known for ``expert_frames`` frames."""
     xy, h = _expert(expert_frames)
     chosen = [plans.get(f, _plan(0.0, 0.0, f)) for f in range(ego_frames)]
-    src = OpenLoopSource(tuple(p[0] for p in chosen), tuple(p[1] for p in chosen), tuple(p[2] for p in chosen),
-                         tuple(p[3] for p in chosen), xy, h, D)
+    src = OpenLoopSource(
+        tuple(p[0] for p in chosen),
+        tuple(p[1] for p in chosen),
+        tuple(p[2] for p in chosen),
+        tuple(p[3] for p in chosen),
+        xy,
+        h,
+        D,
+    )
     ego = straight_ego(0.0, 10.0, ego_frames)
     trace = dataclasses.replace(scenario(ego), open_loop=src)
     cfg = metrics_config()

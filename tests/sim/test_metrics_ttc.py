@@ -23,8 +23,14 @@ def cfg():
 
 def _ttc(api, cfg, ego, rows):
     ctx = MetricContext(scenario(ego, tracks(rows)), api, cfg)
-    cand = candidate_rows(ctx.ego, ctx.tracks, ctx.collisions, ctx.lanes.in_common_or_connected,
-                          ctx.lanes.rear_axle_in_intersection, cfg.collisions)
+    cand = candidate_rows(
+        ctx.ego,
+        ctx.tracks,
+        ctx.collisions,
+        ctx.lanes.in_common_or_connected,
+        ctx.lanes.rear_axle_in_intersection,
+        cfg.collisions,
+    )
     return time_to_collision(ctx.ego, ctx.tracks, cand, ctx.collisions.at_fault_frames, cfg.ttc), ctx
 
 

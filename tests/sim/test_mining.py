@@ -8,30 +8,59 @@ import pandas as pd
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cafe_ad.sim.mining import (CHALLENGE_TYPES, MineConfig, candidates, hardest, random_split, sample_pool,
-                                short_types, stationary_split, thin_by_timestamp, type_counts)
+from cafe_ad.sim.mining import (
+    CHALLENGE_TYPES,
+    MineConfig,
+    candidates,
+    hardest,
+    random_split,
+    sample_pool,
+    short_types,
+    stationary_split,
+    thin_by_timestamp,
+    type_counts,
+)
 
 S = 1_000_000  # µs per s
 
 
 def _cfg(n=5, k=2, seed=0, all_tags=False, threshold=None, still=2):
-    return MineConfig(pool_split="test", types=("a", "b", "c"), all_tags=all_tags, timestamp_threshold_s=threshold,
-                      pool_per_type=n, keep_per_type=k, stationary_per_type=still, planner="pdm_closed",
-                      observation="nonreactive", seed=seed, workers=1)
+    return MineConfig(
+        pool_split="test",
+        types=("a", "b", "c"),
+        all_tags=all_tags,
+        timestamp_threshold_s=threshold,
+        pool_per_type=n,
+        keep_per_type=k,
+        stationary_per_type=still,
+        planner="pdm_closed",
+        observation="nonreactive",
+        seed=seed,
+        workers=1,
+    )
 
 
-def _split(counts={"a": 8, "b": 1, "c": 4}):
+def _split(counts=None):
+    counts = counts or {"a": 8, "b": 1, "c": 4}
     rows = [(f"{t}{i:03d}", "log", t, "test", i * 20 * S) for t, n in counts.items() for i in range(n)]
     rows += [("zz_train", "log", "a", "train", 0)]
     return pd.DataFrame(rows, columns=["token", "log_name", "scenario_type", "split", "timestamp_us"])
 
 
 def test_hard_split_is_k_lowest_per_type():
-    scored = pd.DataFrame({"token": ["a1", "a2", "a3", "b1", "b2", "c1"], "scenario_type": list("aaabbc"),
-                           "score": [0.9, 0.1, np.nan, 0.5, 0.4, 1.0]})
+    scored = pd.DataFrame(
+        {
+            "token": ["a1", "a2", "a3", "b1", "b2", "c1"],
+            "scenario_type": list("aaabbc"),
+            "score": [0.9, 0.1, np.nan, 0.5, 0.4, 1.0],
+        }
+    )
     hard = hardest(scored, 2)
-    assert hard.groupby("scenario_type")["token"].apply(list).to_dict() == \
-        {"a": ["a2", "a3"], "b": ["b1", "b2"], "c": ["c1"]}  # NaN (failed) counts as 0
+    assert hard.groupby("scenario_type")["token"].apply(list).to_dict() == {
+        "a": ["a2", "a3"],
+        "b": ["b1", "b2"],
+        "c": ["c1"],
+    }  # NaN (failed) counts as 0
 
 
 def test_pool_and_short_types():
@@ -65,8 +94,14 @@ def test_all_tags_counts_a_token_for_each_of_its_types():
 
 def test_timestamp_threshold_keeps_earliest_then_spaced():
     ts = np.array([0.0, 5.0, 14.9, 15.0, 29.0, 31.0]) * S
-    t = pd.DataFrame({"token": [f"t{i}" for i in range(6)], "log_name": "L", "scenario_type": "a",
-                      "timestamp_us": ts.astype(np.int64)})
+    t = pd.DataFrame(
+        {
+            "token": [f"t{i}" for i in range(6)],
+            "log_name": "L",
+            "scenario_type": "a",
+            "timestamp_us": ts.astype(np.int64),
+        }
+    )
     kept = thin_by_timestamp(pd.concat([t, t.assign(log_name="M", token=t.token + "m")]), 15.0)
     assert sorted(kept[kept.log_name == "L"].token) == ["t0", "t3", "t5"]  # 0, 15, 31 (29 - 15 < 15)
     assert len(kept) == 6  # the other log is thinned on its own
@@ -75,8 +110,14 @@ def test_timestamp_threshold_keeps_earliest_then_spaced():
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.integers(0, 120), min_size=1, max_size=30), st.floats(0.5, 30.0))
 def test_thinned_scenarios_are_spaced_and_earliest_kept(seconds, threshold):
-    t = pd.DataFrame({"token": [f"t{i:03d}" for i in range(len(seconds))], "log_name": "L", "scenario_type": "a",
-                      "timestamp_us": np.array(seconds, np.int64) * S})
+    t = pd.DataFrame(
+        {
+            "token": [f"t{i:03d}" for i in range(len(seconds))],
+            "log_name": "L",
+            "scenario_type": "a",
+            "timestamp_us": np.array(seconds, np.int64) * S,
+        }
+    )
     kept = np.sort(thin_by_timestamp(t, threshold)["timestamp_us"].to_numpy())
     assert kept[0] == min(seconds) * S
     assert np.all(np.diff(kept) >= threshold * S)

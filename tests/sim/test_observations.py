@@ -26,12 +26,12 @@ CONE_X = 140.0
 def _spec() -> world.LogSpec:
     z = np.zeros(N)
     tracks = [
-        world.moving(N, 70.0, Y1, 4.0),                          # lead: stops at the red connector 10
-        world.moving(N, 40.0, Y1, 8.0),                          # follower: must stop behind the lead
-        world.moving(N, 45.0, Y2, 6.0),                          # through the green connector 11, then the cone
-        world.moving(N, 60.0, -30.0, 5.0),                       # off the map: dropped
-        world.moving(N, 42.0, Y1, 8.0),                          # overlaps the follower when snapped: dropped
-        world.moving(N, 200.0, Y2, 5.0, start=ANCHOR + 40),      # appears later: never spawned
+        world.moving(N, 70.0, Y1, 4.0),  # lead: stops at the red connector 10
+        world.moving(N, 40.0, Y1, 8.0),  # follower: must stop behind the lead
+        world.moving(N, 45.0, Y2, 6.0),  # through the green connector 11, then the cone
+        world.moving(N, 60.0, -30.0, 5.0),  # off the map: dropped
+        world.moving(N, 42.0, Y1, 8.0),  # overlaps the follower when snapped: dropped
+        world.moving(N, 200.0, Y2, 5.0, start=ANCHOR + 40),  # appears later: never spawned
         world.moving(N, 155.0, Y2, 4.0, category="bicycle", length=1.8, width=0.6),  # dropped in CLS-R
         world.moving(N, 150.0, -3.0, 1.0, category="pedestrian", length=0.5, width=0.5),  # replayed
         world.moving(N, CONE_X, Y2, 0.0, category="traffic_cone", length=0.3, width=0.3),  # replayed
@@ -47,15 +47,20 @@ def _tok(k: int) -> str:
 def scenario(tmp_path_factory, map_api, scenario_cfg, sim_cfg):
     path = tmp_path_factory.mktemp("logs") / "reactive.db"
     tokens = world.write_log(path, _spec())
-    return SimScenario.from_log(path, tokens[ANCHOR], map_api, scenario_cfg, sim_cfg.history_buffer_duration_s,
-                                "unknown")
+    return SimScenario.from_log(
+        path, tokens[ANCHOR], map_api, scenario_cfg, sim_cfg.history_buffer_duration_s, "unknown"
+    )
 
 
 @pytest.fixture(scope="module")
 def reactive(scenario, sim_cfg):
     planner = LogReplayPlanner(scenario, sim_cfg.log_replay)  # the ego stays parked
-    return simulate(scenario, planner, IDMObservation(scenario, sim_cfg.idm_agents),
-                    TwoStageController(sim_cfg.lqr, sim_cfg.bicycle))
+    return simulate(
+        scenario,
+        planner,
+        IDMObservation(scenario, sim_cfg.idm_agents),
+        TwoStageController(sim_cfg.lqr, sim_cfg.bicycle),
+    )
 
 
 def _agent(reactive, k: int):

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cafe_ad.geometry import Corner, box_corners, boxes_overlap, corner_polygons
 from cafe_ad.nuplan.schema import TrackedObjectType
 from cafe_ad.nuplan.vehicle import PACIFICA
-from cafe_ad.sim.planners.boxes import boxes_overlap
 from cafe_ad.sim.planners.pdm.centerline import pdm_centerline
 from cafe_ad.sim.planners.pdm.emergency import pdm_brake_needed
 from cafe_ad.sim.planners.pdm.forecast import constant_velocity_forecast
@@ -16,9 +16,9 @@ from cafe_ad.sim.planners.pdm.planner import PdmClosedPlanner, prepare_forecast
 from cafe_ad.sim.planners.pdm.proposals import generate_proposals
 from cafe_ad.sim.planners.pdm.scorer import Multiplier, score_proposals
 from cafe_ad.sim.planners.route import RouteLanes
-from cafe_ad.sim.state import Corner, EgoStateArray, box_corners
-from tests.features.conftest import OX, OY, W
+from cafe_ad.sim.state import EgoStateArray
 from tests.sim.planner_world import LANE1_Y, ROUTE, closed_loop, controller, ego_at, objects, planner_cfg, world_api
+from tests.support.feature_world import OX, OY, W
 
 
 @pytest.fixture(scope="module")
@@ -41,20 +41,23 @@ def test_boxes_overlap_matches_shapely():
     rng = np.random.default_rng(0)
     a = box_corners(rng.uniform(0, 10, 200), rng.uniform(0, 10, 200), rng.uniform(-3, 3, 200), 2.0, 1.0, 1.0)
     b = box_corners(rng.uniform(0, 10, 200), rng.uniform(0, 10, 200), rng.uniform(-3, 3, 200), 1.5, 1.5, 0.5)
-    from cafe_ad.sim.state import corner_polygons
     import shapely
+
     assert np.array_equal(boxes_overlap(a, b), shapely.intersects(corner_polygons(a), corner_polygons(b)))
 
 
 def test_boxes_overlap_broadcasts_and_front_edges_match_shapely():
     import shapely
+
     from cafe_ad.sim.planners.boxes import front_edges
-    from cafe_ad.sim.state import corner_polygons
+
     rng = np.random.default_rng(1)
-    ego = box_corners(rng.uniform(0, 8, (5, 7, 1)), rng.uniform(0, 8, (5, 7, 1)), rng.uniform(-3, 3, (5, 7, 1)),
-                      3.9, 1.1, 1.0)
-    obj = box_corners(rng.uniform(0, 8, (1, 7, 4)), rng.uniform(0, 8, (1, 7, 4)), rng.uniform(-3, 3, (1, 7, 4)),
-                      1.0, 1.0, 0.4)
+    ego = box_corners(
+        rng.uniform(0, 8, (5, 7, 1)), rng.uniform(0, 8, (5, 7, 1)), rng.uniform(-3, 3, (5, 7, 1)), 3.9, 1.1, 1.0
+    )
+    obj = box_corners(
+        rng.uniform(0, 8, (1, 7, 4)), rng.uniform(0, 8, (1, 7, 4)), rng.uniform(-3, 3, (1, 7, 4)), 1.0, 1.0, 0.4
+    )
     got = boxes_overlap(ego, obj)
     assert got.shape == (5, 7, 4) and got.any() and not got.all()
     want = shapely.intersects(corner_polygons(ego), corner_polygons(obj))
@@ -95,7 +98,7 @@ def test_scorer_zero_for_stopped_car_hit_and_prefers_in_lane(api):
     # the same stop 2 m to the right (half off the road)
     t = np.arange(41) * 0.1
     go = 20.0 + 8.0 * t
-    stop = 20.0 + np.minimum(8.0 * t - 2.0 * t ** 2, 8.0)
+    stop = 20.0 + np.minimum(8.0 * t - 2.0 * t**2, 8.0)
     xs = np.stack([go, stop, stop])
     ys = np.stack([np.full(41, LANE1_Y), np.full(41, LANE1_Y), np.full(41, LANE1_Y - 2.0)])
     v = np.stack([np.full(41, 8.0), np.gradient(stop, 0.1), np.gradient(stop, 0.1)])
@@ -137,11 +140,21 @@ def test_emergency_brake_triggers_in_planner(api):
 
 
 def test_pdm_closed_loop_stops_behind_lead_deterministic(api):
-    runs = [closed_loop(PdmClosedPlanner(planner_cfg().pdm, controller()), api, ego_at(20.0, 8.0),
-                        lambda t: objects([70.0]), False, 15) for _ in range(2)]
+    runs = [
+        closed_loop(
+            PdmClosedPlanner(planner_cfg().pdm, controller()),
+            api,
+            ego_at(20.0, 8.0),
+            lambda t: objects([70.0]),
+            False,
+            15,
+        )
+        for _ in range(2)
+    ]
     assert np.array_equal(runs[0].x, runs[1].x) and np.array_equal(runs[0].vx, runs[1].vx)
-    a = closed_loop(PdmClosedPlanner(planner_cfg().pdm, controller()), api, ego_at(20.0, 8.0),
-                    lambda t: objects([70.0]), False, 100)
+    a = closed_loop(
+        PdmClosedPlanner(planner_cfg().pdm, controller()), api, ego_at(20.0, 8.0), lambda t: objects([70.0]), False, 100
+    )
     front = a.x - OX + PACIFICA.front_length
     assert front.max() < 70.0 - 2.25  # never reaches the stopped car
     assert a.vx[-1] < 0.3 and np.allclose(a.y, LANE1_Y, atol=0.05)  # stopped, in its lane

@@ -1,4 +1,4 @@
-"""A small nuPlan-format world for the simulator tests: a map root and logs written with LogWriter.
+"""A small nuPlan-format world for the simulator tests: a map root and logs (tests/support/nuplan_log).
 
 Map (Las Vegas UTM, local metres shifted by (OX, OY)): lane group 100 (lanes 1 at y = 1.75 and
 2 at y = 5.25) over x 0..100; connectors 10 (1 -> 3, traffic light with stop line 500 at
@@ -11,20 +11,27 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+
 import numpy as np
 from shapely.geometry import LineString, box
 
-from cafe_ad.nuplan.log_writer import LogWriter, yaw_to_quaternion
 from cafe_ad.nuplan.map_io import write_map_root
 from cafe_ad.nuplan.map_layers import LOCATIONS, Layer, MapData, MapLayer, layers_from
 from cafe_ad.nuplan.schema import CATEGORY_NAMES
-from cafe_ad.nuplan.tokens import derive_tokens
 from tests.nuplan.test_map_io import small_map
+from tests.support.nuplan_log import (
+    FRAME_US,
+    MAP_NAME,
+    BoxRows,
+    EgoRows,
+    LightRows,
+    SceneRows,
+    TrackRows,
+    write_synthetic_log,
+)
 
 OX, OY = 664_000.0, 3_997_000.0
 W = 3.5
-MAP_NAME = "us-nv-las-vegas-strip"
-FRAME_US = 50_000
 T0_US = 1_600_000_000_000_000
 XA, XB, XC = 100.0, 110.0, 400.0
 STOP_LINE_X = (98.5, 100.0)
@@ -41,43 +48,84 @@ def _l(*pts):
 
 def build_map() -> MapData:
     lanes = MapLayer.build(
-        Layer.LANES, [1, 2, 3, 4], [_b(0, 0, XA, W), _b(0, W, XA, 2 * W), _b(XB, 0, XC, W), _b(XB, W, XC, 2 * W)],
-        lane_fid=[1, 2, 3, 4], lane_group_fid=[100, 100, 200, 200], lane_index=[1, 0, 1, 0],
-        left_boundary_fid=[1001, 1002, 1004, 1005], right_boundary_fid=[1000, 1001, 1003, 1004],
+        Layer.LANES,
+        [1, 2, 3, 4],
+        [_b(0, 0, XA, W), _b(0, W, XA, 2 * W), _b(XB, 0, XC, W), _b(XB, W, XC, 2 * W)],
+        lane_fid=[1, 2, 3, 4],
+        lane_group_fid=[100, 100, 200, 200],
+        lane_index=[1, 0, 1, 0],
+        left_boundary_fid=[1001, 1002, 1004, 1005],
+        right_boundary_fid=[1000, 1001, 1003, 1004],
         speed_limit_mps=[SPEED_LIMIT] * 4,
     )
     ends = {10: ((XA, 0.5 * W), (XB, 0.5 * W)), 11: ((XA, 1.5 * W), (XB, 1.5 * W))}
     conns = MapLayer.build(
-        Layer.LANE_CONNECTORS, [10, 11], [_l(*ends[10]), _l(*ends[11])], exit_lane_fid=[1, 2],
-        entry_lane_fid=[3, 4], lane_group_connector_fid=[300, 300], speed_limit_mps=[SPEED_LIMIT] * 2,
-        traffic_light_stop_line_fids=["500", None], intersection_fid=[400, 400],
+        Layer.LANE_CONNECTORS,
+        [10, 11],
+        [_l(*ends[10]), _l(*ends[11])],
+        exit_lane_fid=[1, 2],
+        entry_lane_fid=[3, 4],
+        lane_group_connector_fid=[300, 300],
+        speed_limit_mps=[SPEED_LIMIT] * 2,
+        traffic_light_stop_line_fids=["500", None],
+        intersection_fid=[400, 400],
     )
     lc_polys = MapLayer.build(
-        Layer.LANE_CONNECTOR_POLYGONS, [20, 21], [_b(XA, 0, XB, W), _b(XA, W, XB, 2 * W)],
-        lane_connector_fid=[10, 11], left_boundary_fid=[1006, 1007], right_boundary_fid=[1008, 1006],
+        Layer.LANE_CONNECTOR_POLYGONS,
+        [20, 21],
+        [_b(XA, 0, XB, W), _b(XA, W, XB, 2 * W)],
+        lane_connector_fid=[10, 11],
+        left_boundary_fid=[1006, 1007],
+        right_boundary_fid=[1008, 1006],
     )
-    paths = {1: ((0, 0.5 * W), (XA, 0.5 * W)), 2: ((0, 1.5 * W), (XA, 1.5 * W)),
-             3: ((XB, 0.5 * W), (XC, 0.5 * W)), 4: ((XB, 1.5 * W), (XC, 1.5 * W))}
+    paths = {
+        1: ((0, 0.5 * W), (XA, 0.5 * W)),
+        2: ((0, 1.5 * W), (XA, 1.5 * W)),
+        3: ((XB, 0.5 * W), (XC, 0.5 * W)),
+        4: ((XB, 1.5 * W), (XC, 1.5 * W)),
+    }
     baselines = MapLayer.build(
-        Layer.BASELINE_PATHS, [31, 32, 33, 34, 40, 41],
+        Layer.BASELINE_PATHS,
+        [31, 32, 33, 34, 40, 41],
         [_l(*paths[f]) for f in (1, 2, 3, 4)] + [_l(*ends[10]), _l(*ends[11])],
-        lane_fid=[1, 2, 3, 4, None, None], lane_connector_fid=[None, None, None, None, 10, 11],
+        lane_fid=[1, 2, 3, 4, None, None],
+        lane_connector_fid=[None, None, None, None, 10, 11],
     )
     bounds = MapLayer.build(
-        Layer.BOUNDARIES, list(range(1000, 1009)),
-        [_l((0, 0), (XA, 0)), _l((0, W), (XA, W)), _l((0, 2 * W), (XA, 2 * W)),
-         _l((XB, 0), (XC, 0)), _l((XB, W), (XC, W)), _l((XB, 2 * W), (XC, 2 * W)),
-         _l((XA, W), (XB, W)), _l((XA, 2 * W), (XB, 2 * W)), _l((XA, 0), (XB, 0))],
+        Layer.BOUNDARIES,
+        list(range(1000, 1009)),
+        [
+            _l((0, 0), (XA, 0)),
+            _l((0, W), (XA, W)),
+            _l((0, 2 * W), (XA, 2 * W)),
+            _l((XB, 0), (XC, 0)),
+            _l((XB, W), (XC, W)),
+            _l((XB, 2 * W), (XC, 2 * W)),
+            _l((XA, W), (XB, W)),
+            _l((XA, 2 * W), (XB, 2 * W)),
+            _l((XA, 0), (XB, 0)),
+        ],
         boundary_type_fid=[0] * 9,
     )
     layers = layers_from(
-        lanes, conns, lc_polys, baselines, bounds,
+        lanes,
+        conns,
+        lc_polys,
+        baselines,
+        bounds,
         MapLayer.build(Layer.LANE_GROUPS, [100, 200], [_b(0, 0, XA, 2 * W), _b(XB, 0, XC, 2 * W)]),
-        MapLayer.build(Layer.LANE_GROUP_CONNECTORS, [300], [_b(XA, 0, XB, 2 * W)], from_lane_group_fid=[100],
-                       to_lane_group_fid=[200], intersection_fid=[400]),
+        MapLayer.build(
+            Layer.LANE_GROUP_CONNECTORS,
+            [300],
+            [_b(XA, 0, XB, 2 * W)],
+            from_lane_group_fid=[100],
+            to_lane_group_fid=[200],
+            intersection_fid=[400],
+        ),
         MapLayer.build(Layer.INTERSECTIONS, [400], [_b(XA, 0, XB, 2 * W)], intersection_type_fid=[1]),
-        MapLayer.build(Layer.STOP_POLYGONS, [500], [_b(STOP_LINE_X[0], 0, STOP_LINE_X[1], W)],
-                       stop_polygon_type_fid=[2]),
+        MapLayer.build(
+            Layer.STOP_POLYGONS, [500], [_b(STOP_LINE_X[0], 0, STOP_LINE_X[1], W)], stop_polygon_type_fid=[2]
+        ),
         MapLayer.build(Layer.ROAD_SEGMENTS, [800, 801], [_b(0, 0, XA, 2 * W), _b(XB, 0, XC, 2 * W)]),
     )
     return MapData(MAP_NAME, LOCATIONS[MAP_NAME].version, LOCATIONS[MAP_NAME].epsg, dict(layers))
@@ -118,57 +166,57 @@ class LogSpec:
 
 def write_log(path: Path, spec: LogSpec) -> list[str]:
     """Write the log; returns its lidar_pc tokens (20 Hz)."""
-    ns, n = path.stem, len(spec.ego_x)
-    zeros = np.zeros(n)
-    frames = derive_tokens(ns, "lidar_pc", range(n))
-    poses = derive_tokens(ns, "ego_pose", range(n))
-    log_token, lidar_token = derive_tokens(ns, "log", [0])[0], derive_tokens(ns, "lidar", [0])[0]
-    scene = derive_tokens(ns, "scene", [0])
-    cats = dict(zip(CATEGORY_NAMES, derive_tokens(ns, "category", range(len(CATEGORY_NAMES)))))
-    ts = T0_US + FRAME_US * np.arange(n, dtype=np.int64)
-    qw, qx, qy, qz = yaw_to_quaternion(spec.ego_heading)
-    tracks = derive_tokens(ns, "track", range(len(spec.tracks)))
+    n = len(spec.ego_x)
     rows = [(f, k) for f in range(n) for k, tr in enumerate(spec.tracks) if np.isfinite(tr.x[f])]
     fr = np.array([r[0] for r in rows], dtype=np.int64)
     tk = np.array([r[1] for r in rows], dtype=np.int64)
     col = lambda name: np.array([getattr(spec.tracks[k], name)[f] for f, k in rows], dtype=float)  # noqa: E731
     size = lambda name: np.array([getattr(spec.tracks[k], name) for k in tk], dtype=float)  # noqa: E731
-    with LogWriter(path) as w:
-        w.write_log(token=log_token, vehicle_name="v", date="2021-09-01", timestamp=T0_US, logfile=ns,
-                    location="las_vegas", map_version=MAP_NAME)
-        w.write_lidar(token=lidar_token, log_token=log_token, model="test", translation=[0.0, 0.0, 1.5],
-                      rotation=[1.0, 0.0, 0.0, 0.0])
-        w.write_categories(cats, {c: c for c in cats})
-        w.write_scenes(token=scene, log_token=log_token, name=["scene-0"], goal_ego_pose_token=[poses[-1]],
-                       roadblock_ids=[["100", "300", "200"]])
-        w.write_ego_poses(token=poses, timestamp=ts, x=OX + spec.ego_x, y=OY + spec.ego_y, z=zeros, qw=qw, qx=qx,
-                          qy=qy, qz=qz, vx=spec.ego_v, vy=zeros, vz=zeros, acceleration_x=spec.ego_a,
-                          acceleration_y=zeros, acceleration_z=zeros, angular_rate_x=zeros, angular_rate_y=zeros,
-                          angular_rate_z=zeros, epsg=32611, log_token=log_token)
-        w.write_lidar_pcs(token=frames, next_token=[*frames[1:], None], prev_token=[None, *frames[:-1]],
-                          ego_pose_token=poses, lidar_token=lidar_token, scene_token=scene * n,
-                          filename=[f"{i}.pcd" for i in range(n)], timestamp=ts)
-        w.write_tracks(token=tracks, category_token=[cats[t.category] for t in spec.tracks],
-                       width=[t.width for t in spec.tracks], length=[t.length for t in spec.tracks],
-                       height=[1.5] * len(spec.tracks))
-        w.write_lidar_boxes(
-            token=derive_tokens(ns, "lidar_box", range(len(rows))), lidar_pc_token=[frames[f] for f in fr],
-            track_token=[tracks[k] for k in tk], next_token=[None] * len(rows), prev_token=[None] * len(rows),
-            x=OX + col("x"), y=OY + col("y"), z=np.zeros(len(rows)), width=size("width"), length=size("length"),
-            height=np.full(len(rows), 1.5), vx=col("vx"), vy=col("vy"), vz=np.zeros(len(rows)),
-            yaw=col("heading"), confidence=np.ones(len(rows)),
-        )
-        lc = sorted(spec.lights)
-        w.write_traffic_lights(token=derive_tokens(ns, "traffic_light_status", range(n * len(lc))),
-                               lidar_pc_token=[frames[f] for f in range(n) for _ in lc],
-                               lane_connector_id=[c for _ in range(n) for c in lc],
-                               status=[spec.lights[c] for _ in range(n) for c in lc])
-        w.write_scenario_tags(token=[], lidar_pc_token=[], type=[], agent_track_token=[])
-    return list(frames)
+    lc = sorted(spec.lights)
+    written = write_synthetic_log(
+        path,
+        start_us=T0_US,
+        map_version=MAP_NAME,
+        category_descriptions={c: c for c in CATEGORY_NAMES},
+        ego=EgoRows(OX + spec.ego_x, OY + spec.ego_y, spec.ego_heading, spec.ego_v, ax=spec.ego_a),
+        scenes=SceneRows(["scene-0"], np.zeros(n, np.int64), [n - 1], [["100", "300", "200"]]),
+        tracks=TrackRows(
+            [t.category for t in spec.tracks],
+            [t.width for t in spec.tracks],
+            [t.length for t in spec.tracks],
+            [1.5] * len(spec.tracks),
+        ),
+        boxes=BoxRows(
+            fr,
+            tk,
+            OX + col("x"),
+            OY + col("y"),
+            col("heading"),
+            col("vx"),
+            col("vy"),
+            size("width"),
+            size("length"),
+            np.full(len(rows), 1.5),
+        ),
+        lights=LightRows(
+            [f for f in range(n) for _ in lc],
+            [c for _ in range(n) for c in lc],
+            [spec.lights[c] for _ in range(n) for c in lc],
+        ),
+    )
+    return written.frames
 
 
-def moving(n: int, x0: float, y: float, v: float, start: int = 0, category: str = "vehicle",
-           length: float = 4.5, width: float = 2.0) -> Track:
+def moving(
+    n: int,
+    x0: float,
+    y: float,
+    v: float,
+    start: int = 0,
+    category: str = "vehicle",
+    length: float = 4.5,
+    width: float = 2.0,
+) -> Track:
     """A box driving +x at constant speed ``v`` from frame ``start`` (absent before)."""
     t = np.arange(n) * FRAME_US * 1e-6
     x = x0 + v * t
@@ -185,4 +233,3 @@ def curvy_expert(n: int) -> LogSpec:
     dy = np.gradient(y, x)
     heading = np.arctan(dy)
     return LogSpec(x, y, heading, v / np.cos(heading), 0.8 * np.cos(0.4 * t))
-

@@ -68,7 +68,7 @@ def test_pickup_stop_lies_inside_a_pudo_polygon(town, seed):
     assert inside == total
     # it stood there: a run of standstill frames at the stop
     f0 = world.stop_events[0][0]
-    assert (rec.ego.speed[f0: f0 + int(5.0 / DT_S)] < 0.3).all()
+    assert (rec.ego.speed[f0 : f0 + int(5.0 / DT_S)] < 0.3).all()
 
 
 def test_cruise_exceeds_high_speed_on_an_arterial(town):
@@ -105,7 +105,9 @@ def test_ego_changes_lanes_into_a_free_gap_and_ends_centred(town):
 
     ctx, cfg = town
     t = ctx.table
-    eager = dataclasses.replace(cfg.expert, lane_change_rate_per_s=1.0, lane_change_cooldown_s=6.0)
+    eager = dataclasses.replace(
+        cfg.expert, lane_change_rate_per_s=1.0, lane_change_cooldown_s=8.0, lane_change_min_speed_mps=6.0
+    )
     sim = dataclasses.replace(cfg.sim(), expert=eager)
     start = int(np.flatnonzero(ctx.arterial & ~t.is_connector & (t.left >= 0) & (t.length > 90.0))[0])
     world = World(ctx, sim, np.random.default_rng(4), DURATION_S, "t", "veh-01", 0)
@@ -120,7 +122,19 @@ def test_ego_changes_lanes_into_a_free_gap_and_ends_centred(town):
     # a second after the lane-change time the rear axle is back on the new lane's centreline, when
     # the ego kept driving (it moves sideways only while it rolls)
     proj = ctx.net.project(np.stack([rec.ego.x, rec.ego.y], 1), 5.0)
-    settle = int((cfg.expert.lane_change_duration_s + 1.0) / DT_S)
-    after = [i + settle for i in sideways if i + settle < len(lane) and lane[i + settle] == lane[i + 1]
-             and rec.ego.speed[i: i + settle].min() > cfg.expert.lane_change_min_speed_mps]
+    after = []
+    for i in sideways:
+        # the lane change lasts longer at low speed (never steeper than lane_change_max_heading_rad)
+        width = 2.0 * t.half_width[lane[i + 1]]
+        need = 15.0 / 8.0 * width / (rec.ego.speed[i] * np.tan(cfg.expert.lane_change_max_heading_rad))
+        settle = int((max(cfg.expert.lane_change_duration_s, need) + 1.0) / DT_S)
+        if (
+            i + settle < len(lane)
+            and lane[i + settle] == lane[i + 1]
+            and rec.ego.speed[i : i + settle].min() > cfg.expert.lane_change_min_speed_mps
+        ):
+            after.append(i + settle)
+            # never steeper than the bound (the quintic's slope, the tracking adds little)
+            dh = np.abs(np.angle(np.exp(1j * (rec.ego.heading[i : i + settle] - proj.heading[i : i + settle]))))
+            assert dh.max() < cfg.expert.lane_change_max_heading_rad + 0.03, dh.max()
     assert after and np.abs(proj.lateral[after]).max() < 0.3, np.abs(proj.lateral[after])

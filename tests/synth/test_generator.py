@@ -35,6 +35,7 @@ def root(tmp_path_factory):
 def test_log_names_and_locations_follow_nuplan():
     plans = plan_logs(_cfg(logs=8))
     import re
+
     assert all(re.fullmatch(r"\d{4}\.\d{2}\.\d{2}\.\d{2}\.\d{2}\.\d{2}_veh-\d{2}_\d{5}_\d{5}", p.name) for p in plans)
     seq = location_sequence({"a": 0.55, "b": 0.15, "c": 0.15, "d": 0.15}, 20)
     assert seq.count("a") == 11 and {seq.count(k) for k in "bcd"} == {3}
@@ -56,11 +57,15 @@ def test_root_opens_with_log_reader(root):
         con = sqlite3.connect(db)
         n_pc = con.execute("SELECT COUNT(*) FROM lidar_pc").fetchone()[0]
         assert n_pc == 1200
-        dt = con.execute("SELECT MIN(lp.timestamp - ep.timestamp), MAX(lp.timestamp - ep.timestamp) FROM lidar_pc lp "
-                         "JOIN ego_pose ep ON ep.token = lp.ego_pose_token").fetchone()
+        dt = con.execute(
+            "SELECT MIN(lp.timestamp - ep.timestamp), MAX(lp.timestamp - ep.timestamp) FROM lidar_pc lp "
+            "JOIN ego_pose ep ON ep.token = lp.ego_pose_token"
+        ).fetchone()
         assert dt[0] == dt[1] and dt[0] > 0  # close but not equal
-        broken = con.execute("SELECT COUNT(*) FROM lidar_box a JOIN lidar_box b ON a.next_token = b.token "
-                             "WHERE a.track_token != b.track_token").fetchone()[0]
+        broken = con.execute(
+            "SELECT COUNT(*) FROM lidar_box a JOIN lidar_box b ON a.next_token = b.token "
+            "WHERE a.track_token != b.track_token"
+        ).fetchone()[0]
         assert broken == 0
         assert con.execute("SELECT COUNT(*) FROM lidar_box").fetchone()[0] > 0
         con.close()
@@ -90,6 +95,7 @@ def test_reader_heading_matches_simulation():
     plan = plan_logs(cfg)[0]
     rec, tags = simulate(cfg, plan)
     import tempfile
+
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / f"{plan.name}.db"
         write_recording(path, rec, tags, plan.date, cfg.naming.lidar_offset_us)

@@ -8,8 +8,8 @@ pickup/drop-off zone along lane 2 and a traffic-light stop line at the end of la
 
 from __future__ import annotations
 
-from dataclasses import replace
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -20,12 +20,25 @@ from hypothesis import strategies as st
 
 from cafe_ad.config import ParamsError
 from cafe_ad.synth.recording import (
-    DT_S, FRAME_RATE_HZ, NO_AGENT, AgentTracks, Category, EgoTrack, Pacifica, Recording, Scenes,
-    TrafficLights,
+    DT_S,
+    FRAME_RATE_HZ,
+    NO_AGENT,
+    AgentTracks,
+    Category,
+    EgoTrack,
+    Pacifica,
+    Recording,
+    Scenes,
+    SignalStates,
 )
 from cafe_ad.synth.roadnet import Area, Control, Intersection, Lane, RoadNetwork, Turn
 from cafe_ad.synth.taggers import (
-    ALL_TYPES, build_map_index, load_tagger_config, tag_drive, tag_histogram, type_masks,
+    ALL_TYPES,
+    build_map_index,
+    load_tagger_config,
+    tag_drive,
+    tag_histogram,
+    type_masks,
 )
 from cafe_ad.synth.taggers.emit import emission_frames, interval_frames
 
@@ -34,13 +47,28 @@ CFG = load_tagger_config(PARAMS)
 HALF = 1.75  # m, half lane width of the test road
 
 
-def _lane(lid, pts, *, conn=False, left=None, right=None, succ=(), pred=(), turn=Turn.STRAIGHT,
-          isect=None, stop=None):
+def _lane(lid, pts, *, conn=False, left=None, right=None, succ=(), pred=(), turn=Turn.STRAIGHT, isect=None, stop=None):
     pts = np.asarray(pts, float)
     d = np.gradient(pts, axis=0)
     n = np.stack([-d[:, 1], d[:, 0]], 1) / np.hypot(d[:, 0], d[:, 1])[:, None]
-    return Lane(lid, conn, pts, pts + HALF * n, pts - HALF * n, 15.0, lid, 0, left, right,
-                tuple(succ), tuple(pred), turn, isect, stop, 0 if stop else None)
+    return Lane(
+        lid,
+        conn,
+        pts,
+        pts + HALF * n,
+        pts - HALF * n,
+        15.0,
+        lid,
+        0,
+        left,
+        right,
+        tuple(succ),
+        tuple(pred),
+        turn,
+        isect,
+        stop,
+        0 if stop else None,
+    )
 
 
 def _box(x0, x1, y0, y1):
@@ -53,10 +81,18 @@ def make_net() -> RoadNetwork:
     lanes = [
         _lane(1, np.c_[xs, np.full_like(xs, HALF)], right=2, succ=(11,)),
         _lane(2, np.c_[xs, np.full_like(xs, -HALF)], left=1, succ=(10,)),
-        _lane(10, np.c_[np.linspace(200, 230, 7), np.full(7, -HALF)], conn=True, succ=(3,), pred=(2,),
-              isect=100, stop=50),
-        _lane(11, np.c_[200 + 15 * np.sin(arc), HALF + 15 * (1 - np.cos(arc))], conn=True, pred=(1,),
-              turn=Turn.LEFT, isect=100, stop=50),
+        _lane(
+            10, np.c_[np.linspace(200, 230, 7), np.full(7, -HALF)], conn=True, succ=(3,), pred=(2,), isect=100, stop=50
+        ),
+        _lane(
+            11,
+            np.c_[200 + 15 * np.sin(arc), HALF + 15 * (1 - np.cos(arc))],
+            conn=True,
+            pred=(1,),
+            turn=Turn.LEFT,
+            isect=100,
+            stop=50,
+        ),
         _lane(3, np.c_[np.linspace(230, 400, 35), np.full(35, -HALF)], pred=(10,)),
     ]
     areas = {
@@ -65,8 +101,16 @@ def make_net() -> RoadNetwork:
         "stop_line": [Area(50, _box(199.5, 200, -2 * HALF, 2 * HALF), "stop_line", stop_type=2)],
     }
     isect = Intersection(100, _box(200, 230, -2 * HALF, 20), Control.TRAFFIC_LIGHT)
-    return RoadNetwork("us-nv-las-vegas-strip", 32611, False, {ln.id: ln for ln in lanes},
-                       {ln.id: (ln.id,) for ln in lanes}, {}, {100: isect}, areas)
+    return RoadNetwork(
+        "us-nv-las-vegas-strip",
+        32611,
+        False,
+        {ln.id: ln for ln in lanes},
+        {ln.id: (ln.id,) for ln in lanes},
+        {},
+        {100: isect},
+        areas,
+    )
 
 
 NET = make_net()
@@ -82,31 +126,66 @@ def ego_track(x, y=None, heading=None, v=None, ax=None, lane=2, ay=None, yaw_rat
     v = np.gradient(x, DT_S) if v is None else np.broadcast_to(np.asarray(v, float), (T,)).copy()
     ax = np.gradient(v, DT_S) if ax is None else np.broadcast_to(np.asarray(ax, float), (T,)).copy()
     z = np.zeros(T)
-    return EgoTrack(np.arange(T, dtype=np.int64) * 50_000, x, y, heading, v, z.copy(), ax,
-                    z.copy() if ay is None else ay, z.copy() if yaw_rate is None else yaw_rate,
-                    np.broadcast_to(np.asarray(lane, np.int64), (T,)).copy(), np.array([2, 10, 3]))
+    return EgoTrack(
+        np.arange(T, dtype=np.int64) * 50_000,
+        x,
+        y,
+        heading,
+        v,
+        z.copy(),
+        ax,
+        z.copy() if ay is None else ay,
+        z.copy() if yaw_rate is None else yaw_rate,
+        np.broadcast_to(np.asarray(lane, np.int64), (T,)).copy(),
+        np.array([2, 10, 3]),
+    )
 
 
 def agents(T: int, specs: list[dict]) -> AgentTracks:
     """Tracks from dicts: category, length, x, y (scalars or (T,)), optional vx, lane, valid."""
     N = len(specs)
-    col = lambda key, default: np.stack(  # noqa: E731
-        [np.broadcast_to(np.asarray(s.get(key, default), float), (T,)) for s in specs], 1
-    ) if N else np.zeros((T, 0))
+
+    def col(key, default):
+        if not N:
+            return np.zeros((T, 0))
+        return np.stack([np.broadcast_to(np.asarray(s.get(key, default), float), (T,)) for s in specs], 1)
+
     length = np.array([s.get("length", 4.5) for s in specs], float)
     cat = np.array([s.get("category", Category.VEHICLE) for s in specs], np.int8)
     valid = col("valid", 1.0).astype(bool)
-    return AgentTracks(cat, np.full(N, 1.9), length, np.full(N, 1.6), np.zeros(N, bool), length > 8,
-                       cat >= Category.TRAFFIC_CONE, valid, col("x", 0.0), col("y", -HALF),
-                       col("heading", 0.0), col("vx", 0.0), col("vy", 0.0), col("lane", 2).astype(np.int64))
+    return AgentTracks(
+        cat,
+        np.full(N, 1.9),
+        length,
+        np.full(N, 1.6),
+        np.zeros(N, bool),
+        length > 8,
+        cat >= Category.TRAFFIC_CONE,
+        valid,
+        col("x", 0.0),
+        col("y", -HALF),
+        col("heading", 0.0),
+        col("vx", 0.0),
+        col("vy", 0.0),
+        col("lane", 2).astype(np.int64),
+    )
 
 
 def recording(ego: EgoTrack, ag: AgentTracks) -> Recording:
     T = len(ego.x)
     scenes = Scenes(np.array([0]), np.array([T]), np.array([T - 1]), ((2,),))
-    return Recording("log", NET.location, "veh-01", NET.epsg, ego, ag,
-                     TrafficLights(np.array([10, 11]), np.zeros((T, 2), np.int8)), scenes,
-                     np.zeros(T, np.int16), ("test",))
+    return Recording(
+        "log",
+        NET.location,
+        "veh-01",
+        NET.epsg,
+        ego,
+        ag,
+        SignalStates(np.array([10, 11]), np.zeros((T, 2), np.int8)),
+        scenes,
+        np.zeros(T, np.int16),
+        ("test",),
+    )
 
 
 def frames_of(tags, name):
@@ -214,8 +293,7 @@ def test_left_turn_start():
     T = 3 * FRAME_RATE_HZ
     arc = np.linspace(0, np.pi / 2 * 0.8, T)
     x, y = 200 + 15 * np.sin(arc), HALF + 15 * (1 - np.cos(arc))
-    tags = tag_drive(recording(ego_track(x, y=y, heading=arc, v=6.0, ax=0.0, lane=11), agents(T, [])),
-                     INDEX, CFG)
+    tags = tag_drive(recording(ego_track(x, y=y, heading=arc, v=6.0, ax=0.0, lane=11), agents(T, [])), INDEX, CFG)
     assert frames_of(tags, "starting_left_turn").tolist() == [0]
     assert frames_of(tags, "starting_protected_cross_turn").tolist() == [0]
 
@@ -246,8 +324,15 @@ def test_traversing_pickup_dropoff_only_while_moving():
 def test_waiting_for_pedestrian_on_crosswalk():
     T = 3 * FRAME_RATE_HZ
     x = 225 + 1.0 * DT_S * np.arange(T)
-    ped = {"category": Category.PEDESTRIAN, "length": 0.6, "x": 234.0, "y": 3.0 - 1.2 * DT_S * np.arange(T),
-           "vy": -1.2, "heading": -np.pi / 2, "lane": -1}
+    ped = {
+        "category": Category.PEDESTRIAN,
+        "length": 0.6,
+        "x": 234.0,
+        "y": 3.0 - 1.2 * DT_S * np.arange(T),
+        "vy": -1.2,
+        "heading": -np.pi / 2,
+        "lane": -1,
+    }
     tags = tag_drive(recording(ego_track(x, lane=10), agents(T, [ped])), INDEX, CFG)
     assert set(agents_of(tags, "waiting_for_pedestrian_to_cross").tolist()) == {0}
     assert set(agents_of(tags, "near_pedestrian_on_crosswalk").tolist()) == {0}
@@ -295,11 +380,17 @@ def random_drive(draw):
     for _ in range(N):
         cat = int(rng.choice([Category.VEHICLE, Category.PEDESTRIAN, Category.BICYCLE, Category.TRAFFIC_CONE]))
         vx = float(rng.uniform(0, 10)) if cat != Category.TRAFFIC_CONE else 0.0
-        specs.append({
-            "category": cat, "length": float(rng.choice([0.6, 4.5, 12.0])),
-            "x": x + rng.uniform(-15, 20) + vx * DT_S * np.arange(T), "y": rng.uniform(-5, 5), "vx": vx,
-            "lane": int(rng.choice([1, 2, -1])), "valid": rng.random(T) > 0.2,
-        })
+        specs.append(
+            {
+                "category": cat,
+                "length": float(rng.choice([0.6, 4.5, 12.0])),
+                "x": x + rng.uniform(-15, 20) + vx * DT_S * np.arange(T),
+                "y": rng.uniform(-5, 5),
+                "vx": vx,
+                "lane": int(rng.choice([1, 2, -1])),
+                "valid": rng.random(T) > 0.2,
+            }
+        )
     return recording(ego_track(x, v=v), agents(T, specs))
 
 
@@ -364,8 +455,14 @@ def test_town_drive_tags_match_the_map():
     s = np.minimum(8.0 * DT_S * np.arange(T), arc[-1] - 1)
     k = np.clip(np.searchsorted(arc, s, side="right") - 1, 0, len(poly) - 2)
     d = poly[k + 1] - poly[k]
-    ego = ego_track(np.interp(s, arc, poly[:, 0]), y=np.interp(s, arc, poly[:, 1]),
-                    heading=np.arctan2(d[:, 1], d[:, 0]), v=8.0, ax=0.0, lane=lane_of[k])
+    ego = ego_track(
+        np.interp(s, arc, poly[:, 0]),
+        y=np.interp(s, arc, poly[:, 1]),
+        heading=np.arctan2(d[:, 1], d[:, 0]),
+        v=8.0,
+        ax=0.0,
+        lane=lane_of[k],
+    )
     tags = tag_drive(recording(ego, agents(T, [])), net, CFG)
     turns = {"starting_left_turn": Turn.LEFT, "starting_right_turn": Turn.RIGHT}
     assert any(t.startswith("starting_") for t in tags.type)

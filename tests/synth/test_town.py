@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pyproj import Transformer
 
 from cafe_ad.nuplan.map_api import MapAPI
@@ -23,8 +24,13 @@ PARAMS = Path(__file__).resolve().parents[2] / "params.yaml"
 # A small town (4 x 3 junctions) keeps the tests fast; u-turns, car parks and PUDO zones are made
 # frequent so each small town has them all; every other knob is the project default.
 SMALL = dataclasses.replace(
-    load_town_config(PARAMS), nodes_x=4, nodes_y=3, uturn_share=1.0, carpark_share=0.5,
-    pudo_share=1.0, midblock_crosswalk_share=0.4,
+    load_town_config(PARAMS),
+    nodes_x=4,
+    nodes_y=3,
+    uturn_share=1.0,
+    carpark_share=0.5,
+    pudo_share=1.0,
+    midblock_crosswalk_share=0.4,
 )
 # (lat, lon) of each real nuPlan city, to check the towns land there.
 CITY_LATLON = {
@@ -120,8 +126,7 @@ def test_connector_control_matches_intersection(net):
         else:
             assert c.signal_group is None and c.stop_line_id is None
         # the stop line sits at the connector's entry
-        assert c.stop_line_id is None or stops[c.stop_line_id].polygon.distance(
-            shapely.Point(c.centerline[0])) < 1e-6
+        assert c.stop_line_id is None or stops[c.stop_line_id].polygon.distance(shapely.Point(c.centerline[0])) < 1e-6
     assert turns == set(Turn)
 
 
@@ -186,8 +191,11 @@ def test_same_seed_same_town_other_seed_other_town():
         la, lb = a.lanes[i], b.lanes[i]
         assert np.array_equal(la.centerline, lb.centerline)
         assert np.array_equal(la.left_boundary, lb.left_boundary)
-        assert (la.successors, la.signal_group, la.speed_limit_mps) == (lb.successors, lb.signal_group,
-                                                                         lb.speed_limit_mps)
+        assert (la.successors, la.signal_group, la.speed_limit_mps) == (
+            lb.successors,
+            lb.signal_group,
+            lb.speed_limit_mps,
+        )
     walks = [[x.polygon.wkb for x in n.area_list("crosswalk")] for n in (a, b)]
     assert walks[0] == walks[1]
     first = next(iter(a.lanes))
@@ -198,8 +206,7 @@ def test_areas(net):
     for kind in ("crosswalk", "walkway", "carpark", "pudo", "road_segment", "generic_drivable", "stop_line"):
         assert net.area_list(kind), kind
     lanes = [l for l in net.lanes.values() if not l.is_connector]
-    lane_polys = {l.id: shapely.Polygon(np.concatenate([l.left_boundary, l.right_boundary[::-1]]))
-                  for l in lanes}
+    lane_polys = {l.id: shapely.Polygon(np.concatenate([l.left_boundary, l.right_boundary[::-1]])) for l in lanes}
     for pudo in net.area_list("pudo"):  # covers (most of) a curb lane
         best = max(lane_polys.values(), key=lambda p: p.intersection(pudo.polygon).area)
         assert best.intersection(pudo.polygon).area > 0.95 * pudo.polygon.area
@@ -266,7 +273,8 @@ def test_map_graph_is_consistent(town):
         assert np.allclose(got.centerline, lane.centerline)
         if not lane.is_connector:
             assert api.neighbors(str(lane.id)) == tuple(
-                None if n is None else str(n) for n in (lane.left_neighbor, lane.right_neighbor))
+                None if n is None else str(n) for n in (lane.left_neighbor, lane.right_neighbor)
+            )
 
 
 def test_traffic_lights_only_on_signalised_connectors(town):

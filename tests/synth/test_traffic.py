@@ -8,18 +8,24 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
-from hypothesis import assume, given, settings, strategies as st
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from cafe_ad.synth.config import load_synth_config
-from cafe_ad.synth.lights import SignalTable, plan_status
+from cafe_ad.synth.lights import plan_status
 from cafe_ad.synth.recording import DT_S, Category, LightStatus
 from cafe_ad.synth.roadnet import Control, SignalPlan
 from cafe_ad.synth.traffic.idm import idm_accel, integrate_speed
 from cafe_ad.synth.traffic.lanegeom import NONE, LaneTable
-from cafe_ad.synth.traffic.pedestrians import Crosswalks, Pedestrians, PedState, crosswalk_clear, \
-    crosswalk_obstacles, step_pedestrians
+from cafe_ad.synth.traffic.pedestrians import (
+    Crosswalks,
+    Pedestrians,
+    PedState,
+    crosswalk_clear,
+    crosswalk_obstacles,
+    step_pedestrians,
+)
 from cafe_ad.synth.traffic.vehicles import EGO, Fleet, RightOfWay, fill_path, find_obstacles, step_fleet
-
 from tests.synth._toynet import toy_network
 
 PARAMS = Path(__file__).resolve().parents[2] / "params.yaml"
@@ -32,8 +38,18 @@ def cfg():
 
 def _idm(cfg, v, v_des, gap, v_lead):
     i = cfg.traffic.idm
-    return idm_accel(v, v_des, gap, v_lead, max_accel=i.max_accel, comfort_decel=i.comfort_decel,
-                     min_gap=i.min_gap_m, headway=i.time_headway_s, delta=i.delta, max_decel=i.max_decel)
+    return idm_accel(
+        v,
+        v_des,
+        gap,
+        v_lead,
+        max_accel=i.max_accel,
+        comfort_decel=i.comfort_decel,
+        min_gap=i.min_gap_m,
+        headway=i.time_headway_s,
+        delta=i.delta,
+        max_decel=i.max_decel,
+    )
 
 
 @settings(max_examples=25, deadline=None)
@@ -60,7 +76,11 @@ def test_lights_cycle_green_yellow_red():
     assert (s[(phase >= 25.0) & (phase < 28.0)] == LightStatus.YELLOW).all()
     assert (s[phase >= 28.0] == LightStatus.RED).all()
     changes = s[np.flatnonzero(np.diff(s)) + 1]
-    order = {LightStatus.GREEN: LightStatus.YELLOW, LightStatus.YELLOW: LightStatus.RED, LightStatus.RED: LightStatus.GREEN}
+    order = {
+        LightStatus.GREEN: LightStatus.YELLOW,
+        LightStatus.YELLOW: LightStatus.RED,
+        LightStatus.RED: LightStatus.GREEN,
+    }
     prev = s[np.flatnonzero(np.diff(s))]
     assert all(order[LightStatus(p)] == c for p, c in zip(prev, changes))
 
@@ -82,14 +102,23 @@ def _drive(f, table, cfg, net_status, seconds, row_of_way, peds=None, cws=None):
         cl = cs = np.zeros(0)
         if peds is not None:
             cl, cs = crosswalk_obstacles(peds, cws)
-        obs = find_obstacles(f, table, np.concatenate([rows, np.full(len(cl), NONE)]).astype(np.int64),
-                             np.concatenate([lanes, cl]).astype(np.int64), np.concatenate([ss, cs]))
+        obs = find_obstacles(
+            f,
+            table,
+            np.concatenate([rows, np.full(len(cl), NONE)]).astype(np.int64),
+            np.concatenate([lanes, cl]).astype(np.int64),
+            np.concatenate([ss, cs]),
+        )
         acc = _idm(cfg, f.v, f.v_factor * table.speed_limit[f.path[:, 0]], obs.gap, obs.v_lead)
         step_fleet(f, table, acc, DT_S, rng, np.ones(4))
         if peds is not None:
             waiting = np.unique(peds.cw[peds.active & (peds.state == PedState.WAITING)])
-            step_pedestrians(peds, table, crosswalk_clear(f, table, cws, cfg.traffic.pedestrians,
-                                                          cfg.traffic.idm.comfort_decel, waiting), DT_S)
+            step_pedestrians(
+                peds,
+                table,
+                crosswalk_clear(f, table, cws, cfg.traffic.pedestrians, cfg.traffic.idm.comfort_decel, waiting),
+                DT_S,
+            )
 
 
 def test_vehicle_stops_at_red_light_and_goes_on_green(cfg):
@@ -170,23 +199,24 @@ def recording(cfg):
     return World(TownContext(net, sim), sim, np.random.default_rng(7), 40.0, "t", "veh-01", 0).run(), net
 
 
-@pytest.mark.xfail(strict=False, reason="KNOWN BUG since the city-driving expert (issue 12): in this drive two "
-                   "background vehicles on crossing straight connectors of signalised intersection 557 (signal "
-                   "groups 0 and 1) overlap at frame 289; the one on group 1 entered about when its phase turned "
-                   "yellow at ~5.5 m/s and is still in the junction when group 0 turns green (1 s all-red). "
-                   "Not the ego. Suspect: the junction clearance (no check that the box is clear before entering "
-                   "on green, and a clearance time shorter than the traversal). See the issue-12 note.")
 def test_no_collisions_among_vehicles(recording):
     rec, _ = recording
     ag = rec.agents
     moving = (ag.category == Category.VEHICLE) & ~ag.is_parked
     parked = ag.is_parked
     from cafe_ad.synth.recording import Pacifica
+
     for i in range(0, rec.num_frames, 5):
         idx = np.flatnonzero(ag.valid[i] & (moving | parked))
         boxes = _boxes(ag.x[i, idx], ag.y[i, idx], ag.heading[i, idx], ag.width[idx] * 0.9, ag.length[idx] * 0.9)
         c = rec.ego.center_xy()[i]
-        ego = _boxes(c[:1], c[1:], rec.ego.heading[i:i + 1], np.array([Pacifica.WIDTH * 0.9]), np.array([Pacifica.LENGTH * 0.9]))
+        ego = _boxes(
+            c[:1],
+            c[1:],
+            rec.ego.heading[i : i + 1],
+            np.array([Pacifica.WIDTH * 0.9]),
+            np.array([Pacifica.LENGTH * 0.9]),
+        )
         allb = np.concatenate([boxes, ego])
         tree = shapely.STRtree(allb)
         a, b = tree.query(allb, predicate="intersects")

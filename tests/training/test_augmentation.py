@@ -7,12 +7,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from cafe_ad.features.containers import AgentCategory, StateIndex, TrafficLightStatus
+from cafe_ad.features.containers import AgentCategory, StateIndex
+from cafe_ad.nuplan.schema import TrafficLightStatusType
 from cafe_ad.training.augmentation import ContrastiveGenerator, Negative, make_negative, make_positive, sample_rng
 from cafe_ad.training.config import load_train_config
 from cafe_ad.training.data import collate_triplets
-from tests.features.conftest import random_sample
-from tests.training.conftest import PARAMS
+from tests.support.feature_world import random_sample
+from tests.support.training import PARAMS
 
 H = 20
 CFG = load_train_config(PARAMS).augmentation
@@ -36,15 +37,20 @@ def scene(seed: int, leading=(), labels=None, red=(), free: bool = False, n_agen
     m = s.map
     red_mask = np.zeros(m.polygon_type.shape[0], bool)
     red_mask[list(red)] = True
-    status = np.where(red_mask, TrafficLightStatus.RED, TrafficLightStatus.GREEN).astype(np.int8)
-    causal = dataclasses.replace(s.causal, leading_agent_mask=lead, interaction_label=label,
-                                 ego_care_red_light_mask=red_mask,
-                                 free_path_valid_mask=np.full(s.causal.free_path_points.shape[0], free))
+    status = np.where(red_mask, TrafficLightStatusType.RED, TrafficLightStatusType.GREEN).astype(np.int8)
+    causal = dataclasses.replace(
+        s.causal,
+        leading_agent_mask=lead,
+        interaction_label=label,
+        ego_care_red_light_mask=red_mask,
+        free_path_valid_mask=np.full(s.causal.free_path_points.shape[0], free),
+    )
     current = s.current_state.copy()
     current[: StateIndex.YAW + 1] = 0.0
     current[StateIndex.V_LONG] = 5.0
-    return dataclasses.replace(s, agents=agents, causal=causal, current_state=current,
-                               map=dataclasses.replace(m, polygon_tl_status=status))
+    return dataclasses.replace(
+        s, agents=agents, causal=causal, current_state=current, map=dataclasses.replace(m, polygon_tl_status=status)
+    )
 
 
 def ids(sample) -> set[int]:
@@ -96,7 +102,7 @@ def test_negative_flips_red_lights_when_waiting_without_lead():
     neg, kind = make_negative(s, CFG, H, 0.1, sample_rng(0, 0, s.meta.token))
     assert kind == Negative.FLIP_RED_LIGHT
     status = neg.map.polygon_tl_status
-    assert status[1] == status[4] and status[1] in (TrafficLightStatus.GREEN, TrafficLightStatus.UNKNOWN)
+    assert status[1] == status[4] and status[1] in (TrafficLightStatusType.GREEN, TrafficLightStatusType.UNKNOWN)
     others = np.setdiff1d(np.arange(len(status)), [1, 4])
     assert np.array_equal(status[others], s.map.polygon_tl_status[others])
 

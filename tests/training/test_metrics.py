@@ -10,7 +10,7 @@ import torch
 
 from cafe_ad.training.metrics import OpenLoopAccumulator, ade_fde, displacement, horizon_steps, min_ade
 from cafe_ad.training.sample_ops import to_frame
-from tests.features.conftest import random_sample
+from tests.support.feature_world import random_sample
 
 T = 80
 
@@ -69,10 +69,16 @@ def test_classifier_accuracy_overall_and_per_type():
     scores = torch.tensor([[5.0, 0, 0], [5.0, 0, 0], [0, 5.0, 0], [0, 0, 5.0]])
     labels = torch.tensor([0, 1, 1, 2])
     out = SimpleNamespace(trajectory=traj, logits=logits, scenario_logits=scores)
-    acc.update(out, torch.zeros(4, T, 2), torch.ones(4, T, dtype=torch.bool), torch.ones(4, 1, dtype=torch.bool), labels)
+    acc.update(
+        out, torch.zeros(4, T, 2), torch.ones(4, T, dtype=torch.bool), torch.ones(4, 1, dtype=torch.bool), labels
+    )
     res = OpenLoopAccumulator.compute_from(acc.state(), ["a", "b", "c"])
     assert res["classifier_accuracy"] == pytest.approx(0.75)
-    assert res["classifier_accuracy/a"] == 1.0 and res["classifier_accuracy/b"] == 0.5 and res["classifier_accuracy/c"] == 1.0
+    assert (
+        res["classifier_accuracy/a"] == 1.0
+        and res["classifier_accuracy/b"] == 0.5
+        and res["classifier_accuracy/c"] == 1.0
+    )
 
 
 def test_to_frame_moves_points_and_resamples_the_cost_map():

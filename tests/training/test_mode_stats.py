@@ -9,7 +9,7 @@ import numpy as np
 from cafe_ad.features.dataset import collate_samples
 from cafe_ad.features.store import FeatureStore, iter_samples
 from cafe_ad.training.mode_stats import target_mode_histogram, target_modes
-from tests.training.conftest import fast_model_config, write_store
+from tests.support.training import fast_model_config, write_store
 
 
 def test_histogram_matches_the_per_sample_assignment(tmp_path):

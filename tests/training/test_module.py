@@ -9,7 +9,7 @@ import torch.nn.functional as F
 from lightning.pytorch.callbacks import Callback
 
 from cafe_ad.training.module import PlannerModule
-from tests.training.conftest import N_TYPES, fake_train_batch, fast_model_config, loader, train_config
+from tests.support.training import N_TYPES, fake_train_batch, fast_model_config, loader, train_config
 
 DOMINANT = torch.tensor([True, True, False, False, False])
 TYPES = [f"type_{i}" for i in range(N_TYPES)]
@@ -30,8 +30,15 @@ def fit(variant: str, epochs: int, warmup: int, batches: int, lr: float = 1e-3) 
     cfg = train_config(optim={"epochs": epochs, "warmup_epochs": warmup, "lr": lr})
     module = PlannerModule(fast_model_config(), cfg, variant, TYPES, DOMINANT, None, 0.1)
     log = StepLog()
-    trainer = L.Trainer(max_epochs=epochs, logger=False, enable_checkpointing=False, enable_progress_bar=False,
-                        enable_model_summary=False, num_sanity_val_steps=0, callbacks=[log])
+    trainer = L.Trainer(
+        max_epochs=epochs,
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        num_sanity_val_steps=0,
+        callbacks=[log],
+    )
     trainer.fit(module, train_dataloaders=loader([fake_train_batch()] * batches))
     return module, log
 
@@ -75,7 +82,7 @@ def test_classifier_loss_never_reaches_the_encoder():
     encoder = list(module.model.encoder.parameters())
     grads = torch.autograd.grad(ce, encoder + list(module.model.classifier.parameters()), allow_unused=True)
     assert all(g is None for g in grads[: len(encoder)])
-    assert all(g is not None and g.abs().sum() > 0 for g in grads[len(encoder):])
+    assert all(g is not None and g.abs().sum() > 0 for g in grads[len(encoder) :])
     # and the planner optimiser does not hold the classifier's parameters
     planner_opt = module.configure_optimizers()[0][0]
     held = {id(p) for g in planner_opt.param_groups for p in g["params"]}
@@ -94,9 +101,20 @@ def test_foreach_adamw_takes_the_single_tensor_steps_bit_for_bit(variant):
     assert all(g["foreach"] for o in opts for g in o.param_groups)
     names = dict((id(p), n) for n, p in module.named_parameters())
     ref_params = dict(reference.named_parameters())
-    ref_opts = [torch.optim.AdamW([{**{k: v for k, v in g.items() if k != "params"}, "foreach": False,
-                                    "params": [ref_params[names[id(p)]] for p in g["params"]]}
-                                   for g in o.param_groups], lr=o.defaults["lr"]) for o in opts]
+    ref_opts = [
+        torch.optim.AdamW(
+            [
+                {
+                    **{k: v for k, v in g.items() if k != "params"},
+                    "foreach": False,
+                    "params": [ref_params[names[id(p)]] for p in g["params"]],
+                }
+                for g in o.param_groups
+            ],
+            lr=o.defaults["lr"],
+        )
+        for o in opts
+    ]
     gen = torch.Generator().manual_seed(1)
     for _ in range(3):
         for p, q in zip(module.parameters(), reference.parameters()):

@@ -13,7 +13,7 @@ import shutil
 import torch
 
 from cafe_ad.cli import main
-from tests.training.conftest import stage_setup
+from tests.support.training import stage_setup
 
 
 def _losses(reports, variant: str) -> dict[int, float]:
@@ -27,10 +27,27 @@ def test_resume_gives_the_same_next_steps(tmp_path):
     b = stage_setup(tmp_path / "b", optim={"epochs": 3, "warmup_epochs": 1})
     start = tmp_path / "epoch0.ckpt"
     shutil.copy(tmp_path / "a" / "data" / "train" / "cafe" / "epoch-000.ckpt", start)
-    assert main(["train", "--variant", "cafe", "--params", str(b), "--split-root", str(tmp_path / "b"),
-                 "--resume", str(start)]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "--variant",
+                "cafe",
+                "--params",
+                str(b),
+                "--split-root",
+                str(tmp_path / "b"),
+                "--resume",
+                str(start),
+            ]
+        )
+        == 0
+    )
 
-    la, lb = _losses(tmp_path / "a" / "reports" / "train", "cafe"), _losses(tmp_path / "b" / "reports" / "train", "cafe")
+    la, lb = (
+        _losses(tmp_path / "a" / "reports" / "train", "cafe"),
+        _losses(tmp_path / "b" / "reports" / "train", "cafe"),
+    )
     resumed = sorted(lb)
     assert len(resumed) == 4 and set(resumed) <= set(la)  # the 2 x 2 steps after epoch 0
     assert [lb[s] for s in resumed] == [la[s] for s in resumed]

@@ -8,12 +8,14 @@ import pytest
 import torch
 
 from cafe_ad.cli import main
+from cafe_ad.config import load_section
+from cafe_ad.features.config import FeatureConfig
 from cafe_ad.features.dataset import collate_samples
 from cafe_ad.features.store import FeatureStore, iter_samples
 from cafe_ad.sim.planners.config import load_planner_config
 from cafe_ad.sim.planners.learned import resolve_model
 from cafe_ad.training.inference import load_planner, plan
-from tests.training.conftest import N_TYPES, stage_setup
+from tests.support.training import N_TYPES, stage_setup
 
 
 @pytest.fixture(scope="module")
@@ -57,8 +59,9 @@ def test_load_planner_and_plan(trained):
     learned = load_planner_config(params).learned
     import dataclasses
 
-    sim_model = resolve_model(None, dataclasses.replace(learned, checkpoint=str(run / "model.pt")))
+    sim_model, features = resolve_model(None, dataclasses.replace(learned, checkpoint=str(run / "model.pt")))
     assert torch.allclose(sim_model.plan(batch)[0], best)
+    assert features == load_section(FeatureConfig, "cache", params)  # the model carries what it was trained on
 
 
 def test_missing_split_files_are_named(tmp_path):

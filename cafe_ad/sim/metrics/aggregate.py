@@ -12,11 +12,12 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 
+from cafe_ad.outputs import SCENARIO_TYPE
 from cafe_ad.sim.metrics.config import MetricsConfig
 from cafe_ad.sim.metrics.registry import get_metric
 
 SCORE = "score"
-SCENARIO_TYPE = "scenario_type"
+SCENARIO_TYPE = SCENARIO_TYPE
 
 
 def check_aggregation(cfg: MetricsConfig) -> None:
@@ -56,8 +57,11 @@ def summarize(table: pd.DataFrame, cfg: MetricsConfig, metric_columns: list[str]
         "mean_of_type_means": float(by_type[SCORE].mean().mean()) if len(table) else float("nan"),
         "metrics": {m: float(table[m].mean()) for m in metric_columns},
         "per_type": {
-            str(t): {"score": float(g[SCORE].mean()), "num_scenarios": int(len(g)),
-                     "metrics": {m: float(g[m].mean()) for m in metric_columns}}
+            str(t): {
+                "score": float(g[SCORE].mean()),
+                "num_scenarios": int(len(g)),
+                "metrics": {m: float(g[m].mean()) for m in metric_columns},
+            }
             for t, g in by_type
         },
     }

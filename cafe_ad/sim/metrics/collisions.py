@@ -19,9 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cafe_ad.geometry import Corner, polygons_overlap
 from cafe_ad.nuplan.schema import TrackedObjectType as T
 from cafe_ad.sim.metrics.config import CollisionConfig
-from cafe_ad.sim.metrics.geometry import Corner, bearing_angle, polygons_overlap
+from cafe_ad.sim.metrics.geometry import bearing_angle
 from cafe_ad.sim.metrics.inputs import EgoTrace, TrackFrames
 from cafe_ad.sim.metrics.registry import MetricValue, register
 
@@ -51,9 +52,12 @@ class CollisionGroup(enum.IntEnum):
 
 GROUP_OF_TYPE = {
     T.VEHICLE: CollisionGroup.VEHICLE,
-    T.PEDESTRIAN: CollisionGroup.VRU, T.BICYCLE: CollisionGroup.VRU,
-    T.TRAFFIC_CONE: CollisionGroup.OBJECT, T.BARRIER: CollisionGroup.OBJECT,
-    T.CZONE_SIGN: CollisionGroup.OBJECT, T.GENERIC_OBJECT: CollisionGroup.OBJECT,
+    T.PEDESTRIAN: CollisionGroup.VRU,
+    T.BICYCLE: CollisionGroup.VRU,
+    T.TRAFFIC_CONE: CollisionGroup.OBJECT,
+    T.BARRIER: CollisionGroup.OBJECT,
+    T.CZONE_SIGN: CollisionGroup.OBJECT,
+    T.GENERIC_OBJECT: CollisionGroup.OBJECT,
 }
 _GROUP_LUT = np.full(max(int(t) for t in T) + 1, int(CollisionGroup.NONE), dtype=np.int64)
 for _t, _g in GROUP_OF_TYPE.items():
@@ -94,7 +98,8 @@ def classify(ego: EgoTrace, tracks: TrackFrames, rows: np.ndarray, cfg: Collisio
     ego_stopped = ego.speed[f] <= cfg.stopped_speed_mps
     track_stopped = ~tracks.is_agent[rows] | (tracks.speed[rows] <= cfg.stopped_speed_mps)
     behind = bearing_angle(ego.x[f], ego.y[f], ego.heading[f], tracks.x[rows], tracks.y[rows]) > np.deg2rad(
-        cfg.behind_angle_deg)
+        cfg.behind_angle_deg
+    )
     front_edge = ego.corners[f][:, [Corner.FRONT_LEFT, Corner.FRONT_RIGHT], :]
     front = polygons_overlap(front_edge, tracks.corners[rows])
     return np.select(
@@ -104,8 +109,9 @@ def classify(ego: EgoTrace, tracks: TrackFrames, rows: np.ndarray, cfg: Collisio
     ).astype(np.int64)
 
 
-def find_collisions(ego: EgoTrace, tracks: TrackFrames, in_common_or_connected: np.ndarray,
-                    cfg: CollisionConfig) -> Collisions:
+def find_collisions(
+    ego: EgoTrace, tracks: TrackFrames, in_common_or_connected: np.ndarray, cfg: CollisionConfig
+) -> Collisions:
     """Detect, de-duplicate, classify and attribute every collision of a scenario."""
     hit = polygons_overlap(ego.corners[tracks.frame], tracks.corners) if len(tracks) else np.zeros(0, bool)
     rows = np.flatnonzero(hit)
@@ -121,8 +127,9 @@ def find_collisions(ego: EgoTrace, tracks: TrackFrames, in_common_or_connected: 
     at_fault = np.isin(kind, [CollisionType.STOPPED_TRACK, CollisionType.ACTIVE_FRONT]) | lateral_fault
     at_fault_frames = np.zeros(len(ego), dtype=bool)
     at_fault_frames[frame[at_fault]] = True
-    return Collisions(rows, frame, tracks.track_id[rows], _GROUP_LUT[tracks.category[rows]], kind, at_fault,
-                      at_fault_frames)
+    return Collisions(
+        rows, frame, tracks.track_id[rows], _GROUP_LUT[tracks.category[rows]], kind, at_fault, at_fault_frames
+    )
 
 
 def collision_score(n_vru: int, n_vehicle: int, n_object: int, cfg: CollisionConfig) -> float:
@@ -135,14 +142,19 @@ def collision_score(n_vru: int, n_vehicle: int, n_object: int, cfg: CollisionCon
 
 
 def _group_counts(c: Collisions, mask: np.ndarray) -> dict[CollisionGroup, int]:
-    return {g: int(np.sum(mask & (c.group == g))) for g in (CollisionGroup.VRU, CollisionGroup.VEHICLE, CollisionGroup.OBJECT)}
+    return {
+        g: int(np.sum(mask & (c.group == g)))
+        for g in (CollisionGroup.VRU, CollisionGroup.VEHICLE, CollisionGroup.OBJECT)
+    }
 
 
 @register("no_ego_at_fault_collisions")
 def no_ego_at_fault_collisions(ctx) -> MetricValue:
     c: Collisions = ctx.collisions
     n = _group_counts(c, c.at_fault)
-    score = collision_score(n[CollisionGroup.VRU], n[CollisionGroup.VEHICLE], n[CollisionGroup.OBJECT], ctx.cfg.collisions)
+    score = collision_score(
+        n[CollisionGroup.VRU], n[CollisionGroup.VEHICLE], n[CollisionGroup.OBJECT], ctx.cfg.collisions
+    )
     details = {f"at_fault_{g.name.lower()}": float(v) for g, v in n.items()}
     return MetricValue(score, True, details)
 

@@ -53,7 +53,8 @@ def comfort_signals(ego: EgoTrace, cfg: ComfortConfig) -> ComfortSignals:
     mag = _smooth(ego.accel_magnitude, cfg.accel_window, cfg.accel_poly, cfg.decimals)
     heading = np.unwrap(ego.heading)
     return ComfortSignals(
-        lon_accel=lon, lat_accel=lat,
+        lon_accel=lon,
+        lat_accel=lat,
         jerk=_derivative(mag, dt, cfg.jerk_window, cfg.jerk_poly, 1, cfg.decimals),
         lon_jerk=_derivative(lon, dt, cfg.jerk_window, cfg.jerk_poly, 1, cfg.decimals),
         yaw_rate=_derivative(heading, dt, cfg.yaw_window, cfg.yaw_rate_poly, 1, cfg.decimals),

@@ -8,6 +8,9 @@ Values live in params.yaml with a comment citing the devkit config each one come
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
+
+from cafe_ad.config import load_value
 
 
 @dataclass(frozen=True)
@@ -147,16 +150,37 @@ class EvaluateConfig:
         workers: simulation processes.
         stationary_observations: the observation models the mine stage's stationary set is run
             with (the Test14 splits get every one).
+        planner_splits: planner -> the mined splits it is run on (a planner not listed: all);
+            what the report and the analyses read of it is enough.
+        planner_observations: planner -> its observation models (not listed: all).
     """
 
     failed_scenarios: str
     workers: int
     stationary_observations: tuple[str, ...]
+    planner_splits: dict[str, tuple[str, ...]]
+    planner_observations: dict[str, tuple[str, ...]]
 
     @property
     def failed_as_zero(self) -> bool:
         return self.failed_scenarios == FAILED_ZERO
 
     def validate(self) -> None:
+        from cafe_ad.outputs import MINED_SPLITS, OBSERVATIONS
+
+        for name, allowed, table in (
+            ("planner_splits", MINED_SPLITS, self.planner_splits),
+            ("planner_observations", OBSERVATIONS, self.planner_observations),
+        ):
+            for planner, values in table.items():
+                unknown = sorted(set(values) - set(allowed))
+                if unknown or not values:
+                    raise ValueError(f"{name}.{planner}: {unknown or 'empty'} (known: {list(allowed)})")
         if self.failed_scenarios not in FAILED_POLICIES:
             raise ValueError(f"failed_scenarios must be one of {FAILED_POLICIES}, got {self.failed_scenarios!r}")
+
+
+def failed_as_zero(params: Path) -> bool:
+    """``evaluate.failed_scenarios == 'zero'``, reading that key alone (what the analyze and report
+    stages read of ``evaluate``; they declare just it in dvc.yaml)."""
+    return load_value(params, "evaluate.failed_scenarios", str) == FAILED_ZERO

@@ -64,5 +64,8 @@ def driving_direction_compliance(ctx) -> MetricValue:
     cfg = ctx.cfg.direction
     n = int(cfg.time_horizon_s / ctx.ego.mean_dt_s + 1e-9)
     backward = max_backward_progress(baseline_progress(first, arc), n)
-    return MetricValue(direction_score(backward, cfg.compliance_threshold_m, cfg.violation_threshold_m), True,
-                       {"max_backward_progress_m": backward})
+    return MetricValue(
+        direction_score(backward, cfg.compliance_threshold_m, cfg.violation_threshold_m),
+        True,
+        {"max_backward_progress_m": backward},
+    )

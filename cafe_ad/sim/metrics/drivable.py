@@ -14,8 +14,9 @@ import shapely
 from cafe_ad.sim.metrics.registry import MetricValue, register
 
 
-def far_corners(outside: np.ndarray, dist_center_lanes: np.ndarray, dist_drivable: np.ndarray,
-                max_violation_m: float) -> np.ndarray:
+def far_corners(
+    outside: np.ndarray, dist_center_lanes: np.ndarray, dist_drivable: np.ndarray, max_violation_m: float
+) -> np.ndarray:
     """(T, 4) bool far corners from (T, 4) outside mask and distances (inf = no such object)."""
     return outside & (dist_center_lanes >= max_violation_m) & (dist_drivable >= max_violation_m)
 
@@ -37,5 +38,8 @@ def drivable_area_compliance(ctx) -> MetricValue:
                 dist_lane[i] = float(np.min(shapely.distance(geoms, shapely.Point(*flat[i]))))
     far = far_corners(outside, dist_lane, dist_drv, ctx.cfg.drivable_max_violation_m)
     worst = float(np.max(np.minimum(dist_lane, dist_drv)[outside], initial=0.0))
-    return MetricValue(float(not far.any()), True, {"n_far_frames": float(far.reshape(-1, 4).any(1).sum()),
-                                                    "max_outside_distance_m": worst})
+    return MetricValue(
+        float(not far.any()),
+        True,
+        {"n_far_frames": float(far.reshape(-1, 4).any(1).sum()), "max_outside_distance_m": worst},
+    )

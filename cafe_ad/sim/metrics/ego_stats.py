@@ -15,13 +15,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from cafe_ad.geometry import wrap_angle
 from cafe_ad.sim.metrics.comfort import lateral_jerk
-from cafe_ad.sim.metrics.geometry import wrap_angle
 from cafe_ad.sim.metrics.registry import MetricValue, register
 
 
-def expert_errors(ego_xy: np.ndarray, ego_heading: np.ndarray, expert_xy: np.ndarray, expert_heading: np.ndarray,
-                  heading_weight: float) -> np.ndarray:
+def expert_errors(
+    ego_xy: np.ndarray,
+    ego_heading: np.ndarray,
+    expert_xy: np.ndarray,
+    expert_heading: np.ndarray,
+    heading_weight: float,
+) -> np.ndarray:
     """(T,) |ego centre - expert centre| + heading_weight |wrap(ego heading - expert heading)|,
     over the first T = len(ego_xy) expert frames (devkit ``compute_traj_errors``, discount 1)."""
     n = len(ego_xy)

@@ -13,10 +13,10 @@ from typing import Optional
 
 import numpy as np
 
+from cafe_ad.constants import US_PER_S
+from cafe_ad.geometry import centred_box_corners
 from cafe_ad.nuplan.schema import TrackedObjectType
-from cafe_ad.sim.metrics.geometry import box_corners
 
-US_PER_S = 1e6  # nuPlan timestamps are integer microseconds
 AGENT_TYPES = (TrackedObjectType.VEHICLE, TrackedObjectType.PEDESTRIAN, TrackedObjectType.BICYCLE)
 """The devkit's ``Agent`` classes (they carry a velocity); every other type is a StaticObject."""
 
@@ -65,9 +65,9 @@ class EgoTrace:
 
     @cached_property
     def corners(self) -> np.ndarray:
-        """(T, 4, 2) box corners (geometry.Corner order)."""
+        """(T, 4, 2) box corners (cafe_ad.geometry.Corner order)."""
         c = self.center_xy
-        return box_corners(c[:, 0], c[:, 1], self.heading, self.length, self.width)
+        return centred_box_corners(c[:, 0], c[:, 1], self.heading, self.length, self.width)
 
     @cached_property
     def time_s(self) -> np.ndarray:
@@ -123,13 +123,22 @@ class TrackFrames:
         category = np.asarray(category, dtype=np.int8)
         speed = np.where(np.isin(category, [int(t) for t in AGENT_TYPES]), np.hypot(vx, vy), 0.0)
         f64 = lambda a: np.asarray(a, dtype=np.float64)  # noqa: E731
-        return cls(np.asarray(frame, np.int64), codes.astype(np.int64), category, f64(x), f64(y),
-                   f64(heading), f64(length), f64(width), f64(speed))
+        return cls(
+            np.asarray(frame, np.int64),
+            codes.astype(np.int64),
+            category,
+            f64(x),
+            f64(y),
+            f64(heading),
+            f64(length),
+            f64(width),
+            f64(speed),
+        )
 
     @cached_property
     def corners(self) -> np.ndarray:
         """(N, 4, 2) box corners."""
-        return box_corners(self.x, self.y, self.heading, self.length, self.width)
+        return centred_box_corners(self.x, self.y, self.heading, self.length, self.width)
 
     @cached_property
     def is_agent(self) -> np.ndarray:

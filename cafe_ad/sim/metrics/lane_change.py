@@ -23,8 +23,9 @@ def count_lane_changes(states: list[CornerState], successors: dict[str, tuple[st
         before = states[start - 1] if start > 0 else None
         after = states[k] if k < n else None
         if before and after and not (before & after):
-            linked = any(s in after for o in before for s in successors.get(o, ())) or \
-                any(s in before for o in after for s in successors.get(o, ()))
+            linked = any(s in after for o in before for s in successors.get(o, ())) or any(
+                s in before for o in after for s in successors.get(o, ())
+            )
             changes += not linked
     return changes
 

@@ -24,9 +24,9 @@ from typing import Optional, Sequence
 import numpy as np
 import shapely
 
+from cafe_ad.geometry import Corner
 from cafe_ad.nuplan.map_api import MapAPI
 from cafe_ad.nuplan.polygon_index import PolygonIndex, as_points
-from cafe_ad.sim.metrics.geometry import Corner
 
 RouteObjects = tuple[str, ...]
 CornerState = Optional[frozenset]
@@ -205,8 +205,9 @@ class EgoLanes:
     corners_in_lane: np.ndarray
 
 
-def ego_lanes(index: LaneIndex, center_xy: np.ndarray, rear_axle_xy: np.ndarray, corners: np.ndarray,
-              proximal_m: float) -> EgoLanes:
+def ego_lanes(
+    index: LaneIndex, center_xy: np.ndarray, rear_axle_xy: np.ndarray, corners: np.ndarray, proximal_m: float
+) -> EgoLanes:
     """Compute EgoLanes for one ego trace."""
     states = corner_states(index, corners)
     holding = index.containing(corners.reshape(-1, 2))

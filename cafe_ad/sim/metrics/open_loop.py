@@ -26,10 +26,11 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from cafe_ad.geometry import wrap_angle
 from cafe_ad.sim.metrics.config import OpenLoopConfig
-from cafe_ad.sim.metrics.geometry import wrap_angle
 from cafe_ad.sim.metrics.inputs import OpenLoopSource
 from cafe_ad.sim.metrics.registry import MetricValue, register
+
 
 @dataclass(frozen=True)
 class OpenLoopErrors:
@@ -45,8 +46,9 @@ class OpenLoopErrors:
     heading: np.ndarray
 
 
-def plan_poses(time_s: np.ndarray, x: np.ndarray, y: np.ndarray, heading: np.ndarray, at_s: np.ndarray,
-               rear_axle_to_center: float) -> np.ndarray:
+def plan_poses(
+    time_s: np.ndarray, x: np.ndarray, y: np.ndarray, heading: np.ndarray, at_s: np.ndarray, rear_axle_to_center: float
+) -> np.ndarray:
     """(len(at_s), 3) box-centre poses of one plan at relative times ``at_s`` (linear in time,
     heading unwrapped; held at the ends)."""
     h = wrap_angle(np.interp(at_s, time_s, np.unwrap(heading)))
@@ -54,9 +56,15 @@ def plan_poses(time_s: np.ndarray, x: np.ndarray, y: np.ndarray, heading: np.nda
     return np.stack([px + rear_axle_to_center * np.cos(h), py + rear_axle_to_center * np.sin(h), h], axis=-1)
 
 
+def frame_stride(frame_dt_s: float, cfg: OpenLoopConfig) -> int:
+    """Run frames between two sampled frames (10 at 10 Hz and 1 Hz): only frames 0, s, 2s, ...
+    are compared, so an open-loop run needs the planner only there (``simulate``'s ``plan_every``)."""
+    return max(int(round(1.0 / (cfg.comparison_frequency_hz * frame_dt_s))), 1)
+
+
 def open_loop_errors(src: OpenLoopSource, frame_dt_s: float, cfg: OpenLoopConfig) -> OpenLoopErrors:
     """Displacement and heading errors of every sampled frame with the expert's whole future."""
-    step = max(int(round(1.0 / (cfg.comparison_frequency_hz * frame_dt_s))), 1)
+    step = frame_stride(frame_dt_s, cfg)
     k = np.arange(1, cfg.samples + 1)
     frames = np.arange(0, len(src.plan_time_s), step, dtype=np.int64)
     frames = frames[frames + k[-1] * step < len(src.expert_xy)]
@@ -64,8 +72,9 @@ def open_loop_errors(src: OpenLoopSource, frame_dt_s: float, cfg: OpenLoopConfig
     disp = np.zeros((len(frames), len(k)))
     head = np.zeros((len(frames), len(k)))
     for row, f in enumerate(frames):
-        plan = plan_poses(src.plan_time_s[f], src.plan_x[f], src.plan_y[f], src.plan_heading[f], at_s,
-                          src.rear_axle_to_center)
+        plan = plan_poses(
+            src.plan_time_s[f], src.plan_x[f], src.plan_y[f], src.plan_heading[f], at_s, src.rear_axle_to_center
+        )
         idx = f + k * step
         disp[row] = np.hypot(*(plan[:, :2] - src.expert_xy[idx]).T)
         head[row] = np.abs(wrap_angle(plan[:, 2] - src.expert_heading[idx]))

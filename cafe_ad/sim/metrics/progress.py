@@ -89,7 +89,9 @@ def per_frame_progress(blocks: RouteBlocks, xy: np.ndarray) -> np.ndarray:
             start = last[skipped] if skipped is not None else last[cur]
             skipped = nxt
             nxt += 1
-            skipped_total += _project(blocks.baselines[skipped], first[nxt]) - _project(blocks.baselines[skipped], start)
+            skipped_total += _project(blocks.baselines[skipped], first[nxt]) - _project(
+                blocks.baselines[skipped], start
+            )
     return out
 
 

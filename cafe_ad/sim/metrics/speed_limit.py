@@ -35,8 +35,9 @@ def speed_limit_score(overspeed: np.ndarray, mean_dt_s: float, duration_s: float
 
 @register("speed_limit_compliance")
 def speed_limit_compliance(ctx) -> MetricValue:
-    limits = np.array([np.nan if (v := frame_speed_limit(ctx.map_api, o)) is None else v
-                       for o in ctx.lanes.center_route])
+    limits = np.array(
+        [np.nan if (v := frame_speed_limit(ctx.map_api, o)) is None else v for o in ctx.lanes.center_route]
+    )
     over = np.where(np.isnan(limits), 0.0, np.maximum(0.0, ctx.ego.speed - np.nan_to_num(limits)))
     ego = ctx.ego
     score = speed_limit_score(over, ego.mean_dt_s, float(ego.time_s[-1]), ctx.cfg.max_overspeed_mps)

@@ -18,15 +18,22 @@ from __future__ import annotations
 
 import numpy as np
 
-from cafe_ad.sim.metrics.config import CollisionConfig, TTCConfig
+from cafe_ad.geometry import centred_box_corners, polygons_overlap
 from cafe_ad.sim.metrics.collisions import Collisions
-from cafe_ad.sim.metrics.geometry import bearing_angle, box_corners, polygons_overlap
+from cafe_ad.sim.metrics.config import CollisionConfig, TTCConfig
+from cafe_ad.sim.metrics.geometry import bearing_angle
 from cafe_ad.sim.metrics.inputs import EgoTrace, TrackFrames
 from cafe_ad.sim.metrics.registry import MetricValue, register
 
 
-def candidate_rows(ego: EgoTrace, tracks: TrackFrames, collisions: Collisions, in_common: np.ndarray,
-                   in_intersection: np.ndarray, cfg: CollisionConfig) -> np.ndarray:
+def candidate_rows(
+    ego: EgoTrace,
+    tracks: TrackFrames,
+    collisions: Collisions,
+    in_common: np.ndarray,
+    in_intersection: np.ndarray,
+    cfg: CollisionConfig,
+) -> np.ndarray:
     """(N,) bool: is each track row a TTC candidate at its frame."""
     f = tracks.frame
     not_collided = collisions.first_contact_frame(tracks.track_id) > f
@@ -39,12 +46,14 @@ def candidate_rows(ego: EgoTrace, tracks: TrackFrames, collisions: Collisions, i
 
 def _elongated(x, y, heading, length, width, speed, cfg: TTCConfig) -> np.ndarray:
     travel = speed * cfg.time_horizon_s
-    return box_corners(x + 0.5 * travel * np.cos(heading), y + 0.5 * travel * np.sin(heading), heading,
-                       length + travel, width)
+    return centred_box_corners(
+        x + 0.5 * travel * np.cos(heading), y + 0.5 * travel * np.sin(heading), heading, length + travel, width
+    )
 
 
-def time_to_collision(ego: EgoTrace, tracks: TrackFrames, candidates: np.ndarray, at_fault_frames: np.ndarray,
-                      cfg: TTCConfig) -> np.ndarray:
+def time_to_collision(
+    ego: EgoTrace, tracks: TrackFrames, candidates: np.ndarray, at_fault_frames: np.ndarray, cfg: TTCConfig
+) -> np.ndarray:
     """(T,) float64 TTC per frame in s (inf: none within the horizon)."""
     ttc = np.full(len(ego), np.inf)
     f_all = tracks.frame
@@ -55,8 +64,15 @@ def time_to_collision(ego: EgoTrace, tracks: TrackFrames, candidates: np.ndarray
         c = ego.center_xy[f]
         v = ego.speed[f]
         ego_long = _elongated(c[:, 0], c[:, 1], ego.heading[f], ego.length, ego.width, v, cfg)
-        trk_long = _elongated(tracks.x[rows], tracks.y[rows], tracks.heading[rows], tracks.length[rows],
-                              tracks.width[rows], tracks.speed[rows], cfg)
+        trk_long = _elongated(
+            tracks.x[rows],
+            tracks.y[rows],
+            tracks.heading[rows],
+            tracks.length[rows],
+            tracks.width[rows],
+            tracks.speed[rows],
+            cfg,
+        )
         rows = rows[polygons_overlap(ego_long, trk_long)]
     if len(rows):
         f = f_all[rows]
@@ -77,8 +93,14 @@ def time_to_collision(ego: EgoTrace, tracks: TrackFrames, candidates: np.ndarray
 @register("time_to_collision_within_bound")
 def time_to_collision_within_bound(ctx) -> MetricValue:
     lanes = ctx.lanes
-    cand = candidate_rows(ctx.ego, ctx.tracks, ctx.collisions, lanes.in_common_or_connected,
-                          lanes.rear_axle_in_intersection, ctx.cfg.collisions)
+    cand = candidate_rows(
+        ctx.ego,
+        ctx.tracks,
+        ctx.collisions,
+        lanes.in_common_or_connected,
+        lanes.rear_axle_in_intersection,
+        ctx.cfg.collisions,
+    )
     ttc = time_to_collision(ctx.ego, ctx.tracks, cand, ctx.collisions.at_fault_frames, ctx.cfg.ttc)
     score = float(np.all(ttc > ctx.cfg.ttc.least_min_ttc_s))
     return MetricValue(score, True, {"min_ttc_s": float(ttc.min())})

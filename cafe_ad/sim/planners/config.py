@@ -36,8 +36,14 @@ class IdmParams:
 
     def law(self) -> IdmLaw:
         """These parameters as the project's IDM law (the devkit's form)."""
-        return devkit_law(self.min_gap_m, self.headway_s, self.accel_max_mps2, self.decel_max_mps2,
-                          self.exponent, self.clip_negative_speed)
+        return devkit_law(
+            self.min_gap_m,
+            self.headway_s,
+            self.accel_max_mps2,
+            self.decel_max_mps2,
+            self.exponent,
+            self.clip_negative_speed,
+        )
 
 
 @dataclass(frozen=True)
@@ -247,12 +253,12 @@ class LearnedConfig:
     Attributes:
         checkpoint: path of the trained model checkpoint (None: the caller passes a model).
         device: torch device string.
-        output_dt_s: spacing of the model's trajectory steps.
+    The model's trajectory steps are its features' frames apart (``FeatureConfig.dt_s`` of the
+    configuration stored in the checkpoint): no spacing is restated here.
     """
 
     checkpoint: str | None
     device: str
-    output_dt_s: float
 
 
 @dataclass(frozen=True)

@@ -16,9 +16,11 @@ from typing import Any
 import numpy as np
 import torch
 
+from cafe_ad.features.config import FeatureConfig
 from cafe_ad.features.containers import AgentCategory, FeatureSample
 from cafe_ad.features.dataset import collate_samples
-from cafe_ad.features.transforms import local_to_global, rotate, wrap_angle
+from cafe_ad.features.transforms import local_to_global, rotate
+from cafe_ad.geometry import wrap_angle
 from cafe_ad.model.planner_model import TrajectoryChannel
 from cafe_ad.nuplan.map_api import MapAPI
 from cafe_ad.sim.controller import TwoStageController
@@ -28,7 +30,10 @@ from cafe_ad.sim.planners.idm import red_route_polygons
 from cafe_ad.sim.planners.learned import SimFeatureBuilder, to_global_trajectory
 from cafe_ad.sim.planners.path import PathArray
 from cafe_ad.sim.planners.pdm.centerline import pdm_centerline
-from cafe_ad.sim.planners.pdm.emergency import hybrid_brake_mode, hybrid_brake_trajectory
+from cafe_ad.sim.planners.pdm.emergency import (
+    hybrid_brake_mode,
+    hybrid_brake_trajectory,
+)
 from cafe_ad.sim.planners.pdm.forecast import Forecast
 from cafe_ad.sim.planners.pdm.map_index import DrivableIndex
 from cafe_ad.sim.planners.pdm.planner import drivable_index, prepare_forecast
@@ -81,8 +86,16 @@ def candidates_from_output(out: Any, origin: np.ndarray, yaw: float, cfg: Hybrid
     return Candidates(np.arange(n + 1) * dt_s, x, y, h, score)
 
 
-def prediction_forecast(sample: FeatureSample, out: Any, obs: Observation, red: list, n_maps: int, dt_s: float,
-                        static_radius_m: float, h_now: int) -> Forecast:
+def prediction_forecast(
+    sample: FeatureSample,
+    out: Any,
+    obs: Observation,
+    red: list,
+    n_maps: int,
+    dt_s: float,
+    static_radius_m: float,
+    h_now: int,
+) -> Forecast:
     """The evaluator's world: predicted agents (constant velocity where the model kept none),
     the current static objects within ``static_radius_m`` and the red lights. ``h_now`` is the
     current frame's index in the agent tracks (the feature history length H)."""
@@ -104,9 +117,9 @@ def prediction_forecast(sample: FeatureSample, out: Any, obs: Observation, red: 
         i = slot.get(r)
         if i is None or j >= pred.shape[0]:
             continue
-        rel[i, 1:steps + 1] = pred[j, :steps, :2]
-        hk[i, 1:steps + 1] = np.arctan2(pred[j, :steps, 3], pred[j, :steps, 2])
-        vk[i, 1:steps + 1] = pred[j, :steps, 4:6]
+        rel[i, 1 : steps + 1] = pred[j, :steps, :2]
+        hk[i, 1 : steps + 1] = np.arctan2(pred[j, :steps, 3], pred[j, :steps, 2])
+        vk[i, 1 : steps + 1] = pred[j, :steps, 4:6]
     glob = local_to_global(pos[:, None] + rel, origin, yaw)  # (N, K, 2)
     gv = rotate(vk, yaw)
     static = obs.select(~obs.is_agent & (np.hypot(obs.x - origin[0], obs.y - origin[1]) <= static_radius_m))
@@ -120,9 +133,14 @@ def prediction_forecast(sample: FeatureSample, out: Any, obs: Observation, red: 
         heading=np.concatenate([wrap_angle(hk + yaw).T, tile(static.heading)], axis=1),
         vx=np.concatenate([gv[..., 0].T, np.zeros((n_maps, ns))], axis=1),
         vy=np.concatenate([gv[..., 1].T, np.zeros((n_maps, ns))], axis=1),
-        length=np.concatenate([size[:, 1], static.length]), width=np.concatenate([size[:, 0], static.width]),
-        is_agent=np.concatenate([np.isin(a.category[rows], [c.value for c in AgentCategory if c != AgentCategory.EGO]),
-                                 np.zeros(ns, dtype=bool)]),
+        length=np.concatenate([size[:, 1], static.length]),
+        width=np.concatenate([size[:, 0], static.width]),
+        is_agent=np.concatenate(
+            [
+                np.isin(a.category[rows], [c.value for c in AgentCategory if c != AgentCategory.EGO]),
+                np.zeros(ns, dtype=bool),
+            ]
+        ),
         token=np.concatenate([np.array([f"agent{r}" for r in rows], dtype=object), static.track_token]),
         red_light_polygons=np.array(red, dtype=object).reshape(-1),
     )
@@ -131,21 +149,22 @@ def prediction_forecast(sample: FeatureSample, out: Any, obs: Observation, red: 
 class HybridEvaluator:
     """Tracks and scores candidates (PLUTO ``TrajectoryEvaluator``), reusing ``pdm.scorer``."""
 
-    def __init__(self, cfg: HybridConfig, controller: TwoStageController, index: DrivableIndex,
-                 route_mask: np.ndarray):
+    def __init__(self, cfg: HybridConfig, controller: TwoStageController, index: DrivableIndex, route_mask: np.ndarray):
         self.cfg, self.controller, self.index, self.route_mask = cfg, controller, index, route_mask
 
     @property
     def steps(self) -> int:
         return int(round(self.cfg.horizon_s / self.controller.lqr.discretization_time_s))
 
-    def evaluate(self, ego: EgoStateArray, cand: Candidates, forecast: Forecast, centerline: PathArray
-                 ) -> tuple[int, ScoreResult, np.ndarray]:
+    def evaluate(
+        self, ego: EgoStateArray, cand: Candidates, forecast: Forecast, centerline: PathArray
+    ) -> tuple[int, ScoreResult, np.ndarray]:
         """(best index, rule scores, final scores)."""
         dt = self.controller.lqr.discretization_time_s
         states = self.controller.simulate(ego, cand.time_s, cand.x, cand.y, cand.heading, self.steps)
-        rule = score_proposals(states, prepare_forecast(forecast, ego), self.index, self.route_mask, centerline, dt,
-                               self.cfg.scorer)
+        rule = score_proposals(
+            states, prepare_forecast(forecast, ego), self.index, self.route_mask, centerline, dt, self.cfg.scorer
+        )
         final = rule.score + self.cfg.learning_weight * cand.learning_score
         return select(rule.score, cand.learning_score, self.cfg.learning_weight), rule, final
 
@@ -157,12 +176,8 @@ class HybridPlanner(Planner):
 
     name = "hybrid"
 
-    def __init__(self, model: Any, cfg: PlannerConfig, controller: TwoStageController, feature_cfg=None):
-        from cafe_ad.config import load_section
-        from cafe_ad.features.config import FeatureConfig
-
-        self.model, self.cfg, self.controller = model, cfg, controller
-        self.feature_cfg = feature_cfg if feature_cfg is not None else load_section(FeatureConfig, "cache")
+    def __init__(self, model: Any, cfg: PlannerConfig, controller: TwoStageController, feature_cfg: FeatureConfig):
+        self.model, self.cfg, self.controller, self.feature_cfg = model, cfg, controller, feature_cfg
         self.fallback_count = 0
         self.emergency_brakes = 0
         self.last_final: np.ndarray | None = None
@@ -172,16 +187,23 @@ class HybridPlanner(Planner):
         self._builder = SimFeatureBuilder(init.map_api, tuple(init.route_roadblock_ids), self.feature_cfg)
         self._route = RouteLanes.build(init.map_api, tuple(init.route_roadblock_ids))
         index = drivable_index(init.map_api)
-        self._evaluator = HybridEvaluator(self.cfg.hybrid, self.controller, index, index.route_mask(self._route.lane_ids))
+        self._evaluator = HybridEvaluator(
+            self.cfg.hybrid, self.controller, index, index.route_mask(self._route.lane_ids)
+        )
         self._centerline: PathArray | None = None
         self._centerline_tried = False
 
     def compute_trajectory(self, inp: PlannerInput) -> Trajectory:
         ego, hc = inp.ego_state, self.cfg.hybrid
-        dt = self.cfg.learned.output_dt_s
+        dt = self.feature_cfg.dt_s  # the model's steps are its feature frames apart
         if not self._centerline_tried and len(self._route):
-            self._centerline, _ = pdm_centerline(self._api, self._route, np.array([float(ego.x), float(ego.y)]),
-                                                 float(ego.heading), self.cfg.pdm.lookahead_roadblocks)
+            self._centerline, _ = pdm_centerline(
+                self._api,
+                self._route,
+                np.array([float(ego.x), float(ego.y)]),
+                float(ego.heading),
+                self.cfg.pdm.lookahead_roadblocks,
+            )
             self._centerline_tried = True
         sample, _ = self._builder.build(inp)
         if sample.reference_lines.position.shape[0] == 0:
@@ -200,8 +222,16 @@ class HybridPlanner(Planner):
             return to_global_trajectory(traj[0].cpu().numpy().astype(np.float64), origin, yaw, dt)
         cand = candidates_from_output(out, origin, yaw, hc, dt)
         red = red_route_polygons(self._api, inp.traffic_lights, self._route.lane_ids)
-        forecast = prediction_forecast(sample, out, inp.observation, red, self._evaluator.steps + 1, dt,
-                                       self.feature_cfg.radius_m, self.feature_cfg.history_steps)
+        forecast = prediction_forecast(
+            sample,
+            out,
+            inp.observation,
+            red,
+            self._evaluator.steps + 1,
+            dt,
+            self.feature_cfg.radius_m,
+            self.feature_cfg.history_steps,
+        )
         best, rule, final = self._evaluator.evaluate(ego, cand, forecast, self._centerline)
         self.last_final = final
         mode = hybrid_brake_mode(float(rule.collision_time_s[best]), float(ego.speed), hc.emergency)

@@ -18,12 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from cafe_ad.idm import idm_step
 from cafe_ad.nuplan.map_api import MapAPI
 from cafe_ad.nuplan.vehicle import PACIFICA
 from cafe_ad.sim.planner import Planner, PlannerInitialization, PlannerInput
 from cafe_ad.sim.planners.boxes import box_polygon
 from cafe_ad.sim.planners.config import IdmPlannerConfig
-from cafe_ad.idm import idm_step
 from cafe_ad.sim.planners.path import PathArray, concat_baselines
 from cafe_ad.sim.planners.route import RouteLanes, bfs_route_plan, start_lane_devkit
 from cafe_ad.sim.state import Observation, TrafficLightFrame, Trajectory
@@ -117,16 +117,19 @@ class IdmPlanner(Planner):
         if self._path is None:
             self._plan(np.array([cx, cy]), v)
         path = self._path
-        occ = build_occupancy(inp.observation, np.array([cx, cy]), cfg.occupancy_radius_m,
-                              red_route_polygons(self._api, inp.traffic_lights, self._route.lane_ids))
+        occ = build_occupancy(
+            inp.observation,
+            np.array([cx, cy]),
+            cfg.occupancy_radius_m,
+            red_route_polygons(self._api, inp.traffic_lights, self._route.lane_ids),
+        )
         progress = float(path.project(np.array([[cx, cy]]))[0])
         n, dt = cfg.num_samples, cfg.sample_interval_s
         look = self._v0 * n * dt
         footprint = ego.footprints()
         # Candidates: objects touching any corridor the unroll can build (the ego cannot outrun v0).
         big = path.corridor(progress, progress + 2.0 * look, PACIFICA.half_width)
-        cand = (np.nonzero(_touches_any((big, footprint), occ.polygons))[0] if len(occ.polygons)
-                else np.zeros(0, int))
+        cand = np.nonzero(_touches_any((big, footprint), occ.polygons))[0] if len(occ.polygons) else np.zeros(0, int)
         prog = np.empty(n + 1)
         vel = np.empty(n + 1)
         prog[0], vel[0] = progress, v
@@ -144,8 +147,9 @@ class IdmPlanner(Planner):
         rh = np.concatenate([[float(ego.heading)], h])
         return Trajectory.from_arrays(np.arange(n + 1) * dt, rx, ry, rh, vel)
 
-    def _lead(self, path: PathArray, occ: Occupancy, cand: np.ndarray, progress: float, heading: float,
-              footprint, look: float) -> tuple[float, float]:
+    def _lead(
+        self, path: PathArray, occ: Occupancy, cand: np.ndarray, progress: float, heading: float, footprint, look: float
+    ) -> tuple[float, float]:
         """(gap m, lead speed m/s) for the ego at ``progress`` with box ``footprint``."""
         free_gap = path.length - progress - 0.5 * PACIFICA.length
         if len(cand) == 0:

@@ -20,17 +20,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from cafe_ad.geometry import wrap_angle
 from cafe_ad.nuplan.map_api import MapAPI
 from cafe_ad.sim.planners.path import PathArray, concat_baselines
-from cafe_ad.sim.state import Trajectory, wrap_angle
+from cafe_ad.sim.state import Trajectory
 
 
 def straight_trajectory(ego, n_steps: int, dt_s: float) -> Trajectory:
     """Constant speed along the current heading (rear axle), n_steps + 1 poses."""
     t = np.arange(n_steps + 1) * dt_s
     v, h = max(float(ego.vx), 0.0), float(ego.heading)
-    return Trajectory.from_arrays(t, float(ego.x) + v * t * np.cos(h), float(ego.y) + v * t * np.sin(h),
-                                  np.full_like(t, h), np.full_like(t, v))
+    return Trajectory.from_arrays(
+        t, float(ego.x) + v * t * np.cos(h), float(ego.y) + v * t * np.sin(h), np.full_like(t, h), np.full_like(t, v)
+    )
 
 
 def _heading_error(api: MapAPI, lane_id: str, xy: np.ndarray, heading: float) -> float:
@@ -61,13 +63,21 @@ def _next_lane(api: MapAPI, lane_id: str, route_lane_ids: frozenset[str]) -> str
     if on_route:
         return on_route[0]
     end = PathArray.from_points(api.lane_or_connector(lane_id).centerline).heading[-1]
-    turn = [abs(float(wrap_angle(PathArray.from_points(api.lane_or_connector(s).centerline).heading[-1] - end)))
-            for s in successors]
+    turn = [
+        abs(float(wrap_angle(PathArray.from_points(api.lane_or_connector(s).centerline).heading[-1] - end)))
+        for s in successors
+    ]
     return successors[int(np.argmin(turn))]
 
 
-def lane_graph_path(api: MapAPI, first_lane: str, route_lane_ids: frozenset[str], xy: np.ndarray,
-                    min_length_ahead_m: float, max_lanes: int) -> tuple[PathArray, float]:
+def lane_graph_path(
+    api: MapAPI,
+    first_lane: str,
+    route_lane_ids: frozenset[str],
+    xy: np.ndarray,
+    min_length_ahead_m: float,
+    max_lanes: int,
+) -> tuple[PathArray, float]:
     """The chained centrelines from ``first_lane`` and the ego's arc length on them (m)."""
     lanes = [first_lane]
     path = concat_baselines([api.lane_or_connector(first_lane).centerline])
@@ -81,8 +91,15 @@ def lane_graph_path(api: MapAPI, first_lane: str, route_lane_ids: frozenset[str]
     return path, s0
 
 
-def lane_follow_trajectory(api: MapAPI, ego, route_lane_ids: frozenset[str], n_steps: int, dt_s: float,
-                           max_heading_error_rad: float, max_lanes: int) -> Trajectory:
+def lane_follow_trajectory(
+    api: MapAPI,
+    ego,
+    route_lane_ids: frozenset[str],
+    n_steps: int,
+    dt_s: float,
+    max_heading_error_rad: float,
+    max_lanes: int,
+) -> Trajectory:
     """n_steps + 1 poses at the current speed along the lane graph (the module docstring's rule).
 
     Args:
@@ -97,5 +114,10 @@ def lane_follow_trajectory(api: MapAPI, ego, route_lane_ids: frozenset[str], n_s
     t = np.arange(n_steps + 1) * dt_s
     path, s0 = lane_graph_path(api, lane, route_lane_ids, xy, v * t[-1], max_lanes)
     x, y, h = path.interpolate(s0 + v * t[1:])
-    return Trajectory.from_arrays(t, np.concatenate([[xy[0]], x]), np.concatenate([[xy[1]], y]),
-                                  np.concatenate([[heading], h]), np.full_like(t, v))
+    return Trajectory.from_arrays(
+        t,
+        np.concatenate([[xy[0]], x]),
+        np.concatenate([[xy[1]], y]),
+        np.concatenate([[heading], h]),
+        np.full_like(t, v),
+    )

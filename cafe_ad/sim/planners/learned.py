@@ -3,31 +3,32 @@
 The feature builder (``cafe_ad.features``) reads logs through ``LogFrames`` (ego states and boxes
 by frame). ``SimFeatureBuilder`` feeds it the simulation instead: the planner input's ego history
 and observation history become a ``LogFrames`` of H frames at 10 Hz whose last frame is "now"
-(future frames are outside the window, so their masks are False), and the same builder functions
-(``build_agents``, ``ego_current_state``, ``build_map_features``, ``build_static_objects``,
-``build_reference_lines``, ``build_causal``, ``build_cost_map``) make the ``FeatureSample``. The
+(future frames are outside the window, so their masks are False), and the cache's own assembly
+(``cafe_ad.features.builder.assemble_sample``) makes the ``FeatureSample``. The features follow
+the configuration the model was trained with (carried in its ``model.pt``). The
 model's ego-frame trajectory is mapped back with the sample's origin (the current rear axle).
 """
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
-from cafe_ad.features.agents import LogFrames, build_agents, ego_current_state
-from cafe_ad.features.builder import MapContext
-from cafe_ad.features.causal import build_causal
+from cafe_ad.features.agents import LogFrames
+from cafe_ad.features.builder import MapContext, assemble_sample
 from cafe_ad.features.config import FeatureConfig
-from cafe_ad.features.containers import FeatureSample, SampleMeta, StateIndex
-from cafe_ad.features.cost_map import build_cost_map
+from cafe_ad.features.containers import FeatureSample
 from cafe_ad.features.dataset import collate_samples
-from cafe_ad.features.map_features import MapPolylines, build_map_features, build_static_objects
-from cafe_ad.features.reference_lines import ReferencePaths, build_reference_lines
-from cafe_ad.features.transforms import local_to_global, wrap_angle
+from cafe_ad.features.map_features import MapPolylines
+from cafe_ad.features.reference_lines import ReferencePaths
+from cafe_ad.features.transforms import local_to_global
+from cafe_ad.geometry import wrap_angle
+from cafe_ad.model.export import load_exported
 from cafe_ad.nuplan.containers import EgoStates, TrackedObjects
 from cafe_ad.nuplan.map_api import MapAPI
+from cafe_ad.outputs import SCENARIO_TYPE
 from cafe_ad.sim.planner import Planner, PlannerInitialization, PlannerInput
 from cafe_ad.sim.planners.config import LearnedConfig
 from cafe_ad.sim.planners.lane_follow import lane_follow_trajectory
@@ -35,7 +36,15 @@ from cafe_ad.sim.planners.route import RouteLanes
 from cafe_ad.sim.state import Trajectory
 
 _POLYLINES: dict[int, tuple[MapAPI, MapContext]] = {}
-_SIM_TOKEN = "0" * 16  # meta token of simulated samples (they have no lidar_pc row)
+# the label of a simulated sample (no lidar_pc row, no scenario type, no split)
+SIM_LABEL = {
+    "token": "0" * 16,
+    "log_name": "simulation",
+    SCENARIO_TYPE: "unknown",
+    "type_id": 0,
+    "dominant": False,
+    "split": "sim",
+}
 
 
 def map_context(api: MapAPI, points_per_side: int) -> MapContext:
@@ -52,21 +61,44 @@ def frames_from_history(inp: PlannerInput, sample_rate_hz: int) -> LogFrames:
     eh = inp.ego_history
     n = len(eh)
     tokens = np.array([f"{i:016x}" for i in range(n)], dtype=object)
-    ego = EgoStates(token=tokens, timestamp_us=np.asarray(eh.time_us, np.int64), x=eh.x, y=eh.y, heading=eh.heading,
-                    vx=eh.vx, vy=eh.vy, ax=eh.ax, ay=eh.ay)
+    ego = EgoStates(
+        token=tokens,
+        timestamp_us=np.asarray(eh.time_us, np.int64),
+        x=eh.x,
+        y=eh.y,
+        heading=eh.heading,
+        vx=eh.vx,
+        vy=eh.vy,
+        ax=eh.ax,
+        ay=eh.ay,
+    )
     obs = inp.observation_history
     counts = np.array([len(o) for o in obs], dtype=np.int64)
     frame = np.repeat(np.arange(n), counts)
-    cat = lambda f, dtype=None: (np.concatenate([np.asarray(getattr(o, f)) for o in obs])  # noqa: E731
-                                 if counts.sum() else np.zeros(0, dtype=dtype or np.float64))
+
+    def cat(f, dtype=None):
+        if counts.sum():
+            return np.concatenate([np.asarray(getattr(o, f)) for o in obs])
+        return np.zeros(0, dtype=dtype or np.float64)
+
     track = cat("track_token", object).astype(str).astype(object)
     m = len(frame)
     boxes = TrackedObjects(
-        frame=frame, lidar_pc_token=tokens[frame], timestamp_us=np.asarray(eh.time_us, np.int64)[frame],
-        token=np.array([f"{i:016x}" for i in range(m)], dtype=object), track_token=track,
-        category=cat("category", np.int8).astype(np.int8), x=cat("x"), y=cat("y"), z=np.zeros(m),
-        heading=cat("heading"), width=cat("width"), length=cat("length"), height=cat("height"),
-        vx=cat("vx"), vy=cat("vy"),
+        frame=frame,
+        lidar_pc_token=tokens[frame],
+        timestamp_us=np.asarray(eh.time_us, np.int64)[frame],
+        token=np.array([f"{i:016x}" for i in range(m)], dtype=object),
+        track_token=track,
+        category=cat("category", np.int8).astype(np.int8),
+        x=cat("x"),
+        y=cat("y"),
+        z=np.zeros(m),
+        heading=cat("heading"),
+        width=cat("width"),
+        length=cat("length"),
+        height=cat("height"),
+        vx=cat("vx"),
+        vy=cat("vy"),
     )
     return LogFrames.build(ego, boxes, sample_rate_hz)
 
@@ -83,37 +115,19 @@ class SimFeatureBuilder:
         """The plan without a reference line: the current speed along the lane graph
         (``lane_follow``), with the reference lines' start-lane heading bound and lane cap."""
         rl = self.cfg.reference_line
-        return lane_follow_trajectory(self.ctx.api, ego, self.route_lane_ids, n_steps, dt_s,
-                                      rl.start_max_heading_error_rad, rl.max_lanes)
+        return lane_follow_trajectory(
+            self.ctx.api, ego, self.route_lane_ids, n_steps, dt_s, rl.start_max_heading_error_rad, rl.max_lanes
+        )
 
     def build(self, inp: PlannerInput) -> tuple[FeatureSample, ReferencePaths]:
-        cfg = self.cfg
-        log = frames_from_history(inp, cfg.sample_rate_hz)
-        cur = log.num_frames - 1
-        H, F = cfg.history_steps, cfg.future_steps
-        frames, ok = log.window(cur, H, F)
-        origin, yaw = np.array([log.ego.x[cur], log.ego.y[cur]]), float(log.ego.heading[cur])
-        agents, _ = build_agents(log, frames, ok, H, cfg.radius_m, cfg.max_agents)
-        state = ego_current_state(log.ego, frames, ok, H, cfg.dt_s, cfg.min_speed_for_yaw_rate_mps)
+        """The sample of the input's current step (the last history entry), through the cache's
+        own assembly (``cafe_ad.features.builder.assemble_sample``)."""
+        log = frames_from_history(inp, self.cfg.sample_rate_hz)
         tl = inp.traffic_lights
         tl_ids = np.array([int(i) for i in tl.lane_connector_id], dtype=np.int64)
-        map_feats = build_map_features(self.ctx.polylines, origin, yaw, self.route, tl_ids,
-                                       np.asarray(tl.status, np.int8), cfg.radius_m)
-        rows = np.arange(log.row_offsets[cur], log.row_offsets[cur + 1])
-        static = build_static_objects(log.boxes, rows, origin, yaw, cfg.radius_m, self.ctx.api)
-        k = cfg.num_projections
-        ref = build_reference_lines(self.ctx.api, self.ctx.polylines, origin, yaw, self.route, np.zeros((k, 2)),
-                                    np.zeros(k, dtype=bool), cfg.reference_line)
-        causal = build_causal(agents, map_feats, ref, float(state[StateIndex.V_LONG]), H, cfg.causal)
-        cost = (build_cost_map(self.ctx.api, origin, yaw, agents, static, H, cfg.cost_map)
-                if cfg.cost_map.enabled else None)
-        meta = SampleMeta(token=_SIM_TOKEN, log_name="simulation", scenario_type="unknown", type_id=0,
-                          dominant=False, split="sim", timestamp_us=int(log.ego.timestamp_us[cur]),
-                          origin_x=float(origin[0]), origin_y=float(origin[1]), origin_yaw=yaw)
-        sample = FeatureSample(meta=meta, current_state=state.astype(np.float32), agents=agents, map=map_feats,
-                               static_objects=static, reference_lines=ref.features, causal=causal, cost_map=cost)
-        sample.validate()
-        return sample, ref
+        return assemble_sample(
+            log, log.num_frames - 1, self.ctx, self.route, tl_ids, np.asarray(tl.status, np.int8), self.cfg, SIM_LABEL
+        )
 
 
 def to_global_trajectory(local_xyh: np.ndarray, origin: np.ndarray, yaw: float, dt_s: float) -> Trajectory:
@@ -124,16 +138,24 @@ def to_global_trajectory(local_xyh: np.ndarray, origin: np.ndarray, yaw: float, 
     return Trajectory.from_arrays(t, xy[:, 0], xy[:, 1], heading)
 
 
-def resolve_model(model: Any, cfg: LearnedConfig) -> Any:
-    """The given model, or the one saved at ``cfg.checkpoint`` (a pickled ``CafeModel`` via
-    ``torch.save(model)``, or a dict with a 'model' entry holding one)."""
+def resolve_model(
+    model: Any, cfg: LearnedConfig, feature_cfg: FeatureConfig | None = None
+) -> tuple[Any, FeatureConfig]:
+    """(model in eval mode, the feature configuration to build its inputs with).
+
+    A given ``model`` needs its ``feature_cfg`` (the ``cache:`` section it was trained on);
+    otherwise both come from the exported ``cfg.checkpoint`` (``cafe_ad.model.export``), never
+    from the working directory's params.yaml."""
     if model is not None:
-        return model.eval()
+        if feature_cfg is None:
+            raise ValueError(
+                "a learned planner's model was given without the feature configuration it was trained with"
+            )
+        return model.eval(), feature_cfg
     if cfg.checkpoint is None:
         raise ValueError("planners.learned.checkpoint is null and no model was given")
-    obj = torch.load(cfg.checkpoint, map_location=cfg.device, weights_only=False)
-    obj = obj["model"] if isinstance(obj, dict) else obj
-    return obj.eval()
+    exported = load_exported(Path(cfg.checkpoint), cfg.device)
+    return exported.model, exported.feature_config
 
 
 class LearnedPlanner(Planner):
@@ -142,11 +164,8 @@ class LearnedPlanner(Planner):
 
     name = "learned"
 
-    def __init__(self, model: Any, cfg: LearnedConfig, feature_cfg: FeatureConfig | None = None):
-        from cafe_ad.config import load_section
-
-        self.model, self.cfg = model, cfg
-        self.feature_cfg = feature_cfg if feature_cfg is not None else load_section(FeatureConfig, "cache")
+    def __init__(self, model: Any, cfg: LearnedConfig, feature_cfg: FeatureConfig):
+        self.model, self.cfg, self.feature_cfg = model, cfg, feature_cfg
         self._builder: SimFeatureBuilder | None = None
         self.no_reference_line_calls = 0
 
@@ -157,9 +176,13 @@ class LearnedPlanner(Planner):
         sample, _ = self._builder.build(inp)
         if sample.reference_lines.position.shape[0] == 0:
             self.no_reference_line_calls += 1
-            return self._builder.fallback(inp.ego_state, self.model.cfg.future_steps, self.cfg.output_dt_s)
+            return self._builder.fallback(inp.ego_state, self.model.cfg.future_steps, self.feature_cfg.dt_s)
         batch = collate_samples([sample]).to(self.cfg.device)
         traj, _ = self.model.plan(batch)
         m = sample.meta
-        return to_global_trajectory(traj[0].cpu().numpy().astype(np.float64), np.array([m.origin_x, m.origin_y]),
-                                    m.origin_yaw, self.cfg.output_dt_s)
+        return to_global_trajectory(
+            traj[0].cpu().numpy().astype(np.float64),
+            np.array([m.origin_x, m.origin_y]),
+            m.origin_yaw,
+            self.feature_cfg.dt_s,
+        )

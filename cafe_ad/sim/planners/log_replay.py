@@ -12,10 +12,11 @@ from typing import Optional
 
 import numpy as np
 
+from cafe_ad.constants import LOG_ROW_INTERVAL_S, US_PER_S
 from cafe_ad.sim.config import LogReplayConfig
 from cafe_ad.sim.planner import Planner, PlannerInitialization, PlannerInput
-from cafe_ad.sim.scenario import LIDAR_ROW_INTERVAL_S, SimScenario
-from cafe_ad.sim.state import US_PER_S, Trajectory
+from cafe_ad.sim.scenario import SimScenario
+from cafe_ad.sim.state import Trajectory
 
 
 class LogReplayPlanner(Planner):
@@ -26,7 +27,7 @@ class LogReplayPlanner(Planner):
     def __init__(self, scenario: SimScenario, cfg: LogReplayConfig):
         self._scenario = scenario
         # devkit sample_indices_with_time_horizon: every (horizon / num_poses / row interval) rows
-        self._row_step = int(round(cfg.horizon_s / cfg.num_poses / LIDAR_ROW_INTERVAL_S))
+        self._row_step = int(round(cfg.horizon_s / cfg.num_poses / LOG_ROW_INTERVAL_S))
         self._num_poses = cfg.num_poses
         self._last: Optional[Trajectory] = None
 

@@ -12,7 +12,7 @@ from functools import cached_property
 import numpy as np
 import shapely
 
-from cafe_ad.sim.state import wrap_angle
+from cafe_ad.geometry import wrap_angle
 
 _MIN_SEGMENT_M = 1e-6  # consecutive vertices closer than this are merged (joined baselines repeat ends)
 

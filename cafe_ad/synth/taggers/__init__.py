@@ -81,6 +81,14 @@ def tag_drive(rec: Recording, net: RoadNetwork | MapIndex, cfg: TaggerConfig) ->
 
 
 __all__ = [
-    "ALL_TYPES", "TaggerConfig", "TypeMask", "MapIndex", "build_map_index", "check_type_names",
-    "load_tagger_config", "tag_drive", "tag_histogram", "type_masks",
+    "ALL_TYPES",
+    "TaggerConfig",
+    "TypeMask",
+    "MapIndex",
+    "build_map_index",
+    "check_type_names",
+    "load_tagger_config",
+    "tag_drive",
+    "tag_histogram",
+    "type_masks",
 ]

@@ -13,6 +13,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 import shapely
 
+from cafe_ad.geometry import wrap_angle
 from cafe_ad.synth.recording import DT_S, NO_LANE, Category, Pacifica, Recording
 from cafe_ad.synth.roadnet import Control, Turn
 from cafe_ad.synth.taggers import geometry as geo
@@ -124,8 +125,12 @@ def build_ego_context(rec: Recording, idx: MapIndex, cfg: TaggerConfig) -> EgoCo
     speed = ego.speed
     boxes = geo.ego_footprints(ego.x, ego.y, ego.heading)
     probe = geo.ego_boxes(
-        ego.x, ego.y, ego.heading, Pacifica.FRONT_LENGTH + cfg.map.crosswalk_probe,
-        -Pacifica.FRONT_LENGTH, 0.5 * Pacifica.WIDTH,
+        ego.x,
+        ego.y,
+        ego.heading,
+        Pacifica.FRONT_LENGTH + cfg.map.crosswalk_probe,
+        -Pacifica.FRONT_LENGTH,
+        0.5 * Pacifica.WIDTH,
     )
     turn = lut(idx.turn, lane)
     on_conn = lut(idx.is_connector, lane)
@@ -264,7 +269,7 @@ def build_agent_context(
         box_dist=box_dist,
         speed=speed,
         closing_lat=-np.sign(lat) * v_lat,
-        heading_diff=np.abs(geo.wrap_angle(ag.heading[a:b] - eh[:, None])),
+        heading_diff=np.abs(wrap_angle(ag.heading[a:b] - eh[:, None])),
         in_path=in_path,
         on_crosswalk=_area_flags(idx.areas["crosswalk"], x, y, ped),
         on_pudo=_area_flags(idx.areas["pudo"], x, y, ped),

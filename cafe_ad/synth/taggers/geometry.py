@@ -5,21 +5,15 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
+from cafe_ad import geometry
 from cafe_ad.synth.recording import Pacifica
-
-
-def wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Wrap radians to [-pi, pi)."""
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def to_ego_frame(
     px: np.ndarray, py: np.ndarray, ex: np.ndarray, ey: np.ndarray, heading: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Points (t, N) in the frame of the ego rear axle (t,): (lon forward, lat left), metres."""
-    c, s = np.cos(heading)[:, None], np.sin(heading)[:, None]
-    dx, dy = px - ex[:, None], py - ey[:, None]
-    return c * dx + s * dy, -s * dx + c * dy
+    return geometry.to_ego_frame(px, py, ex[:, None], ey[:, None], heading[:, None])
 
 
 def distance_to_ego_box(lon: np.ndarray, lat: np.ndarray) -> np.ndarray:

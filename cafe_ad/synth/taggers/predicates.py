@@ -60,8 +60,12 @@ def count(cond: np.ndarray) -> np.ndarray:
 
 
 @family(
-    "stationary", "low_magnitude_speed", "medium_magnitude_speed", "high_magnitude_speed",
-    "high_magnitude_jerk", "high_lateral_acceleration",
+    "stationary",
+    "low_magnitude_speed",
+    "medium_magnitude_speed",
+    "high_magnitude_speed",
+    "high_magnitude_jerk",
+    "high_lateral_acceleration",
 )
 def motion_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx: MapIndex) -> dict[str, TypeMask]:
     m, v = cfg.motion, ego.speed
@@ -74,15 +78,19 @@ def motion_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx: MapI
         "high_magnitude_speed": plain((v > m.high_speed_min) & calm),
         "high_magnitude_jerk": plain(np.abs(ego.jerk) > m.high_jerk),
         "high_lateral_acceleration": plain(
-            (lat > m.lat_accel_min) & (lat < m.lat_accel_max)
-            & (np.abs(ego.yaw_rate) > m.high_yaw_rate) & ~ego.turning
+            (lat > m.lat_accel_min) & (lat < m.lat_accel_max) & (np.abs(ego.yaw_rate) > m.high_yaw_rate) & ~ego.turning
         ),
     }
 
 
 @family(
-    "stopping_with_lead", "following_lane_with_lead", "following_lane_with_slow_lead",
-    "following_lane_without_lead", "behind_long_vehicle", "behind_bike", "behind_pedestrian_on_driveable",
+    "stopping_with_lead",
+    "following_lane_with_lead",
+    "following_lane_with_slow_lead",
+    "following_lane_without_lead",
+    "behind_long_vehicle",
+    "behind_bike",
+    "behind_pedestrian_on_driveable",
 )
 def lead_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx: MapIndex) -> dict[str, TypeMask]:
     ld, m, v = cfg.lead, cfg.motion, ego.speed
@@ -91,14 +99,20 @@ def lead_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx: MapInd
     stopping = (ego.ax < m.stop_decel) & (v < m.stop_speed)
     following = (v > ld.follow_ego_speed) & (ag.lead_speed > ld.follow_lead_speed) & (ag.lead_gap < ld.follow_gap)
     slow = (
-        (v > m.stationary_speed) & (ag.lead_speed > m.stationary_speed)
-        & (ag.lead_speed < ld.slow_lead_speed) & (ag.lead_gap < ld.slow_lead_gap)
+        (v > m.stationary_speed)
+        & (ag.lead_speed > m.stationary_speed)
+        & (ag.lead_speed < ld.slow_lead_speed)
+        & (ag.lead_gap < ld.slow_lead_gap)
     )
     ahead = ag.gap >= 0.0
     corridor = np.abs(ag.lat) < ld.corridor_half_width
     long_ = (
-        ag.of(Category.VEHICLE) & (ag.length > ld.long_length)[None, :] & ag.in_path
-        & (np.abs(ag.lat) < ld.long_lateral) & (ag.gap > ld.long_gap_min) & (ag.gap < ld.long_gap_max)
+        ag.of(Category.VEHICLE)
+        & (ag.length > ld.long_length)[None, :]
+        & ag.in_path
+        & (np.abs(ag.lat) < ld.long_lateral)
+        & (ag.gap > ld.long_gap_min)
+        & (ag.gap < ld.long_gap_max)
     )
     bike = ag.of(Category.BICYCLE) & (ag.in_path | corridor) & ahead & (ag.gap < ld.bike_gap)
     ped = ag.of(Category.PEDESTRIAN) & ag.on_drivable & corridor & ahead & (ag.gap < ld.pedestrian_gap)
@@ -116,9 +130,17 @@ def lead_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx: MapInd
 
 
 @family(
-    "near_multiple_vehicles", "stationary_in_traffic", "near_multiple_pedestrians", "near_multiple_bikes",
-    "near_long_vehicle", "near_high_speed_vehicle", "near_trafficcone_on_driveable",
-    "near_barrier_on_driveable", "near_construction_zone_sign", "crossed_by_vehicle", "crossed_by_bike",
+    "near_multiple_vehicles",
+    "stationary_in_traffic",
+    "near_multiple_pedestrians",
+    "near_multiple_bikes",
+    "near_long_vehicle",
+    "near_high_speed_vehicle",
+    "near_trafficcone_on_driveable",
+    "near_barrier_on_driveable",
+    "near_construction_zone_sign",
+    "crossed_by_vehicle",
+    "crossed_by_bike",
 )
 def proximity_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx: MapIndex) -> dict[str, TypeMask]:
     p, v, d = cfg.proximity, ego.speed, ag.box_dist
@@ -126,14 +148,15 @@ def proximity_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx: M
     moving = ag.speed > p.moving_speed
     crossing_angle = (ag.heading_diff > p.crossing_min_angle) & (ag.heading_diff < np.pi - p.crossing_min_angle)
     crossing = (
-        (ag.gap >= 0.0) & (ag.gap < p.crossing_ahead) & (np.abs(ag.lat) < p.crossing_corridor)
-        & crossing_angle & (ag.speed > p.crossing_speed)
+        (ag.gap >= 0.0)
+        & (ag.gap < p.crossing_ahead)
+        & (np.abs(ag.lat) < p.crossing_corridor)
+        & crossing_angle
+        & (ag.speed > p.crossing_speed)
     )
     static_near = d < p.static_object_radius
     return {
-        "near_multiple_vehicles": plain(
-            (count(veh & moving) > p.min_vehicles) & (v > p.near_multiple_ego_speed)
-        ),
+        "near_multiple_vehicles": plain((count(veh & moving) > p.min_vehicles) & (v > p.near_multiple_ego_speed)),
         "stationary_in_traffic": plain((count(veh) > p.min_vehicles) & (v < cfg.motion.stationary_speed)),
         "near_multiple_pedestrians": plain(
             count(ag.of(Category.PEDESTRIAN) & (d < p.pedestrian_radius)) > p.min_pedestrians
@@ -154,8 +177,10 @@ def proximity_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx: M
 
 
 @family(
-    "waiting_for_pedestrian_to_cross", "near_pedestrian_on_crosswalk",
-    "near_pedestrian_on_crosswalk_with_ego", "near_pedestrian_at_pickup_dropoff",
+    "waiting_for_pedestrian_to_cross",
+    "near_pedestrian_on_crosswalk",
+    "near_pedestrian_on_crosswalk_with_ego",
+    "near_pedestrian_at_pickup_dropoff",
 )
 def pedestrian_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx: MapIndex) -> dict[str, TypeMask]:
     pc, d = cfg.pedestrian, ag.box_dist
@@ -164,23 +189,22 @@ def pedestrian_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx: 
     outside = np.abs(ag.lat) - pc.corridor_half_width
     with np.errstate(divide="ignore", invalid="ignore"):
         tti = np.where(outside <= 0.0, 0.0, np.where(ag.closing_lat > 0.0, outside / ag.closing_lat, np.inf))
-    waiting = (
-        ped & ag.on_crosswalk & ~ag.on_pudo & (d < pc.radius) & (ag.lon > 0.0) & (tti < pc.time_to_intersection)
-    )
+    waiting = ped & ag.on_crosswalk & ~ag.on_pudo & (d < pc.radius) & (ag.lon > 0.0) & (tti < pc.time_to_intersection)
     on_cw = ped & ag.on_crosswalk & (d < cfg.proximity.pedestrian_radius)
     return {
         "waiting_for_pedestrian_to_cross": nearest(waiting, d, ego.speed > cfg.motion.stationary_speed),
         "near_pedestrian_on_crosswalk": nearest(on_cw, d),
         "near_pedestrian_on_crosswalk_with_ego": nearest(on_cw, d, ego.on_crosswalk),
-        "near_pedestrian_at_pickup_dropoff": nearest(
-            ped & ag.on_pudo & (d < cfg.proximity.pedestrian_radius), d
-        ),
+        "near_pedestrian_at_pickup_dropoff": nearest(ped & ag.on_pudo & (d < cfg.proximity.pedestrian_radius), d),
     }
 
 
 @family(
-    "changing_lane", "changing_lane_to_left", "changing_lane_to_right",
-    "changing_lane_with_lead", "changing_lane_with_trail",
+    "changing_lane",
+    "changing_lane_to_left",
+    "changing_lane_to_right",
+    "changing_lane_with_lead",
+    "changing_lane_with_trail",
 )
 def lane_change_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx: MapIndex) -> dict[str, TypeMask]:
     window = cfg.map.lane_change_neighbor_window

@@ -14,14 +14,22 @@ from cafe_ad.synth.taggers.predicates import TypeMask, family, plain
 
 
 @family(
-    "starting_left_turn", "starting_right_turn", "starting_u_turn",
+    "starting_left_turn",
+    "starting_right_turn",
+    "starting_u_turn",
     "starting_straight_traffic_light_intersection_traversal",
     "starting_straight_stop_sign_intersection_traversal",
-    "starting_high_speed_turn", "starting_low_speed_turn",
-    "starting_protected_cross_turn", "starting_protected_noncross_turn",
-    "starting_unprotected_cross_turn", "starting_unprotected_noncross_turn",
-    "on_intersection", "on_traffic_light_intersection", "on_all_way_stop_intersection",
-    "traversing_intersection", "traversing_traffic_light_intersection",
+    "starting_high_speed_turn",
+    "starting_low_speed_turn",
+    "starting_protected_cross_turn",
+    "starting_protected_noncross_turn",
+    "starting_unprotected_cross_turn",
+    "starting_unprotected_noncross_turn",
+    "on_intersection",
+    "on_traffic_light_intersection",
+    "on_all_way_stop_intersection",
+    "traversing_intersection",
+    "traversing_traffic_light_intersection",
 )
 def intersection_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx: MapIndex) -> dict[str, TypeMask]:
     moving = ego.speed > cfg.motion.stationary_speed
@@ -64,22 +72,29 @@ def _stop_zone(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, control: Co
     near = approach & (ego.stop_dist < cfg.map.stop_line_near)
     with_lead = ag.lead_gap < cfg.lead.queue_gap
     queued = approach & (ego.stop_dist < cfg.map.stop_line_queue) & with_lead
-    crossed = ego.on_connector & (ego.connector_control == control) & (
-        ego.connector_travel < cfg.map.turn_start_window
-    )
+    crossed = ego.on_connector & (ego.connector_control == control) & (ego.connector_travel < cfg.map.turn_start_window)
     return near, queued, crossed, with_lead
 
 
 @family(
-    "stationary_at_traffic_light_with_lead", "stationary_at_traffic_light_without_lead",
-    "stopping_at_traffic_light_with_lead", "stopping_at_traffic_light_without_lead",
-    "accelerating_at_traffic_light", "accelerating_at_traffic_light_with_lead",
+    "stationary_at_traffic_light_with_lead",
+    "stationary_at_traffic_light_without_lead",
+    "stopping_at_traffic_light_with_lead",
+    "stopping_at_traffic_light_without_lead",
+    "accelerating_at_traffic_light",
+    "accelerating_at_traffic_light_with_lead",
     "accelerating_at_traffic_light_without_lead",
-    "stopping_at_stop_sign_with_lead", "stopping_at_stop_sign_without_lead",
-    "stopping_at_stop_sign_no_crosswalk", "accelerating_at_stop_sign",
+    "stopping_at_stop_sign_with_lead",
+    "stopping_at_stop_sign_without_lead",
+    "stopping_at_stop_sign_no_crosswalk",
+    "accelerating_at_stop_sign",
     "accelerating_at_stop_sign_no_crosswalk",
-    "stationary_at_crosswalk", "stopping_at_crosswalk", "accelerating_at_crosswalk",
-    "on_stopline_traffic_light", "on_stopline_stop_sign", "on_stopline_crosswalk",
+    "stationary_at_crosswalk",
+    "stopping_at_crosswalk",
+    "accelerating_at_crosswalk",
+    "on_stopline_traffic_light",
+    "on_stopline_stop_sign",
+    "on_stopline_crosswalk",
 )
 def stop_line_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx: MapIndex) -> dict[str, TypeMask]:
     m, v, lead = cfg.motion, ego.speed, ag.lead
@@ -114,7 +129,10 @@ def stop_line_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx: M
 
 
 @family(
-    "on_pickup_dropoff", "traversing_pickup_dropoff", "on_carpark", "traversing_crosswalk",
+    "on_pickup_dropoff",
+    "traversing_pickup_dropoff",
+    "on_carpark",
+    "traversing_crosswalk",
     "traversing_narrow_lane",
 )
 def area_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx: MapIndex) -> dict[str, TypeMask]:

@@ -6,21 +6,39 @@ from dataclasses import dataclass
 
 # The 14 nuPlan-challenge types (devkit docs/competition.md).
 CHALLENGE_TYPES: tuple[str, ...] = (
-    "starting_straight_traffic_light_intersection_traversal", "starting_left_turn", "starting_right_turn",
-    "high_lateral_acceleration", "changing_lane", "high_magnitude_speed", "low_magnitude_speed",
-    "stopping_with_lead", "following_lane_with_lead", "near_multiple_vehicles", "traversing_pickup_dropoff",
-    "behind_long_vehicle", "waiting_for_pedestrian_to_cross", "stationary_in_traffic",
+    "starting_straight_traffic_light_intersection_traversal",
+    "starting_left_turn",
+    "starting_right_turn",
+    "high_lateral_acceleration",
+    "changing_lane",
+    "high_magnitude_speed",
+    "low_magnitude_speed",
+    "stopping_with_lead",
+    "following_lane_with_lead",
+    "near_multiple_vehicles",
+    "traversing_pickup_dropoff",
+    "behind_long_vehicle",
+    "waiting_for_pedestrian_to_cross",
+    "stationary_in_traffic",
 )
 # CAFE-AD's above-average ("dominant") types of its 100k training set (above_avg_types.json).
 DOMINANT_TYPES: tuple[str, ...] = (
-    "traversing_traffic_light_intersection", "traversing_pickup_dropoff", "stationary", "high_magnitude_speed",
-    "traversing_intersection", "medium_magnitude_speed", "stationary_in_traffic",
+    "traversing_traffic_light_intersection",
+    "traversing_pickup_dropoff",
+    "stationary",
+    "high_magnitude_speed",
+    "traversing_intersection",
+    "medium_magnitude_speed",
+    "stationary_in_traffic",
     "stationary_at_traffic_light_without_lead",
 )
 # Types describing a stationary ego (the project's grouping for the "static share").
 STATIC_TYPES: tuple[str, ...] = (
-    "stationary", "stationary_in_traffic", "stationary_at_traffic_light_with_lead",
-    "stationary_at_traffic_light_without_lead", "stationary_at_crosswalk",
+    "stationary",
+    "stationary_in_traffic",
+    "stationary_at_traffic_light_with_lead",
+    "stationary_at_traffic_light_without_lead",
+    "stationary_at_crosswalk",
 )
 
 

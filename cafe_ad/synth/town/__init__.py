@@ -26,8 +26,9 @@ def town_rng(location: str, seed: int) -> np.random.Generator:
     return np.random.default_rng([int(seed), zlib.crc32(location.encode())])
 
 
-def build_town(location: str, seed: int, config: TownConfig | None = None,
-               params_path: Path = DEFAULT_PARAMS) -> RoadNetwork:
+def build_town(
+    location: str, seed: int, config: TownConfig | None = None, params_path: Path = DEFAULT_PARAMS
+) -> RoadNetwork:
     """Build the synthetic town of ``location`` (a nuPlan location name) for ``seed``.
 
     ``config`` defaults to ``synth.town`` of ``params_path``. Deterministic for

@@ -40,8 +40,9 @@ def build_areas(draft: TownDraft, layout: Layout, cfg: TownConfig, rng: np.rando
     for edge, dead in layout.carparks:
         a = next(x for x in draft.approaches[int(dead)] if x.edge == edge)
         # a.direction points from the dead end back to the road: the car park extends away from it
-        draft.add_area(CARPARK, oriented_rect(layout.node_xy[dead], a.direction, cfg.carpark_size_m[1],
-                                              cfg.carpark_size_m[0]))
+        draft.add_area(
+            CARPARK, oriented_rect(layout.node_xy[dead], a.direction, cfg.carpark_size_m[1], cfg.carpark_size_m[0])
+        )
 
 
 def _crosswalk(draft: TownDraft, cfg: TownConfig, center, direction, half_width: float) -> int:
@@ -50,8 +51,7 @@ def _crosswalk(draft: TownDraft, cfg: TownConfig, center, direction, half_width:
     return draft.add_area(CROSSWALK, oriented_rect(center, direction, cfg.crosswalk_width_m, span))
 
 
-def _edge_areas(draft: TownDraft, layout: Layout, cfg: TownConfig, rng, e: int,
-                ends: list[Approach]) -> None:
+def _edge_areas(draft: TownDraft, layout: Layout, cfg: TownConfig, rng, e: int, ends: list[Approach]) -> None:
     """Surface and sidewalks of one road edge; on plain grid sections a mid-block crosswalk or,
     on arterials, pickup/drop-off zones over the curb lane."""
     a, b = ends
@@ -59,7 +59,7 @@ def _edge_areas(draft: TownDraft, layout: Layout, cfg: TownConfig, rng, e: int,
     length = float(np.linalg.norm(b.mouth - a.mouth))
     mid = 0.5 * (a.mouth + b.mouth)
     hw = a.half_width
-    surface = oriented_rect(mid, u, length, 2.0 * hw)
+    surface = oriented_rect(mid, u, length, 2.0 * (hw + cfg.gutter_m))  # curb to curb, the gutters included
     if layout.edge_class[e] == RoadClass.DRIVEWAY:
         draft.add_area(GENERIC_DRIVABLE, surface)
         return

@@ -46,6 +46,7 @@ class TownConfig:
     midblock_crosswalk_share: float
     walkway_width_m: float
     curb_gap_m: float
+    gutter_m: float
     pudo_share: float
     pudo_length_m: float
     carpark_share: float
@@ -66,6 +67,9 @@ class TownConfig:
         if self.corner_setback_m <= self.crosswalk_gap_m + self.crosswalk_width_m:
             # the crosswalk sits between the mouth and the crossing road's edge
             raise ValueError("corner_setback_m must exceed crosswalk_gap_m + crosswalk_width_m")
+        if not 0.0 <= self.gutter_m <= self.curb_gap_m:
+            # the drivable gutter lies in the gap between the road edge and the sidewalk
+            raise ValueError("gutter_m must be in [0, curb_gap_m]")
         if min(self.arterial_lanes, self.local_lanes, self.arterial_period) < 1:
             raise ValueError("lane counts and arterial_period must be at least 1")
         if not self.arterial_speed_limits_mps or not self.local_speed_limits_mps:

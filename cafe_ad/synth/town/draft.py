@@ -101,23 +101,30 @@ class TownDraft:
                 d = self.lanes[lid]
                 side = not d.is_connector
                 lanes[lid] = Lane(
-                    id=d.id, is_connector=d.is_connector, centerline=d.centerline,
-                    left_boundary=d.left_boundary, right_boundary=d.right_boundary,
-                    speed_limit_mps=float(d.speed_limit_mps), roadblock_id=rb, lane_index=d.lane_index,
+                    id=d.id,
+                    is_connector=d.is_connector,
+                    centerline=d.centerline,
+                    left_boundary=d.left_boundary,
+                    right_boundary=d.right_boundary,
+                    speed_limit_mps=float(d.speed_limit_mps),
+                    roadblock_id=rb,
+                    lane_index=d.lane_index,
                     left_neighbor=ordered[k - 1] if side and k > 0 else None,
                     right_neighbor=ordered[k + 1] if side and k + 1 < len(ordered) else None,
                     successors=tuple(self.successors.get(lid, ())),
                     predecessors=tuple(self.predecessors.get(lid, ())),
-                    turn=d.turn, intersection_id=d.intersection_id,
-                    stop_line_id=d.stop_line_id, signal_group=d.signal_group,
+                    turn=d.turn,
+                    intersection_id=d.intersection_id,
+                    stop_line_id=d.stop_line_id,
+                    signal_group=d.signal_group,
                 )
         return RoadNetwork(
-            location=self.location, epsg=self.epsg, left_hand_traffic=self.left_hand_traffic,
+            location=self.location,
+            epsg=self.epsg,
+            left_hand_traffic=self.left_hand_traffic,
             lanes=dict(sorted(lanes.items())),
             roadblocks={k: tuple(v) for k, v in sorted(self.roadblocks.items())},
-            roadblock_successors={
-                k: tuple(self.roadblock_successors.get(k, ())) for k in sorted(self.roadblocks)
-            },
+            roadblock_successors={k: tuple(self.roadblock_successors.get(k, ())) for k in sorted(self.roadblocks)},
             intersections=dict(sorted(self.intersections.items())),
             areas={k: list(v) for k, v in self.areas.items()},
         )

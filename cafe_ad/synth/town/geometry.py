@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-from cafe_ad.synth.roadnet import polyline_s, wrap_angle
+from cafe_ad.geometry import wrap_angle
+from cafe_ad.synth.roadnet import polyline_s
 
 # Dense samples per metre of chord taken from a Bezier before resampling by arclength.
 _BEZIER_OVERSAMPLE_PER_M = 8

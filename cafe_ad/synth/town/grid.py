@@ -94,10 +94,17 @@ def build_layout(cfg: TownConfig, origin_xy: tuple[float, float], rng: np.random
 
     control, protected = _draw_control(edge_nodes, edge_class, len(node_xy), cfg, rng)
     grid = Layout(
-        node_xy, np.full(len(node_xy), NodeKind.JUNCTION, np.int64), control, protected,
-        edge_nodes, edge_class,
+        node_xy,
+        np.full(len(node_xy), NodeKind.JUNCTION, np.int64),
+        control,
+        protected,
+        edge_nodes,
+        edge_class,
         np.where(edge_class == RoadClass.ARTERIAL, cfg.arterial_lanes, cfg.local_lanes),
-        edge_speed, np.ones(len(edges), bool), np.zeros((0, 2), np.int64), rot,
+        edge_speed,
+        np.ones(len(edges), bool),
+        np.zeros((0, 2), np.int64),
+        rot,
     )
     return _add_carparks(grid, nx, ny, cfg, rng)
 
@@ -107,7 +114,8 @@ def _draw_control(edge_nodes, edge_class, n_nodes, cfg: TownConfig, rng):
     arterial_deg = np.bincount(edge_nodes[edge_class == RoadClass.ARTERIAL].ravel(), minlength=n_nodes)
     u = rng.uniform(size=n_nodes)
     drawn = np.where(
-        u < cfg.signal_share, Control.TRAFFIC_LIGHT,
+        u < cfg.signal_share,
+        Control.TRAFFIC_LIGHT,
         np.where(u < cfg.signal_share + cfg.stop_sign_share, Control.STOP_SIGN, Control.NONE),
     )
     # Two arterials crossing = four arterial legs.
@@ -129,8 +137,12 @@ def _add_carparks(grid: Layout, nx: int, ny: int, cfg: TownConfig, rng) -> Layou
                 continue
             k0, k1, k2, k3 = j * nx + i, j * nx + i + 1, (j + 1) * nx + i + 1, (j + 1) * nx + i
             # the block's sides as edges, with the side of the edge the block lies on
-            sides = [(edge_index[(k0, k1)], 1), (edge_index[(k1, k2)], 1),
-                     (edge_index[(k3, k2)], -1), (edge_index[(k0, k3)], -1)]
+            sides = [
+                (edge_index[(k0, k1)], 1),
+                (edge_index[(k1, k2)], 1),
+                (edge_index[(k3, k2)], -1),
+                (edge_index[(k0, k3)], -1),
+            ]
             free = [sd for sd in sides if sd[0] not in used]
             if not free:
                 continue
@@ -157,12 +169,26 @@ def _add_carparks(grid: Layout, nx: int, ny: int, cfg: TownConfig, rng) -> Layou
         control += [Control.NONE, Control.NONE]
         protected += [False, False]
         en[e], plain[e] = (a, m), False
-        en.append((m, b)); ec.append(ec[e]); el.append(el[e]); es.append(es[e]); plain.append(False)
-        en.append((m, dead)); ec.append(RoadClass.DRIVEWAY); el.append(1)
-        es.append(cfg.driveway_speed_limit_mps); plain.append(False)
+        for ends, road_class, lanes, speed in (
+            ((m, b), ec[e], el[e], es[e]),
+            ((m, dead), RoadClass.DRIVEWAY, 1, cfg.driveway_speed_limit_mps),
+        ):
+            en.append(ends)
+            ec.append(road_class)
+            el.append(lanes)
+            es.append(speed)
+            plain.append(False)
         carparks.append((len(en) - 1, dead))
     return Layout(
-        np.array(node_xy), np.array(kind, np.int64), np.array(control, np.int64), np.array(protected, bool),
-        np.array(en, np.int64), np.array(ec, np.int64), np.array(el, np.int64), np.array(es, np.float64),
-        np.array(plain, bool), np.array(carparks, np.int64).reshape(-1, 2), grid.rotation_rad,
+        np.array(node_xy),
+        np.array(kind, np.int64),
+        np.array(control, np.int64),
+        np.array(protected, bool),
+        np.array(en, np.int64),
+        np.array(ec, np.int64),
+        np.array(el, np.int64),
+        np.array(es, np.float64),
+        np.array(plain, bool),
+        np.array(carparks, np.int64).reshape(-1, 2),
+        grid.rotation_rad,
     )

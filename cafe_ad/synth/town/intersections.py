@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
+from cafe_ad.geometry import wrap_angle
 from cafe_ad.nuplan.map_layers import StopPolygonType
-from cafe_ad.synth.roadnet import Control, Intersection, SignalPlan, Turn, wrap_angle
+from cafe_ad.synth.roadnet import Control, Intersection, SignalPlan, Turn
 from cafe_ad.synth.town.config import TownConfig
 from cafe_ad.synth.town.draft import Approach, LaneDraft, TownDraft
 from cafe_ad.synth.town.geometry import bezier, bezier_control_distance, left_normals, oriented_rect
@@ -18,7 +19,9 @@ _STOP_TYPE = {
     Control.TRAFFIC_LIGHT: StopPolygonType.TRAFFIC_LIGHT,
     Control.STOP_SIGN: StopPolygonType.STOP_SIGN,
 }
-STOP_LINE_KIND = "stop_line"  # roadnet.Area.kind of stop polygons
+STOP_LINE_KIND = "stop_line"
+_MOUTH_CUT_M = 30.0  # half length of the strip beyond each mouth cut off the grown junction polygon
+_MOUTH_OVERLAP_M = 0.05  # ... which keeps this much of the road: no float sliver between junction and road  # roadnet.Area.kind of stop polygons
 
 
 def _cross(u: np.ndarray, v: np.ndarray) -> float:
@@ -39,8 +42,7 @@ def classify_turn(a: Approach, b: Approach) -> Turn:
     return Turn.LEFT if change > 0 else Turn.RIGHT
 
 
-def lane_pairs(turn: Turn, n_in: int, n_out: int, left_hand: bool,
-               only: bool = False) -> list[tuple[int, int]]:
+def lane_pairs(turn: Turn, n_in: int, n_out: int, left_hand: bool, only: bool = False) -> list[tuple[int, int]]:
     """(in lane_index, out lane_index) pairs of a movement.
 
     Lanes are ranked from the centre line (rank 0) to the curb. Through traffic keeps its rank, and
@@ -50,6 +52,7 @@ def lane_pairs(turn: Turn, n_in: int, n_out: int, left_hand: bool,
     the right-hand side, right on the left) and u-turns go centre lane to centre lane; the
     remaining turns curb lane to curb lane.
     """
+
     def index(rank: int, n: int) -> int:
         return n - 1 - rank if left_hand else rank
 
@@ -67,8 +70,7 @@ def _axes(apps: list[Approach]) -> list[int]:
     """Per approach, the index of the first approach on the same straight road (its axis)."""
     out = []
     for j, a in enumerate(apps):
-        out.append(next(k for k in range(j + 1)
-                        if abs(_cross(a.direction, apps[k].direction)) < PARALLEL_SIN))
+        out.append(next(k for k in range(j + 1) if abs(_cross(a.direction, apps[k].direction)) < PARALLEL_SIN))
     return out
 
 
@@ -108,17 +110,16 @@ def _stop_lines(draft: TownDraft, apps: list[Approach], control: Control, cfg: T
 def _movements(apps: list[Approach], kind: NodeKind, cfg: TownConfig, rng) -> list[tuple[int, int, Turn]]:
     """(from approach, to approach, turn) of a node: every pair, u-turns only where drawn or at a
     dead end (where the turnaround is the only way on)."""
+
     def keep(j: int, k: int) -> bool:
         if j != k or kind == NodeKind.DEAD_END:
             return True
         return len(apps) >= 4 and rng.uniform() < cfg.uturn_share
 
-    return [(j, k, classify_turn(apps[j], apps[k]))
-            for j in range(len(apps)) for k in range(len(apps)) if keep(j, k)]
+    return [(j, k, classify_turn(apps[j], apps[k])) for j in range(len(apps)) for k in range(len(apps)) if keep(j, k)]
 
 
-def build_junction(draft: TownDraft, layout: Layout, cfg: TownConfig, node: int,
-                   rng: np.random.Generator) -> None:
+def build_junction(draft: TownDraft, layout: Layout, cfg: TownConfig, node: int, rng: np.random.Generator) -> None:
     """Add one node's connectors, roadblock connectors, stop lines and intersection to ``draft``."""
     apps = draft.approaches[node]
     kind = NodeKind(layout.node_kind[node])
@@ -131,8 +132,7 @@ def build_junction(draft: TownDraft, layout: Layout, cfg: TownConfig, node: int,
     axis_rank = {ax: k for k, ax in enumerate(sorted(set(axes)))}
     per_axis = 2 if protected else 1  # group numbering of signal_plan
     stop_of = _stop_lines(draft, apps, control, cfg)
-    hull_pts = [a.mouth + s * a.half_width * np.array([-a.direction[1], a.direction[0]])
-                for a in apps for s in (-1, 1)]
+    hull_pts = [a.mouth + s * a.half_width * np.array([-a.direction[1], a.direction[0]]) for a in apps for s in (-1, 1)]
     moves = _movements(apps, kind, cfg, rng)
     n_from = np.bincount([j for j, _, t in moves if t != Turn.UTURN], minlength=len(apps))
     n_into = np.bincount([k for _, k, t in moves if t != Turn.UTURN], minlength=len(apps))
@@ -146,14 +146,49 @@ def build_junction(draft: TownDraft, layout: Layout, cfg: TownConfig, node: int,
             hull_pts.extend([conn.left_boundary, conn.right_boundary])
     if inter_id is None:
         return
-    hull = shapely.MultiPoint(np.vstack([np.atleast_2d(p) for p in hull_pts])).convex_hull
+    hull = _with_gutter(
+        shapely.MultiPoint(np.vstack([np.atleast_2d(p) for p in hull_pts])).convex_hull, apps, cfg.gutter_m
+    )
     signal = signal_plan(len(axis_rank), protected, cfg, rng) if control == Control.TRAFFIC_LIGHT else None
     draft.intersections[inter_id] = Intersection(inter_id, hull, control, signal)
 
 
-def _add_movement(draft: TownDraft, a: Approach, b: Approach, turn: Turn, only: bool,
-                  inter_id: int | None, group: int | None, stop_of: dict[int, int],
-                  cfg: TownConfig) -> list[LaneDraft]:
+def _with_gutter(hull: shapely.Polygon, apps: list[Approach], gutter_m: float) -> shapely.Polygon:
+    """The junction polygon grown by the drivable gutter beyond its connectors' outer boundaries
+    (the road surface reaches the curb), cut back at every mouth so that it does not run into the
+    road segments."""
+    if gutter_m <= 0.0:
+        return hull
+    grown = hull.buffer(gutter_m, join_style="mitre")
+    beyond = [
+        oriented_rect(
+            a.mouth + (_MOUTH_CUT_M + _MOUTH_OVERLAP_M) * a.direction,
+            a.direction,
+            2.0 * _MOUTH_CUT_M,
+            2.0 * (a.half_width + 2.0 * gutter_m),
+        )
+        for a in apps
+    ]
+    return _largest(grown.difference(shapely.union_all(beyond)))
+
+
+def _largest(geom: shapely.Geometry) -> shapely.Polygon:
+    """The largest polygon of ``geom`` (a cut may leave slivers at the corners)."""
+    parts = list(getattr(geom, "geoms", [geom]))
+    return max(parts, key=lambda g: g.area)
+
+
+def _add_movement(
+    draft: TownDraft,
+    a: Approach,
+    b: Approach,
+    turn: Turn,
+    only: bool,
+    inter_id: int | None,
+    group: int | None,
+    stop_of: dict[int, int],
+    cfg: TownConfig,
+) -> list[LaneDraft]:
     """One roadblock connector from ``a``'s arriving roadblock to ``b``'s leaving one, with its
     lane connectors; returns the connectors."""
     w = cfg.lane_width_m
@@ -168,8 +203,20 @@ def _add_movement(draft: TownDraft, a: Approach, b: Approach, turn: Turn, only: 
         speed = min(src.speed_limit_mps, dst.speed_limit_mps)
         if turn != Turn.STRAIGHT:
             speed = min(speed, cfg.turn_speed_limit_mps)
-        conn = LaneDraft(draft.new_id(), True, c, c + 0.5 * w * nl, c - 0.5 * w * nl, speed, rbc, 0,
-                         turn, inter_id, stop_of.get(src.id), group)
+        conn = LaneDraft(
+            draft.new_id(),
+            True,
+            c,
+            c + 0.5 * w * nl,
+            c - 0.5 * w * nl,
+            speed,
+            rbc,
+            0,
+            turn,
+            inter_id,
+            stop_of.get(src.id),
+            group,
+        )
         draft.add_lane(conn)
         draft.link(src.id, conn.id)
         draft.link(conn.id, dst.id)

@@ -71,8 +71,14 @@ def build_road_lanes(draft: TownDraft, layout: Layout, cfg: TownConfig) -> np.nd
             for i, off in enumerate(lane_offsets(n_lanes, w, draft.left_hand_traffic)):
                 c = straight(p0 + s0 * d + off * nl, p1 - s1 * d + off * nl, cfg.sample_spacing_m)
                 lane = LaneDraft(
-                    draft.new_id(), False, c, c + 0.5 * w * nl, c - 0.5 * w * nl,
-                    float(layout.edge_speed_mps[e]), rb, i,
+                    draft.new_id(),
+                    False,
+                    c,
+                    c + 0.5 * w * nl,
+                    c - 0.5 * w * nl,
+                    float(layout.edge_speed_mps[e]),
+                    rb,
+                    i,
                 )
                 draft.add_lane(lane)
                 ids.append(lane.id)

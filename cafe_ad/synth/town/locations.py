@@ -30,9 +30,7 @@ class TownSite:
 SITES: dict[str, TownSite] = {
     "us-nv-las-vegas-strip": TownSite(LOCATIONS["us-nv-las-vegas-strip"], (664451.0, 3998216.0), False),
     "us-ma-boston": TownSite(LOCATIONS["us-ma-boston"], (331804.0, 4690291.0), False),
-    "us-pa-pittsburgh-hazelwood": TownSite(
-        LOCATIONS["us-pa-pittsburgh-hazelwood"], (589525.0, 4473655.0), False
-    ),
+    "us-pa-pittsburgh-hazelwood": TownSite(LOCATIONS["us-pa-pittsburgh-hazelwood"], (589525.0, 4473655.0), False),
     "sg-one-north": TownSite(LOCATIONS["sg-one-north"], (365070.0, 143666.0), True),
 }
 

@@ -31,9 +31,18 @@ def idm_accel(
     s* = s0 + max(0, v T + v dv / (2 sqrt(a b))), the comfort deceleration b apart from the
     clip, and small numerical floors on v0 and the gap instead of the devkit's s = max(gap, s0).
     """
-    law = IdmLaw(min_gap_m=min_gap, headway_s=headway, accel_max_mps2=max_accel, decel_comfort_mps2=comfort_decel,
-                 decel_limit_mps2=max_decel, exponent=delta, gap_floor_m=_GAP_FLOOR_M,
-                 target_floor_mps=_TARGET_FLOOR_MPS, interaction_nonnegative=True, clip_negative_speed=True)
+    law = IdmLaw(
+        min_gap_m=min_gap,
+        headway_s=headway,
+        accel_max_mps2=max_accel,
+        decel_comfort_mps2=comfort_decel,
+        decel_limit_mps2=max_decel,
+        exponent=delta,
+        gap_floor_m=_GAP_FLOOR_M,
+        target_floor_mps=_TARGET_FLOOR_MPS,
+        interaction_nonnegative=True,
+        clip_negative_speed=True,
+    )
     return clip_acceleration(idm_acceleration(v, v_des, gap, v_lead, law), law)
 
 

@@ -7,9 +7,8 @@ along its centerline; ``pose`` turns thousands of (lane, s) pairs into (x, y, he
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import heapq
+from dataclasses import dataclass
 
 import numpy as np
 import shapely
@@ -93,22 +92,43 @@ class LaneTable:
         left = np.array([nb(l.left_neighbor) for l in lanes], np.int64)
         right = np.array([nb(l.right_neighbor) for l in lanes], np.int64)
         control = np.array(
-            [int(net.intersections[l.intersection_id].control) if l.is_connector and l.intersection_id
-             in net.intersections else NONE for l in lanes], np.int64)
-        signal = np.array([l.signal_group is not None and c == Control.TRAFFIC_LIGHT
-                           for l, c in zip(lanes, control)], bool)
-        half_width = np.array([0.5 * float(np.median(np.hypot(*(l.left_boundary[[0, -1]] - l.right_boundary[[0, -1]]).T)))
-                               for l in lanes])
+            [
+                int(net.intersections[l.intersection_id].control)
+                if l.is_connector and l.intersection_id in net.intersections
+                else NONE
+                for l in lanes
+            ],
+            np.int64,
+        )
+        signal = np.array(
+            [l.signal_group is not None and c == Control.TRAFFIC_LIGHT for l, c in zip(lanes, control)], bool
+        )
+        half_width = np.array(
+            [0.5 * float(np.median(np.hypot(*(l.left_boundary[[0, -1]] - l.right_boundary[[0, -1]]).T))) for l in lanes]
+        )
         curb_sign = 1.0 if net.left_hand_traffic else -1.0
         curb_nb = left if net.left_hand_traffic else right
         return cls(
-            ids=ids, length=length, speed_limit=np.array([l.speed_limit_mps for l in lanes]),
+            ids=ids,
+            length=length,
+            speed_limit=np.array([l.speed_limit_mps for l in lanes]),
             is_connector=np.array([l.is_connector for l in lanes], bool),
-            roadblock=np.array([l.roadblock_id for l in lanes], np.int64), left=left, right=right,
-            turn=np.array([int(l.turn) for l in lanes], np.int8), control=control, signal=signal,
-            half_width=half_width, is_outer=(curb_nb == NONE) & ~np.array([l.is_connector for l in lanes]),
-            succ=succ, pred_count=pred_count, base=base, pts=np.concatenate(pts),
-            key=np.concatenate(keys), hdg=np.concatenate(hdgs), first=first, last=last,
+            roadblock=np.array([l.roadblock_id for l in lanes], np.int64),
+            left=left,
+            right=right,
+            turn=np.array([int(l.turn) for l in lanes], np.int8),
+            control=control,
+            signal=signal,
+            half_width=half_width,
+            is_outer=(curb_nb == NONE) & ~np.array([l.is_connector for l in lanes]),
+            succ=succ,
+            pred_count=pred_count,
+            base=base,
+            pts=np.concatenate(pts),
+            key=np.concatenate(keys),
+            hdg=np.concatenate(hdgs),
+            first=first,
+            last=last,
             curb_sign=curb_sign,
         )
 
@@ -120,8 +140,9 @@ class LaneTable:
         """Lane fids -> row indices (fids must exist)."""
         return np.searchsorted(self.ids, np.asarray(fids, dtype=np.int64))
 
-    def pose(self, lane: np.ndarray, s: np.ndarray, lateral: np.ndarray | float = 0.0
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def pose(
+        self, lane: np.ndarray, s: np.ndarray, lateral: np.ndarray | float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(x, y, heading) at arclength ``s`` along lanes ``lane`` (indices), shifted ``lateral``
         metres to the left of the driving direction; any equal shapes, s clamped to the lane."""
         lane = np.asarray(lane, dtype=np.int64)
@@ -139,7 +160,7 @@ class LaneTable:
 
     def centerline(self, lane: int) -> np.ndarray:
         """(n, 2) centerline of lane index ``lane``."""
-        return self.pts[self.first[lane]: self.last[lane] + 1]
+        return self.pts[self.first[lane] : self.last[lane] + 1]
 
     def near_lanes(self, xy: np.ndarray, radius: float) -> np.ndarray:
         """Sorted indices of lanes with a vertex within ``radius`` of point ``xy``."""
@@ -160,6 +181,37 @@ class LaneTable:
         a, b = tree.query(lines, predicate="dwithin", distance=conflict_distance_m)
         keep = a != b
         out[conn[a[keep]], conn[b[keep]]] = True
+        return out
+
+    def swept_area(self, lane: int, box_length_m: float, box_width_m: float, spacing_m: float = 1.0):
+        """The area a ``box_length_m`` x ``box_width_m`` box centred on the centerline covers driving
+        it (a pose every ``spacing_m``), as one shapely geometry."""
+        s = np.append(np.arange(0.0, self.length[lane], spacing_m), self.length[lane])
+        x, y, h = self.pose(np.full(len(s), lane), s)
+        u, n = np.stack([np.cos(h), np.sin(h)], -1), np.stack([-np.sin(h), np.cos(h)], -1)
+        xy = np.stack([x, y], -1)
+        hl, hw = 0.5 * box_length_m, 0.5 * box_width_m
+        corners = np.stack([xy + a * hl * u + b * hw * n for a, b in ((1, 1), (1, -1), (-1, -1), (-1, 1))], 1)
+        return shapely.union_all(shapely.polygons(corners))
+
+    def swept_conflicts(self, box_m: tuple[float, float], other_box_m: tuple[float, float] | None = None) -> np.ndarray:
+        """(L, L) bool, [a, b]: connector a driven by a ``box_m`` (length, width) box and connector b
+        by an ``other_box_m`` one (default the same) overlap somewhere, never a == b. Catches what the
+        centerline distance misses: a left and a right turn whose centerlines stay 3.5 m apart still
+        touch corners where their headings differ (and a bus's rear swings out further)."""
+        conn = np.flatnonzero(self.is_connector)
+        out = np.zeros((self.num_lanes, self.num_lanes), bool)
+        if not len(conn):
+            return out
+        mine = np.array([self.swept_area(int(c), *box_m) for c in conn], dtype=object)
+        theirs = (
+            mine
+            if other_box_m is None
+            else np.array([self.swept_area(int(c), *other_box_m) for c in conn], dtype=object)
+        )
+        b, a = shapely.STRtree(theirs).query(mine, predicate="intersects")
+        keep = a != b
+        out[conn[b[keep]], conn[a[keep]]] = True
         return out
 
 

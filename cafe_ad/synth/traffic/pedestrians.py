@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from cafe_ad.synth.config import PedestrianConfig
+from cafe_ad.synth.config import PedestrianTrafficConfig
 from cafe_ad.synth.roadnet import RoadNetwork
 from cafe_ad.synth.traffic.lanegeom import NONE, LaneTable
 from cafe_ad.synth.traffic.vehicles import Fleet, path_offsets
@@ -49,7 +49,10 @@ class Crosswalks:
             ring = np.asarray(shapely.minimum_rotated_rectangle(poly).exterior.coords)[:4]
             e = ring[[1, 2, 3, 0]] - ring
             long_i = int(np.argmax(np.hypot(e[:, 0], e[:, 1])))
-            short_mid = [0.5 * (ring[(long_i + 1) % 4] + ring[(long_i + 2) % 4]), 0.5 * (ring[long_i] + ring[(long_i + 3) % 4])]
+            short_mid = [
+                0.5 * (ring[(long_i + 1) % 4] + ring[(long_i + 2) % 4]),
+                0.5 * (ring[long_i] + ring[(long_i + 3) % 4]),
+            ]
             axis = short_mid[1] - short_mid[0]
             axis /= np.linalg.norm(axis)
             a_pts.append(short_mid[0] - CURB_STEP_M * axis)
@@ -61,8 +64,14 @@ class Crosswalks:
                     d = np.hypot(*np.diff(cl, axis=0).T)
                     s = np.concatenate([[0.0], np.cumsum(d)])
                     pc.append(w), pl.append(int(li)), ps.append(float(s[np.argmax(inside)]))
-        return cls(np.array(a_pts).reshape(-1, 2), np.array(b_pts).reshape(-1, 2), np.array(polys, dtype=object),
-                   np.array(pc, np.int64), np.array(pl, np.int64), np.array(ps))
+        return cls(
+            np.array(a_pts).reshape(-1, 2),
+            np.array(b_pts).reshape(-1, 2),
+            np.array(polys, dtype=object),
+            np.array(pc, np.int64),
+            np.array(pl, np.int64),
+            np.array(ps),
+        )
 
 
 @dataclass
@@ -87,9 +96,20 @@ class Pedestrians:
     @classmethod
     def empty(cls, capacity: int) -> "Pedestrians":
         z = np.zeros(capacity)
-        return cls(np.zeros(capacity, bool), np.full(capacity, NONE, np.int64), np.zeros(capacity, np.int8),
-                   z.copy(), np.full(capacity, NONE, np.int64), z.copy(), np.ones(capacity), z.copy(),
-                   np.full(capacity, NONE, np.int64), z.copy(), np.zeros((capacity, 2)), np.zeros((capacity, 2)))
+        return cls(
+            np.zeros(capacity, bool),
+            np.full(capacity, NONE, np.int64),
+            np.zeros(capacity, np.int8),
+            z.copy(),
+            np.full(capacity, NONE, np.int64),
+            z.copy(),
+            np.ones(capacity),
+            z.copy(),
+            np.full(capacity, NONE, np.int64),
+            z.copy(),
+            np.zeros((capacity, 2)),
+            np.zeros((capacity, 2)),
+        )
 
     def free_rows(self, n: int) -> np.ndarray:
         return np.flatnonzero(~self.active)[:n]
@@ -117,8 +137,14 @@ def crosswalk_obstacles(peds: Pedestrians, cws: Crosswalks) -> tuple[np.ndarray,
     return cws.pair_lane[keep], cws.pair_s0[keep]
 
 
-def crosswalk_clear(fleet: Fleet, table: LaneTable, cws: Crosswalks, cfg: PedestrianConfig,
-                    comfort_decel: float, waiting: np.ndarray) -> np.ndarray:
+def crosswalk_clear(
+    fleet: Fleet,
+    table: LaneTable,
+    cws: Crosswalks,
+    cfg: PedestrianTrafficConfig,
+    comfort_decel: float,
+    waiting: np.ndarray,
+) -> np.ndarray:
     """(W,) bool: no vehicle arrives at the crosswalk within the gap time, or is on it.
     Only crosswalks in ``waiting`` (indices where someone waits) are evaluated; others are clear."""
     clear = np.ones(len(cws.a), bool)
@@ -129,7 +155,9 @@ def crosswalk_clear(fleet: Fleet, table: LaneTable, cws: Crosswalks, cfg: Pedest
     off = path_offsets(table, fleet.path[act])
     pair_lane, pair_s0, pair_cw = cws.pair_lane[pairs], cws.pair_s0[pairs], cws.pair_cw[pairs]
     hit = fleet.path[act][:, :, None] == pair_lane[None, None, :]
-    front = off[:, :, None] + pair_s0[None, None, :] - fleet.s[act][:, None, None] - 0.5 * fleet.length[act][:, None, None]
+    front = (
+        off[:, :, None] + pair_s0[None, None, :] - fleet.s[act][:, None, None] - 0.5 * fleet.length[act][:, None, None]
+    )
     v = fleet.v[act][:, None, None]
     on_it = hit & (front < 0) & (front > -fleet.length[act][:, None, None] - 6.0)
     arriving = hit & (front >= 0) & ((front < v * cfg.crossing_gap_s) | (front < v * v / (2 * comfort_decel) + 2.0))

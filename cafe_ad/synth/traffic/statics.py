@@ -19,7 +19,7 @@ PARKED_GAP_M = 1.5  # bumper gap between parked cars
 
 
 @dataclass
-class StaticBatch:
+class StaticBoxes:
     """Boxes (n,): x, y, heading, width, length, height, category (Category), is_parked."""
 
     x: np.ndarray
@@ -32,23 +32,36 @@ class StaticBatch:
     is_parked: np.ndarray
 
     @staticmethod
-    def concat(parts: list["StaticBatch"]) -> "StaticBatch":
+    def concat(parts: list["StaticBoxes"]) -> "StaticBoxes":
         if not parts:
             z = np.zeros(0)
-            return StaticBatch(z, z, z, z, z, z, np.zeros(0, np.int8), np.zeros(0, bool))
-        return StaticBatch(*(np.concatenate([getattr(p, f) for p in parts]) for f in StaticBatch.__dataclass_fields__))
+            return StaticBoxes(z, z, z, z, z, z, np.zeros(0, np.int8), np.zeros(0, bool))
+        return StaticBoxes(*(np.concatenate([getattr(p, f) for p in parts]) for f in StaticBoxes.__dataclass_fields__))
 
 
-def _along(table: LaneTable, lane: int, s: np.ndarray, lat: float | np.ndarray, size: tuple[float, float, float],
-           category: Category, parked: bool) -> StaticBatch:
+def _along(
+    table: LaneTable,
+    lane: int,
+    s: np.ndarray,
+    lat: float | np.ndarray,
+    size: tuple[float, float, float],
+    category: Category,
+    parked: bool,
+) -> StaticBoxes:
     x, y, h = table.pose(np.full(len(s), lane), s, lat)
     n = len(s)
     w, l, hh = (np.full(n, v) for v in size)
-    return StaticBatch(x, y, h, w, l, hh, np.full(n, category, np.int8), np.full(n, parked))
+    return StaticBoxes(x, y, h, w, l, hh, np.full(n, category, np.int8), np.full(n, parked))
 
 
-def curb_objects(table: LaneTable, lane: int, rng: np.random.Generator, vcfg: VehicleConfig, scfg: StaticsConfig,
-                 parked_per_100m: float) -> StaticBatch:
+def curb_objects(
+    table: LaneTable,
+    lane: int,
+    rng: np.random.Generator,
+    vcfg: VehicleConfig,
+    scfg: StaticsConfig,
+    parked_per_100m: float,
+) -> StaticBoxes:
     """Parked cars (in a row at the curb, random gaps) and generic objects along an outer lane."""
     usable = table.length[lane] - 2 * END_CLEARANCE_M
     parts = []
@@ -66,40 +79,62 @@ def curb_objects(table: LaneTable, lane: int, rng: np.random.Generator, vcfg: Ve
         x, y, h = table.pose(np.full(len(s), lane), s, lat)
         w = rng.uniform(*vcfg.car_width_m, size=len(s))
         hh = rng.uniform(*vcfg.car_height_m, size=len(s))
-        parts.append(StaticBatch(x, y, h, w, lengths, hh, np.full(len(s), Category.VEHICLE, np.int8), np.ones(len(s), bool)))
+        parts.append(
+            StaticBoxes(x, y, h, w, lengths, hh, np.full(len(s), Category.VEHICLE, np.int8), np.ones(len(s), bool))
+        )
     if usable > 0 and scfg.generic_per_100m > 0:
         n = rng.poisson(scfg.generic_per_100m * usable / 100.0)
         s = END_CLEARANCE_M + rng.uniform(0, usable, size=n)
-        parts.append(_along(table, lane, s, table.curb_sign * scfg.generic_curb_offset_m, scfg.generic_size_m,
-                            Category.GENERIC_OBJECT, False))
-    return StaticBatch.concat(parts)
+        parts.append(
+            _along(
+                table,
+                lane,
+                s,
+                table.curb_sign * scfg.generic_curb_offset_m,
+                scfg.generic_size_m,
+                Category.GENERIC_OBJECT,
+                False,
+            )
+        )
+    return StaticBoxes.concat(parts)
 
 
-def construction_zone(table: LaneTable, lane: int, s0: float, rng: np.random.Generator, cfg: StaticsConfig) -> StaticBatch:
+def construction_zone(
+    table: LaneTable, lane: int, s0: float, rng: np.random.Generator, cfg: StaticsConfig
+) -> StaticBoxes:
     """Cones along the curb side of a lane from ``s0``, a barrier at each end, a czone sign before."""
     length = min(rng.uniform(*cfg.zone_length_m), table.length[lane] - s0 - 1.0)
     s_cones = s0 + np.arange(0.0, max(length, 0.0), cfg.cone_spacing_m)
     lat = table.curb_sign * cfg.zone_lateral_m
     sign_s = np.array([max(s0 - 2.0 * cfg.cone_spacing_m, 0.0)])
     ends = np.array([s0, s0 + max(length, 0.0)])
-    return StaticBatch.concat([
-        _along(table, lane, s_cones, lat, cfg.cone_size_m, Category.TRAFFIC_CONE, False),
-        _along(table, lane, ends, table.curb_sign * (cfg.zone_lateral_m + 0.5 * cfg.barrier_size_m[0]),
-               cfg.barrier_size_m, Category.BARRIER, False),
-        _along(table, lane, sign_s, lat, cfg.sign_size_m, Category.CZONE_SIGN, False),
-    ])
+    return StaticBoxes.concat(
+        [
+            _along(table, lane, s_cones, lat, cfg.cone_size_m, Category.TRAFFIC_CONE, False),
+            _along(
+                table,
+                lane,
+                ends,
+                table.curb_sign * (cfg.zone_lateral_m + 0.5 * cfg.barrier_size_m[0]),
+                cfg.barrier_size_m,
+                Category.BARRIER,
+                False,
+            ),
+            _along(table, lane, sign_s, lat, cfg.sign_size_m, Category.CZONE_SIGN, False),
+        ]
+    )
 
 
 @dataclass
 class StaticStore:
     """Every static object created so far, with its recording track index."""
 
-    batches: list[StaticBatch] = field(default_factory=list)
+    batches: list[StaticBoxes] = field(default_factory=list)
     tracks: list[np.ndarray] = field(default_factory=list)
-    _cache: StaticBatch | None = None
+    _cache: StaticBoxes | None = None
     _cache_tracks: np.ndarray | None = None
 
-    def add(self, batch: StaticBatch, first_track: int) -> int:
+    def add(self, batch: StaticBoxes, first_track: int) -> int:
         """Store ``batch`` with tracks first_track.. ; returns the next free track index."""
         n = len(batch.x)
         self.batches.append(batch)
@@ -107,8 +142,8 @@ class StaticStore:
         self._cache = None
         return first_track + n
 
-    def all(self) -> tuple[StaticBatch, np.ndarray]:
+    def all(self) -> tuple[StaticBoxes, np.ndarray]:
         if self._cache is None:
-            self._cache = StaticBatch.concat(self.batches)
+            self._cache = StaticBoxes.concat(self.batches)
             self._cache_tracks = np.concatenate(self.tracks) if self.tracks else np.zeros(0, np.int64)
         return self._cache, self._cache_tracks

@@ -15,15 +15,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cafe_ad.idm import desired_gap
 from cafe_ad.synth.config import IdmConfig, IntersectionConfig, VehicleConfig
 from cafe_ad.synth.recording import LightStatus
 from cafe_ad.synth.roadnet import Control
-from cafe_ad.synth.traffic.idm import FREE_ROAD_GAP_M, idm_accel, integrate_speed
+from cafe_ad.synth.traffic.idm import FREE_ROAD_GAP_M, integrate_speed
 from cafe_ad.synth.traffic.lanegeom import NONE, LaneTable, turn_choice
 
 PATH_DEPTH = 4  # lanes of look-ahead per vehicle: lane, connector, lane, connector
 EGO = 0  # row of the ego
 _REQUEST_SCALE = 1.5  # a connector is requested within this multiple of the IDM desired gap
+
+
+QUINTIC_PEAK_SLOPE = 15.0 / 8.0  # max d quintic / dx (at x = 1/2)
 
 
 def quintic(x: np.ndarray) -> np.ndarray:
@@ -80,13 +84,31 @@ class Fleet:
     def empty(cls, capacity: int) -> "Fleet":
         f, i = np.zeros(capacity), np.full(capacity, NONE, np.int64)
         return cls(
-            active=np.zeros(capacity, bool), track=i.copy(), is_bike=np.zeros(capacity, bool),
-            length=f.copy(), width=f.copy(), height=f.copy(),
-            path=np.full((capacity, PATH_DEPTH), NONE, np.int64), s=f.copy(), v=f.copy(), a=f.copy(),
-            v_factor=np.ones(capacity), edge_lat=f.copy(), lc_left=f.copy(), lc_total=np.ones(capacity),
-            lc_d0=f.copy(), aux_lane=i.copy(), lc_cooldown=f.copy(), grant=i.copy(), prev_conn=i.copy(),
-            stop_clock=f.copy(), max_accel=np.ones(capacity), comfort_decel=np.ones(capacity),
-            min_gap=np.ones(capacity), headway=np.ones(capacity), max_decel=np.ones(capacity),
+            active=np.zeros(capacity, bool),
+            track=i.copy(),
+            is_bike=np.zeros(capacity, bool),
+            length=f.copy(),
+            width=f.copy(),
+            height=f.copy(),
+            path=np.full((capacity, PATH_DEPTH), NONE, np.int64),
+            s=f.copy(),
+            v=f.copy(),
+            a=f.copy(),
+            v_factor=np.ones(capacity),
+            edge_lat=f.copy(),
+            lc_left=f.copy(),
+            lc_total=np.ones(capacity),
+            lc_d0=f.copy(),
+            aux_lane=i.copy(),
+            lc_cooldown=f.copy(),
+            grant=i.copy(),
+            prev_conn=i.copy(),
+            stop_clock=f.copy(),
+            max_accel=np.ones(capacity),
+            comfort_decel=np.ones(capacity),
+            min_gap=np.ones(capacity),
+            headway=np.ones(capacity),
+            max_decel=np.ones(capacity),
         )
 
     def set_idm(self, rows: np.ndarray, idm: IdmConfig) -> None:
@@ -138,8 +160,9 @@ def occupancy(fleet: Fleet, table: LaneTable) -> tuple[np.ndarray, ...]:
     return lane, s, half, v, np.concatenate([act, lc])
 
 
-def find_obstacles(fleet: Fleet, table: LaneTable, stop_rows: np.ndarray, stop_lane: np.ndarray,
-                   stop_s: np.ndarray) -> Obstacles:
+def find_obstacles(
+    fleet: Fleet, table: LaneTable, stop_rows: np.ndarray, stop_lane: np.ndarray, stop_s: np.ndarray
+) -> Obstacles:
     """Nearest obstacle ahead of every row along its path (inf/free road where none).
 
     ``stop_lane``/``stop_s`` (B,) are extra standing obstacles at (lane, s) that apply to the
@@ -147,13 +170,19 @@ def find_obstacles(fleet: Fleet, table: LaneTable, stop_rows: np.ndarray, stop_l
     """
     m = len(fleet.active)
     off = path_offsets(table, fleet.path)
-    aux_ratio = table.length[np.maximum(fleet.aux_lane, 0)] / np.maximum(table.length[np.maximum(fleet.path[:, 0], 0)], 1e-6)
+    aux_ratio = table.length[np.maximum(fleet.aux_lane, 0)] / np.maximum(
+        table.length[np.maximum(fleet.path[:, 0], 0)], 1e-6
+    )
     in_lc = (fleet.lc_left > 0) & (fleet.aux_lane != NONE)
     lanes = np.concatenate([fleet.path, np.where(in_lc, fleet.aux_lane, NONE)[:, None]], axis=1)
     offs = np.concatenate([off, np.where(in_lc, fleet.s - fleet.s * aux_ratio, np.inf)[:, None]], axis=1)
     r_lane, r_s, r_half, r_v, r_owner = occupancy(fleet, table)
     dist = offs[:, :, None] + r_s[None, None, :] - fleet.s[:, None, None]
-    ok = (lanes[:, :, None] == r_lane[None, None, :]) & (dist > 0) & (r_owner[None, None, :] != np.arange(m)[:, None, None])
+    ok = (
+        (lanes[:, :, None] == r_lane[None, None, :])
+        & (dist > 0)
+        & (r_owner[None, None, :] != np.arange(m)[:, None, None])
+    )
     gap = np.where(ok, dist - 0.5 * fleet.length[:, None, None] - r_half[None, None, :], np.inf).reshape(m, -1)
     best = np.argmin(gap, axis=1) if gap.shape[1] else np.zeros(m, np.int64)
     veh_gap = gap[np.arange(m), best] if gap.shape[1] else np.full(m, np.inf)
@@ -167,8 +196,11 @@ def find_obstacles(fleet: Fleet, table: LaneTable, stop_rows: np.ndarray, stop_l
     stop_gap = np.where(sok, sdist, np.inf).reshape(m, -1).min(axis=1) if len(stop_lane) else np.full(m, np.inf)
     use_stop = stop_gap < veh_gap
     gap_out = np.minimum(veh_gap, stop_gap)
-    return Obstacles(np.where(np.isfinite(gap_out), gap_out, FREE_ROAD_GAP_M),
-                     np.where(use_stop, 0.0, v_lead), np.where(use_stop, NONE, lead_row))
+    return Obstacles(
+        np.where(np.isfinite(gap_out), gap_out, FREE_ROAD_GAP_M),
+        np.where(use_stop, 0.0, v_lead),
+        np.where(use_stop, NONE, lead_row),
+    )
 
 
 def desired_speed(fleet: Fleet, table: LaneTable, speed_scale: np.ndarray, comfort_decel: float) -> np.ndarray:
@@ -187,7 +219,11 @@ class RightOfWay:
 
     def __init__(self, table: LaneTable, cfg: IntersectionConfig, conflict_distance_m: float):
         self.table, self.cfg = table, cfg
-        self.conflicts = table.sibling_or_crossing(conflict_distance_m)
+        # [a, b]: a car on a and one on b must not be in the junction together; long_conflicts[a, b]:
+        # the same for a long vehicle on a and a car on b (a bus's swept path is wider)
+        self.conflicts = table.sibling_or_crossing(conflict_distance_m) | table.swept_conflicts(cfg.conflict_box_m)
+        self.long_conflicts = self.conflicts | table.swept_conflicts(cfg.conflict_long_box_m, cfg.conflict_box_m)
+        self.long_length_m = cfg.conflict_box_m[0]
 
     def stop_lines(self, fleet: Fleet, lane_status: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Grant what can be granted; return standing obstacles (rows, lanes, s) at the connectors
@@ -212,9 +248,14 @@ class RightOfWay:
         ctrl = t.control[conn]
         # waiting clock of every control (stop signs need a full stop; the rest use it for priority)
         at_line = (entry_gap < cfg.stop_window_m) & (fleet.v[rows] < cfg.stop_speed_mps)
-        fleet.stop_clock[rows] = np.where(at_line & need, fleet.stop_clock[rows] + dt, np.where(need, fleet.stop_clock[rows], 0.0))
+        fleet.stop_clock[rows] = np.where(
+            at_line & need, fleet.stop_clock[rows] + dt, np.where(need, fleet.stop_clock[rows], 0.0)
+        )
         v = fleet.v[rows]
-        s_star = fleet.min_gap[rows] + v * fleet.headway[rows] + v * v / (2.0 * np.sqrt(fleet.max_accel[rows] * fleet.comfort_decel[rows]))
+        # towards the stopped line: v - 0 = v >= 0, so no floor (and the world's recorded floats)
+        s_star = desired_gap(
+            v, 0.0, fleet.min_gap[rows], fleet.headway[rows], fleet.max_accel[rows], fleet.comfort_decel[rows], False
+        )
         near = entry_gap < _REQUEST_SCALE * s_star + cfg.request_distance_m
         status = lane_status[conn]
         can_stop = entry_gap > v * v / (2.0 * fleet.comfort_decel[rows])
@@ -231,10 +272,16 @@ class RightOfWay:
             order = np.lexsort((entry_gap[req], -fleet.stop_clock[rows[req]]))
             r_req, c_req = rows[req][order], conn[req][order]
             starving = fleet.stop_clock[r_req] >= cfg.yield_timeout_s
+            is_long = fleet.length > self.long_length_m
             for j, (r, c) in enumerate(zip(r_req, c_req)):
                 # only the starving requests of longer waiters (earlier in the order) reserve
-                others = np.concatenate([held[held[:, 0] != r, 1], c_req[:j][starving[:j]]])
-                if not self.conflicts[c, others].any():
+                mine = held[:, 0] != r
+                others = np.concatenate([held[mine, 1], c_req[:j][starving[:j]]])
+                o_rows = np.concatenate([held[mine, 0], r_req[:j][starving[:j]]])
+                clash = (self.long_conflicts[c, others] if is_long[r] else self.conflicts[c, others]) | (
+                    is_long[o_rows] & self.long_conflicts[others, c]
+                )
+                if not clash.any():
                     fleet.grant[r] = c
                     held = np.vstack([held, [r, c]])
         blocked = fleet.grant[rows] != conn
@@ -242,8 +289,9 @@ class RightOfWay:
         stop_s = np.maximum(t.length[fleet.path[rows, k[has] - 1]] - cfg.stop_margin_m, 0.0)
         return rows[blocked], fleet.path[rows, k[has] - 1][blocked], stop_s[blocked]
 
-    def _queue_head(self, fleet: Fleet, rows: np.ndarray, k: np.ndarray, off: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray]:
+    def _queue_head(
+        self, fleet: Fleet, rows: np.ndarray, k: np.ndarray, off: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(first, room), (R,) bool each: ``rows`` may ask for their connector path[:, k]: no road user stands between
         them and the connector's entry (only the head of a queue asks, so a follower's grant can
         never block its own leader), and the lane after the connector has room for them beyond
@@ -274,13 +322,15 @@ class RightOfWay:
         return np.concatenate(parts).astype(np.int64)
 
 
-def advance(fleet: Fleet, table: LaneTable, rows: np.ndarray, ds: np.ndarray, rng: np.random.Generator,
-            turn_weights: np.ndarray) -> np.ndarray:
+def advance(
+    fleet: Fleet, table: LaneTable, rows: np.ndarray, ds: np.ndarray, rng: np.random.Generator, turn_weights: np.ndarray
+) -> np.ndarray:
     """Move ``rows`` forward by ``ds`` along their paths, extending paths by random turns.
     Returns the rows that ran off the end of a dead-end path (to be removed)."""
     fleet.s[rows] += ds
     fleet.prev_conn[rows] = np.where(
-        (fleet.prev_conn[rows] != NONE) & (fleet.s[rows] > 0.5 * fleet.length[rows] + 1.0), NONE, fleet.prev_conn[rows])
+        (fleet.prev_conn[rows] != NONE) & (fleet.s[rows] > 0.5 * fleet.length[rows] + 1.0), NONE, fleet.prev_conn[rows]
+    )
     over = rows[fleet.s[rows] > table.length[fleet.path[rows, 0]]]
     dead = []
     while len(over):
@@ -311,8 +361,9 @@ def fill_path(table: LaneTable, first: np.ndarray, rng: np.random.Generator, tur
     return path
 
 
-def lane_change_gaps_ok(fleet: Fleet, table: LaneTable, gap_m: float, cand: np.ndarray, target: np.ndarray,
-                       s_t: np.ndarray) -> np.ndarray:
+def lane_change_gaps_ok(
+    fleet: Fleet, table: LaneTable, gap_m: float, cand: np.ndarray, target: np.ndarray, s_t: np.ndarray
+) -> np.ndarray:
     """(C,) bool: rows ``cand`` may move to lanes ``target`` at arclength ``s_t`` (box centre):
     a bumper gap of ``gap_m`` plus one second of the mover's speed to everyone ahead in the target
     lane, and room for everyone behind to brake comfortably for the (slower) mover."""
@@ -328,44 +379,73 @@ def lane_change_gaps_ok(fleet: Fleet, table: LaneTable, gap_m: float, cand: np.n
     return ~(same & ~(front_ok & back_ok)).any(axis=1)
 
 
-def start_lane_changes(fleet: Fleet, table: LaneTable, cfg: VehicleConfig, obstacles: Obstacles,
-                       rng: np.random.Generator, dt: float, turn_weights: np.ndarray) -> None:
+def lane_change_time(width_m: np.ndarray, v: np.ndarray, shortest_s: float, max_heading_rad: float) -> np.ndarray:
+    """Duration (s) of lane changes by ``width_m`` at speeds ``v``: ``shortest_s``, or longer where
+    the quintic offset's steepest slope, 15/8 width / (v T), would cross the lanes more steeply than
+    ``max_heading_rad``."""
+    need = QUINTIC_PEAK_SLOPE * np.asarray(width_m) / (np.maximum(v, 0.1) * np.tan(max_heading_rad))
+    return np.maximum(shortest_s, need)
+
+
+def start_lane_changes(
+    fleet: Fleet,
+    table: LaneTable,
+    cfg: VehicleConfig,
+    obstacles: Obstacles,
+    rng: np.random.Generator,
+    dt: float,
+    turn_weights: np.ndarray,
+) -> None:
     """Discretionary (random rate) and blocked-lead lane changes with gap acceptance, vectorized."""
     act = np.flatnonzero(fleet.active)
     act = act[act != EGO]
     lane = fleet.path[act, 0]
     remaining = table.length[lane] - fleet.s[act]
-    eligible = (~fleet.is_bike[act]) & (fleet.lc_left[act] <= 0) & (fleet.lc_cooldown[act] <= 0) \
-        & ~table.is_connector[lane] & (remaining > fleet.v[act] * cfg.lane_change_duration_s + cfg.lane_change_gap_m)
+    # only while driving (no sideways slide out of a standing queue), never steeper than the bound,
+    # done before the lane ends (a lane change carried into a junction would leave its connector)
+    duration = lane_change_time(
+        2.0 * table.half_width[lane], fleet.v[act], cfg.lane_change_duration_s, cfg.lane_change_max_heading_rad
+    )
+    eligible = (
+        (~fleet.is_bike[act])
+        & (fleet.lc_left[act] <= 0)
+        & (fleet.lc_cooldown[act] <= 0)
+        & ~table.is_connector[lane]
+        & (fleet.v[act] >= cfg.lane_change_min_speed_mps)
+        & (remaining > fleet.v[act] * duration + cfg.lane_change_gap_m)
+    )
     lead = obstacles.lead_row[act]
     blocked = (lead != NONE) & (obstacles.gap[act] < cfg.lane_change_gap_m) & (obstacles.v_lead[act] < 0.5)
-    want = eligible & ((rng.random(len(act)) < cfg.lane_change_rate_per_s * dt) | (blocked & (rng.random(len(act)) < dt)))
-    cand = act[want]
+    want = eligible & (
+        (rng.random(len(act)) < cfg.lane_change_rate_per_s * dt) | (blocked & (rng.random(len(act)) < dt))
+    )
+    cand, duration = act[want], duration[want]
     if not len(cand):
         return
     left, right = table.left[fleet.path[cand, 0]], table.right[fleet.path[cand, 0]]
     pick_left = np.where((left != NONE) & (right != NONE), rng.random(len(cand)) < 0.5, left != NONE)
     target = np.where(pick_left, left, right)
     ok = target != NONE
-    cand, target, pick_left = cand[ok], target[ok], pick_left[ok]
+    cand, target, pick_left, duration = cand[ok], target[ok], pick_left[ok], duration[ok]
     if not len(cand):
         return
     s_t = fleet.s[cand] * table.length[target] / table.length[fleet.path[cand, 0]]
     go = lane_change_gaps_ok(fleet, table, cfg.lane_change_gap_m, cand, target, s_t)
-    cand, target, pick_left, s_t = cand[go], target[go], pick_left[go], s_t[go]
+    cand, target, pick_left, s_t, duration = cand[go], target[go], pick_left[go], s_t[go], duration[go]
     fleet.aux_lane[cand] = fleet.path[cand, 0]
     half = table.half_width
     fleet.lc_d0[cand] = np.where(pick_left, -1.0, 1.0) * (half[fleet.path[cand, 0]] + half[target])
     fleet.path[cand] = fill_path(table, target, rng, turn_weights)
     fleet.s[cand] = s_t
-    fleet.lc_total[cand] = cfg.lane_change_duration_s
-    fleet.lc_left[cand] = cfg.lane_change_duration_s
-    fleet.lc_cooldown[cand] = 3.0 * cfg.lane_change_duration_s
+    fleet.lc_total[cand] = duration
+    fleet.lc_left[cand] = duration
+    fleet.lc_cooldown[cand] = 3.0 * duration
     fleet.grant[cand] = NONE
 
 
-def step_fleet(fleet: Fleet, table: LaneTable, accel: np.ndarray, dt: float, rng: np.random.Generator,
-               turn_weights: np.ndarray) -> np.ndarray:
+def step_fleet(
+    fleet: Fleet, table: LaneTable, accel: np.ndarray, dt: float, rng: np.random.Generator, turn_weights: np.ndarray
+) -> np.ndarray:
     """Integrate every active non-ego row by ``accel``; returns rows to remove (dead ends)."""
     rows = np.flatnonzero(fleet.active)
     rows = rows[rows != EGO]

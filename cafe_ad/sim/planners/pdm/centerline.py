@@ -20,10 +20,10 @@ import heapq
 import numpy as np
 import shapely
 
+from cafe_ad.geometry import wrap_angle
 from cafe_ad.nuplan.map_api import MapAPI
 from cafe_ad.sim.planners.path import PathArray, concat_baselines
 from cafe_ad.sim.planners.route import RouteLanes
-from cafe_ad.sim.state import wrap_angle
 
 
 def _block_index(route: RouteLanes) -> dict[str, int]:
@@ -99,8 +99,9 @@ def _unwind(parent: dict[str, str | None], lid: str) -> list[str]:
     return out[::-1]
 
 
-def pdm_centerline(api: MapAPI, route: RouteLanes, rear_axle_xy: np.ndarray, heading: float,
-                   lookahead: int) -> tuple[PathArray | None, list[str]]:
+def pdm_centerline(
+    api: MapAPI, route: RouteLanes, rear_axle_xy: np.ndarray, heading: float, lookahead: int
+) -> tuple[PathArray | None, list[str]]:
     """(centreline, lane ids); (None, []) when the route has no usable lane."""
     start = starting_lane(api, route, rear_axle_xy, heading)
     if start is None:

@@ -37,8 +37,13 @@ def pdm_brake_trajectory(ego: EgoStateArray, n_steps: int, dt_s: float, cfg: Pdm
     speed = pdm_correcting_speed(float(ego.vx), float(ax), cfg)
     t = np.arange(n_steps + 1) * dt_s
     h = float(ego.heading)
-    return Trajectory.from_arrays(t, float(ego.x) + speed * t * np.cos(h), float(ego.y) + speed * t * np.sin(h),
-                                  np.full_like(t, h), np.full_like(t, speed))
+    return Trajectory.from_arrays(
+        t,
+        float(ego.x) + speed * t * np.cos(h),
+        float(ego.y) + speed * t * np.sin(h),
+        np.full_like(t, h),
+        np.full_like(t, speed),
+    )
 
 
 def hybrid_brake_mode(time_to_collision_s: float, ego_speed: float, cfg: HybridEmergencyConfig) -> str | None:
@@ -50,8 +55,9 @@ def hybrid_brake_mode(time_to_collision_s: float, ego_speed: float, cfg: HybridE
     return "soft" if soft else "hard"
 
 
-def braking_profile(v0: float, n_steps: int, dt_s: float, mode: str, cfg: HybridEmergencyConfig
-                    ) -> tuple[np.ndarray, np.ndarray]:
+def braking_profile(
+    v0: float, n_steps: int, dt_s: float, mode: str, cfg: HybridEmergencyConfig
+) -> tuple[np.ndarray, np.ndarray]:
     """(speed, distance) over n_steps + 1 samples for a 'soft' or 'hard' brake from ``v0``."""
     v = np.empty(n_steps + 1)
     v[0] = max(v0, 0.0)
@@ -62,8 +68,9 @@ def braking_profile(v0: float, n_steps: int, dt_s: float, mode: str, cfg: Hybrid
     return v, s
 
 
-def hybrid_brake_trajectory(ego: EgoStateArray, path_xy: np.ndarray, n_steps: int, dt_s: float, mode: str,
-                            cfg: HybridEmergencyConfig) -> Trajectory:
+def hybrid_brake_trajectory(
+    ego: EgoStateArray, path_xy: np.ndarray, n_steps: int, dt_s: float, mode: str, cfg: HybridEmergencyConfig
+) -> Trajectory:
     """Brake along ``path_xy`` (K, 2) (the chosen candidate's rear-axle path from the ego)."""
     v, s = braking_profile(float(ego.vx), n_steps, dt_s, mode, cfg)
     t = np.arange(n_steps + 1) * dt_s

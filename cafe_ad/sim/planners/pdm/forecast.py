@@ -13,10 +13,10 @@ from functools import cached_property
 import numpy as np
 import shapely
 
+from cafe_ad.geometry import box_corners, boxes_overlap, corner_polygons
 from cafe_ad.nuplan.schema import TrackedObjectType
-from cafe_ad.sim.planners.boxes import boxes_overlap
 from cafe_ad.sim.planners.config import ForecastConfig
-from cafe_ad.sim.state import Observation, box_corners, corner_polygons
+from cafe_ad.sim.state import Observation
 
 
 @dataclass(frozen=True)
@@ -81,17 +81,34 @@ class Forecast:
     def without(self, drop: np.ndarray) -> "Forecast":
         """The forecast without the objects where ``drop`` (N,) is True."""
         keep = ~np.asarray(drop, dtype=bool)
-        return Forecast(self.time_s, self.x[:, keep], self.y[:, keep], self.heading[:, keep], self.vx[:, keep],
-                        self.vy[:, keep], self.length[keep], self.width[keep], self.is_agent[keep],
-                        self.token[keep], self.red_light_polygons)
+        return Forecast(
+            self.time_s,
+            self.x[:, keep],
+            self.y[:, keep],
+            self.heading[:, keep],
+            self.vx[:, keep],
+            self.vy[:, keep],
+            self.length[keep],
+            self.width[keep],
+            self.is_agent[keep],
+            self.token[keep],
+            self.red_light_polygons,
+        )
 
 
 _GROUPS = (
     ((TrackedObjectType.VEHICLE,), "max_vehicles"),
     ((TrackedObjectType.PEDESTRIAN,), "max_pedestrians"),
     ((TrackedObjectType.BICYCLE,), "max_bicycles"),
-    ((TrackedObjectType.TRAFFIC_CONE, TrackedObjectType.BARRIER, TrackedObjectType.CZONE_SIGN,
-      TrackedObjectType.GENERIC_OBJECT), "max_static"),
+    (
+        (
+            TrackedObjectType.TRAFFIC_CONE,
+            TrackedObjectType.BARRIER,
+            TrackedObjectType.CZONE_SIGN,
+            TrackedObjectType.GENERIC_OBJECT,
+        ),
+        "max_static",
+    ),
 )
 
 
@@ -107,8 +124,9 @@ def select_objects(obs: Observation, center_xy: np.ndarray, cfg: ForecastConfig)
     return np.sort(np.concatenate(out)).astype(np.int64)
 
 
-def constant_velocity_forecast(obs: Observation, center_xy: np.ndarray, red_light_polygons: list,
-                               cfg: ForecastConfig) -> Forecast:
+def constant_velocity_forecast(
+    obs: Observation, center_xy: np.ndarray, red_light_polygons: list, cfg: ForecastConfig
+) -> Forecast:
     """Agents move at |v| along their box heading (backwards if the velocity points backwards);
     static objects stay put. Maps every ``map_interval_s`` up to ``horizon_s``."""
     sel = obs.select(select_objects(obs, center_xy, cfg))
@@ -124,9 +142,16 @@ def constant_velocity_forecast(obs: Observation, center_xy: np.ndarray, red_ligh
     y = sel.y[None] + t[:, None] * vy[None]
     k = (n_maps, len(sel))
     return Forecast(
-        time_s=t, x=x, y=y, heading=np.broadcast_to(sel.heading, k).copy(),
-        vx=np.broadcast_to(vx, k).copy(), vy=np.broadcast_to(vy, k).copy(),
-        length=sel.length.copy(), width=sel.width.copy(), is_agent=agent.copy(), token=sel.track_token.copy(),
+        time_s=t,
+        x=x,
+        y=y,
+        heading=np.broadcast_to(sel.heading, k).copy(),
+        vx=np.broadcast_to(vx, k).copy(),
+        vy=np.broadcast_to(vy, k).copy(),
+        length=sel.length.copy(),
+        width=sel.width.copy(),
+        is_agent=agent.copy(),
+        token=sel.track_token.copy(),
         red_light_polygons=np.array(red_light_polygons, dtype=object).reshape(-1),
     )
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from cafe_ad.nuplan.map_api import MapAPI
 from cafe_ad.nuplan.polygon_index import PolygonIndex
 
@@ -38,7 +39,8 @@ class DrivableIndex:
         self.ids = np.array([l.id for l in lanes] + [""] * len(parks), dtype=object)
         self.is_lane = np.array([True] * len(lanes) + [False] * len(parks), dtype=bool)
         self.speed_limit = np.array(
-            [np.nan if l.speed_limit_mps is None else l.speed_limit_mps for l in lanes] + [np.nan] * len(parks))
+            [np.nan if l.speed_limit_mps is None else l.speed_limit_mps for l in lanes] + [np.nan] * len(parks)
+        )
         self._areas = PolygonIndex([l.polygon for l in lanes] + parks)
         self.geometry = self._areas.geometry
         self._api = api

@@ -18,7 +18,10 @@ from cafe_ad.sim.planners.path import PathArray
 from cafe_ad.sim.planners.pdm.centerline import pdm_centerline
 from cafe_ad.sim.planners.pdm.emergency import pdm_brake_needed, pdm_brake_trajectory
 from cafe_ad.sim.planners.pdm.forecast import (
-    Forecast, constant_velocity_forecast, initially_collided, red_lights_containing,
+    Forecast,
+    constant_velocity_forecast,
+    initially_collided,
+    red_lights_containing,
 )
 from cafe_ad.sim.planners.pdm.map_index import DrivableIndex
 from cafe_ad.sim.planners.pdm.proposals import ProposalSet, extend_proposal, generate_proposals
@@ -38,8 +41,9 @@ def drivable_index(api: MapAPI) -> DrivableIndex:
     return hit[1]
 
 
-def lane_speed_limit(api: MapAPI, index: DrivableIndex, rear_xy: np.ndarray, route_lanes: frozenset[str],
-                     fallback: float) -> float:
+def lane_speed_limit(
+    api: MapAPI, index: DrivableIndex, rear_xy: np.ndarray, route_lanes: frozenset[str], fallback: float
+) -> float:
     """Speed limit of the lane under the rear axle (route lanes first), else ``fallback``."""
     hits = index.hits(rear_xy[None])
     ids = [index.ids[g] for g in hits.polygon if index.is_lane[g]]
@@ -57,8 +61,19 @@ def prepare_forecast(forecast: Forecast, ego: EgoStateArray) -> Forecast:
     lights = forecast.red_light_polygons
     inside = red_lights_containing(lights, ego.footprints())
     out = forecast.without(drop)
-    return Forecast(out.time_s, out.x, out.y, out.heading, out.vx, out.vy, out.length, out.width, out.is_agent,
-                    out.token, lights[~inside])
+    return Forecast(
+        out.time_s,
+        out.x,
+        out.y,
+        out.heading,
+        out.vx,
+        out.vy,
+        out.length,
+        out.width,
+        out.is_agent,
+        out.token,
+        lights[~inside],
+    )
 
 
 class PdmClosedPlanner(Planner):
@@ -94,20 +109,23 @@ class PdmClosedPlanner(Planner):
         ego, cfg = inp.ego_state, self.cfg
         rear = np.array([float(ego.x), float(ego.y)])
         if self._centerline is None and len(self._route):
-            self._centerline, _ = pdm_centerline(self._api, self._route, rear, float(ego.heading),
-                                                 cfg.lookahead_roadblocks)
+            self._centerline, _ = pdm_centerline(
+                self._api, self._route, rear, float(ego.heading), cfg.lookahead_roadblocks
+            )
         if self._centerline is None:  # no route lane at all: stand still (counted)
             self.no_centerline_calls += 1
             return pdm_brake_trajectory(ego, cfg.output_steps, cfg.dt_s, cfg.emergency)
         cx, cy, _ = ego.center()
         red = red_route_polygons(self._api, inp.traffic_lights, self._route.lane_ids)
-        forecast = prepare_forecast(constant_velocity_forecast(inp.observation, np.array([float(cx), float(cy)]),
-                                                               red, cfg.forecast), ego)
+        forecast = prepare_forecast(
+            constant_velocity_forecast(inp.observation, np.array([float(cx), float(cy)]), red, cfg.forecast), ego
+        )
         limit = lane_speed_limit(self._api, self._index, rear, self._route.lane_ids, cfg.fallback_speed_limit_mps)
         props, leads = generate_proposals(self._centerline, rear, float(ego.vx), limit, forecast, cfg)
         states = self.controller.simulate(ego, props.time_s, props.x, props.y, props.heading, cfg.proposal_steps)
-        scores = score_proposals(states, forecast, self._index, self._route_mask, self._centerline, cfg.dt_s,
-                                 cfg.scorer)
+        scores = score_proposals(
+            states, forecast, self._index, self._route_mask, self._centerline, cfg.dt_s, cfg.scorer
+        )
         self.last_scores, self.last_proposals = scores, props
         best = int(np.argmax(scores.score))
         if pdm_brake_needed(float(scores.collision_time_s[best]), float(ego.speed), cfg.emergency):

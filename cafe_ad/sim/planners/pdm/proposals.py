@@ -17,12 +17,12 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from cafe_ad.geometry import box_corners, corner_polygons
+from cafe_ad.idm import idm_step
 from cafe_ad.nuplan.vehicle import PACIFICA
 from cafe_ad.sim.planners.config import PdmConfig
-from cafe_ad.idm import idm_step
 from cafe_ad.sim.planners.path import PathArray
 from cafe_ad.sim.planners.pdm.forecast import Forecast
-from cafe_ad.sim.state import box_corners, corner_polygons
 
 
 @dataclass(frozen=True)
@@ -70,8 +70,9 @@ class ProposalSet:
         return int(self.path_index.shape[0])
 
 
-def proposal_paths(centerline: PathArray, rear_xy: np.ndarray, max_speed: float, cfg: PdmConfig
-                   ) -> tuple[tuple[PathArray, ...], float]:
+def proposal_paths(
+    centerline: PathArray, rear_xy: np.ndarray, max_speed: float, cfg: PdmConfig
+) -> tuple[tuple[PathArray, ...], float]:
     """The offset paths over the part of the centreline the proposals can reach, and the
     centreline length left ahead of ego."""
     p0 = float(centerline.project(rear_xy[None])[0])
@@ -80,15 +81,15 @@ def proposal_paths(centerline: PathArray, rear_xy: np.ndarray, max_speed: float,
     return tuple(window.offset(o) for o in cfg.lateral_offsets_m), centerline.length - p0
 
 
-def build_lead_index(paths: tuple[PathArray, ...], start: np.ndarray, forecast: Forecast, look_m: float
-                     ) -> LeadIndex:
+def build_lead_index(paths: tuple[PathArray, ...], start: np.ndarray, forecast: Forecast, look_m: float) -> LeadIndex:
     """Objects touching each path's corridor [start, start + look_m], with their progress."""
     k, n = len(forecast.time_s), forecast.num_objects
     boxes = forecast.polygons().reshape(-1) if n else np.zeros(0, dtype=object)
     lights = forecast.red_light_polygons
     polygons = np.concatenate([boxes, lights]).astype(object)
-    speed = np.concatenate([np.stack([forecast.vx.reshape(-1), forecast.vy.reshape(-1)], axis=1),
-                            np.zeros((len(lights), 2))])
+    speed = np.concatenate(
+        [np.stack([forecast.vx.reshape(-1), forecast.vy.reshape(-1)], axis=1), np.zeros((len(lights), 2))]
+    )
     hits = []
     tree = shapely.STRtree(polygons)
     for path, s0 in zip(paths, start):
@@ -101,15 +102,15 @@ def build_lead_index(paths: tuple[PathArray, ...], start: np.ndarray, forecast: 
         lm = np.repeat(np.arange(k), int((~is_box).sum()))
         lo = np.tile(obj[~is_box], k)
         lp = np.tile(prog[~is_box], k)
-        hits.append((np.concatenate([m[is_box], lm]), np.concatenate([obj[is_box], lo]),
-                     np.concatenate([prog[is_box], lp])))
+        hits.append(
+            (np.concatenate([m[is_box], lm]), np.concatenate([obj[is_box], lo]), np.concatenate([prog[is_box], lp]))
+        )
     return LeadIndex(polygons, speed, tuple(hits))
 
 
 def ego_boxes(x: np.ndarray, y: np.ndarray, heading: np.ndarray) -> np.ndarray:
     """(...) shapely ego footprints at rear-axle poses."""
-    return corner_polygons(box_corners(x, y, heading, PACIFICA.front_length, PACIFICA.rear_length,
-                                       PACIFICA.half_width))
+    return corner_polygons(box_corners(x, y, heading, PACIFICA.front_length, PACIFICA.rear_length, PACIFICA.half_width))
 
 
 @dataclass(frozen=True)
@@ -128,9 +129,17 @@ class _ProposalHits:
         return cls(*(np.concatenate([p[i] for p in parts]) if parts else np.zeros(0) for i in range(4)))
 
 
-def find_leads(index: LeadIndex, path_index: np.ndarray, progress: np.ndarray, x: np.ndarray, y: np.ndarray,
-               heading: np.ndarray, map_idx: int, free_gap: np.ndarray,
-               hits: "_ProposalHits | None" = None) -> tuple[np.ndarray, np.ndarray]:
+def find_leads(
+    index: LeadIndex,
+    path_index: np.ndarray,
+    progress: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    heading: np.ndarray,
+    map_idx: int,
+    free_gap: np.ndarray,
+    hits: "_ProposalHits | None" = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """(gap, lead speed) per proposal at map ``map_idx``; no lead -> (free_gap, 0).
 
     ``hits`` (``_ProposalHits.of(index)``) may be passed to skip rebuilding it at every call.
@@ -139,8 +148,11 @@ def find_leads(index: LeadIndex, path_index: np.ndarray, progress: np.ndarray, x
     hits = _ProposalHits.of(index) if hits is None else hits
     # (P, H) pairs proposal x hit of its own path at this map ahead of it; row-major nonzero keeps
     # the order of a per-proposal loop (proposal, then hit order)
-    ahead = ((hits.path[None, :] == path_index[:, None]) & (hits.map == map_idx)[None, :]
-             & (hits.progress[None, :] > progress[:, None]))
+    ahead = (
+        (hits.path[None, :] == path_index[:, None])
+        & (hits.map == map_idx)[None, :]
+        & (hits.progress[None, :] > progress[:, None])
+    )
     rows, cols = np.nonzero(ahead)
     if len(rows) == 0:
         return gap, lead_v
@@ -156,9 +168,19 @@ def find_leads(index: LeadIndex, path_index: np.ndarray, progress: np.ndarray, x
     return gap, lead_v
 
 
-def unroll(props_paths: tuple[PathArray, ...], path_index: np.ndarray, target: np.ndarray, progress0: np.ndarray,
-           v0: np.ndarray, index: LeadIndex, forecast: Forecast, free_gap0: np.ndarray, start_step: int,
-           n_steps: int, cfg: PdmConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def unroll(
+    props_paths: tuple[PathArray, ...],
+    path_index: np.ndarray,
+    target: np.ndarray,
+    progress0: np.ndarray,
+    v0: np.ndarray,
+    index: LeadIndex,
+    forecast: Forecast,
+    free_gap0: np.ndarray,
+    start_step: int,
+    n_steps: int,
+    cfg: PdmConfig,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """IDM over ``n_steps`` from absolute step ``start_step``; returns progress, v, accel (P, n+1)."""
     P = len(path_index)
     prog = np.empty((P, n_steps + 1))
@@ -179,8 +201,7 @@ def unroll(props_paths: tuple[PathArray, ...], path_index: np.ndarray, target: n
             x, y, h = stack.poses(path_index, prog[:, i])
             free = free_gap0 - (prog[:, i] - progress0)
             gap, lead_v = find_leads(index, path_index, prog[:, i], x, y, h, int(maps[i]), free, hits)
-        prog[:, i + 1], vel[:, i + 1], acc[:, i] = idm_step(prog[:, i], vel[:, i], target, gap, lead_v,
-                                                            cfg.dt_s, law)
+        prog[:, i + 1], vel[:, i + 1], acc[:, i] = idm_step(prog[:, i], vel[:, i], target, gap, lead_v, cfg.dt_s, law)
     acc[:, -1] = acc[:, -2] if n_steps else 0.0
     return prog, vel, acc
 
@@ -219,21 +240,26 @@ class _PathStack:
         s = self.s[k]  # (P, 1..., N)
         count = (s <= p[..., None]).sum(-1)
         seg = np.minimum(np.maximum(count - 1, 0), self.n[k] - 2)
-        s0, s1 = np.take_along_axis(s, seg[..., None], -1)[..., 0], np.take_along_axis(s, seg[..., None] + 1, -1)[..., 0]
+        s0, s1 = (
+            np.take_along_axis(s, seg[..., None], -1)[..., 0],
+            np.take_along_axis(s, seg[..., None] + 1, -1)[..., 0],
+        )
         t = (p - s0) / (s1 - s0)
         take = lambda a, i: a[k, i]  # noqa: E731
         x0, y0 = take(self.x, seg), take(self.y, seg)
         return x0 + t * (take(self.x, seg + 1) - x0), y0 + t * (take(self.y, seg + 1) - y0), take(self.heading, seg)
 
 
-def _poses(paths: tuple[PathArray, ...], path_index: np.ndarray, progress: np.ndarray
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _poses(
+    paths: tuple[PathArray, ...], path_index: np.ndarray, progress: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rear-axle poses (same shape as ``progress``, rows = proposals) on each proposal's path."""
     return _PathStack.of(paths).poses(path_index, progress)
 
 
-def generate_proposals(centerline: PathArray, rear_xy: np.ndarray, speed: float, speed_limit: float,
-                       forecast: Forecast, cfg: PdmConfig) -> tuple[ProposalSet, LeadIndex]:
+def generate_proposals(
+    centerline: PathArray, rear_xy: np.ndarray, speed: float, speed_limit: float, forecast: Forecast, cfg: PdmConfig
+) -> tuple[ProposalSet, LeadIndex]:
     """The 3 x 5 proposals unrolled over ``proposal_horizon_s`` (and their lead index, for
     ``extend_proposal``)."""
     targets = np.asarray(cfg.speed_fractions) * speed_limit
@@ -246,15 +272,17 @@ def generate_proposals(centerline: PathArray, rear_xy: np.ndarray, speed: float,
     target = np.tile(targets, L)
     start = starts[path_index]
     free = np.full(L * S, remaining)
-    prog, vel, acc = unroll(paths, path_index, target, start, np.full(L * S, speed), index, forecast, free, 0,
-                            cfg.proposal_steps, cfg)
+    prog, vel, acc = unroll(
+        paths, path_index, target, start, np.full(L * S, speed), index, forecast, free, 0, cfg.proposal_steps, cfg
+    )
     x, y, h = _poses(paths, path_index, prog)
     t = np.arange(cfg.proposal_steps + 1) * cfg.dt_s
     return ProposalSet(paths, path_index, target, prog, vel, acc, x, y, h, t, free, start), index
 
 
-def extend_proposal(props: ProposalSet, p: int, index: LeadIndex, forecast: Forecast, cfg: PdmConfig
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def extend_proposal(
+    props: ProposalSet, p: int, index: LeadIndex, forecast: Forecast, cfg: PdmConfig
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Proposal ``p`` re-unrolled from the end of the scored horizon to ``output_horizon_s``.
 
     Returns time_s, x, y, heading, velocity over the full output horizon (output_steps + 1,).
@@ -263,8 +291,19 @@ def extend_proposal(props: ProposalSet, p: int, index: LeadIndex, forecast: Fore
     s0 = cfg.proposal_steps
     extra = cfg.output_steps - s0
     free = props.free_gap[sel] - (props.progress[sel, -1] - props.start_progress[sel])
-    prog, vel, _ = unroll(props.paths, props.path_index[sel], props.target_speed[sel], props.progress[sel, -1],
-                          props.velocity[sel, -1], index, forecast, free, s0, extra, cfg)
+    prog, vel, _ = unroll(
+        props.paths,
+        props.path_index[sel],
+        props.target_speed[sel],
+        props.progress[sel, -1],
+        props.velocity[sel, -1],
+        index,
+        forecast,
+        free,
+        s0,
+        extra,
+        cfg,
+    )
     progress = np.concatenate([props.progress[p], prog[0, 1:]])
     velocity = np.concatenate([props.velocity[p], vel[0, 1:]])
     x, y, h = props.paths[props.path_index[p]].interpolate(progress)

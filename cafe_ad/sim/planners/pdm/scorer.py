@@ -19,7 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from cafe_ad.sim.planners.boxes import boxes_overlap, front_edges, relative_angle, translate
+from cafe_ad.geometry import boxes_overlap
+from cafe_ad.sim.planners.boxes import front_edges, relative_angle, translate
 from cafe_ad.sim.planners.config import ScorerConfig
 from cafe_ad.sim.planners.path import PathArray
 from cafe_ad.sim.planners.pdm.comfort import is_comfortable
@@ -75,8 +76,9 @@ class ScoreResult:
     progress_m: np.ndarray
 
 
-def ego_areas(corners: np.ndarray, center: np.ndarray, rear: np.ndarray, index: DrivableIndex,
-              route_mask: np.ndarray) -> EgoAreas:
+def ego_areas(
+    corners: np.ndarray, center: np.ndarray, rear: np.ndarray, index: DrivableIndex, route_mask: np.ndarray
+) -> EgoAreas:
     """Areas of (P, T, 4, 2) corners and (P, T, 2) centres (tuplan ``_calculate_ego_area``)."""
     P, T = center.shape[:2]
     pts = np.concatenate([corners, center[:, :, None]], axis=2).reshape(-1, 2)  # (P*T*5, 2)
@@ -104,12 +106,23 @@ def ego_areas(corners: np.ndarray, center: np.ndarray, rear: np.ndarray, index: 
     lanes = at_center & ~np.isnan(index.speed_limit[poly])
     np.fmax.at(limit, frame[lanes], index.speed_limit[poly[lanes]])
     shape = (P, T)
-    return EgoAreas(multiple.reshape(shape), non_drivable.reshape(shape), (~on_route).reshape(shape),
-                    index.in_intersection(rear.reshape(-1, 2)).reshape(shape), limit.reshape(shape))
+    return EgoAreas(
+        multiple.reshape(shape),
+        non_drivable.reshape(shape),
+        (~on_route).reshape(shape),
+        index.in_intersection(rear.reshape(-1, 2)).reshape(shape),
+        limit.reshape(shape),
+    )
 
 
-def _at_fault(states: EgoStateArray, corners: np.ndarray, areas: EgoAreas, forecast: Forecast,
-              map_idx: np.ndarray, cfg: ScorerConfig) -> np.ndarray:
+def _at_fault(
+    states: EgoStateArray,
+    corners: np.ndarray,
+    areas: EgoAreas,
+    forecast: Forecast,
+    map_idx: np.ndarray,
+    cfg: ScorerConfig,
+) -> np.ndarray:
     """(P, T, N) bool at-fault overlaps (nuPlan classification at every overlapping step)."""
     obj = forecast.corners()[map_idx]  # (T, N, 4, 2)
     overlap = boxes_overlap(corners[:, :, None], obj[None])  # (P, T, N)
@@ -155,8 +168,9 @@ def _driving_direction(center: np.ndarray, oncoming: np.ndarray, vx: np.ndarray,
     return score
 
 
-def _ttc(states: EgoStateArray, corners: np.ndarray, areas: EgoAreas, forecast: Forecast, dt: float,
-         cfg: ScorerConfig) -> np.ndarray:
+def _ttc(
+    states: EgoStateArray, corners: np.ndarray, areas: EgoAreas, forecast: Forecast, dt: float, cfg: ScorerConfig
+) -> np.ndarray:
     """(P,) time of the first TTC infraction (inf if none)."""
     P, T = states.shape
     if forecast.num_objects == 0:
@@ -183,8 +197,15 @@ def _ttc(states: EgoStateArray, corners: np.ndarray, areas: EgoAreas, forecast: 
     return np.where(hit.any(axis=1), first * dt, np.inf)
 
 
-def score_proposals(states: EgoStateArray, forecast: Forecast, index: DrivableIndex, route_mask: np.ndarray,
-                    centerline: PathArray | None, dt_s: float, cfg: ScorerConfig) -> ScoreResult:
+def score_proposals(
+    states: EgoStateArray,
+    forecast: Forecast,
+    index: DrivableIndex,
+    route_mask: np.ndarray,
+    centerline: PathArray | None,
+    dt_s: float,
+    cfg: ScorerConfig,
+) -> ScoreResult:
     """Score (P, T) simulated states (column 0 = now) against the forecast (see the module doc)."""
     P, T = states.shape
     corners = states.corners()
@@ -220,8 +241,9 @@ def score_proposals(states: EgoStateArray, forecast: Forecast, index: DrivableIn
 
     product = mult.prod(axis=1)
     product *= np.where(weighted[:, Weighted.COMFORT] == 0.0, cfg.uncomfortable_multiplier, 1.0)
-    product *= np.where(weighted[:, Weighted.SPEED_LIMIT] < cfg.low_speed_score_threshold,
-                        cfg.low_speed_score_multiplier, 1.0)
+    product *= np.where(
+        weighted[:, Weighted.SPEED_LIMIT] < cfg.low_speed_score_threshold, cfg.low_speed_score_multiplier, 1.0
+    )
     if centerline is not None:
         s = centerline.project(center[:, [0, -1]].reshape(-1, 2)).reshape(P, 2)
         raw = np.maximum(s[:, 1] - s[:, 0], 0.0)
