@@ -18,7 +18,9 @@ train:                    # every variant trains 2 epochs of 2 batches: warm-up,
   num_workers: 0
   limit_train_batches: 2
   limit_val_batches: null  # the whole (small) val split
-mine:                     # 2 scenarios per type mined, the worst 1 kept (and 1 random)
+mine:                     # 2 challenge types, 2 scenarios each mined, the worst 1 kept (and 1 random):
+                          # every evaluate stage runs 2 + 2 Test14 scenarios (the suite's time is in them)
+  types: [starting_left_turn, following_lane_with_lead]
   pool_per_type: 2
   keep_per_type: 1
   stationary_per_type: 1
