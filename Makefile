@@ -6,6 +6,7 @@
 #   make bench   print the benchmark figures
 #   make bench-seeds  seed-to-seed spread of the headline numbers (after make repro)
 #   make bench-curve  learning curve: val ADE and CLS-NR vs training steps (after dvc repro cache)
+#   make bench-scale  the paper-scale dry run on synthetic data (profiles/scale.yaml; hours on 2 cores)
 #   make train-gpu  train the variants on a CUDA GPU with the current params.yaml and record them
 #                in dvc.lock; copy data/train/, reports/train/ and dvc.lock back and `dvc repro`
 #                evaluates on CPU (VARIANTS="pluto cafe" for some; ACCELERATOR=cpu tries it here)
@@ -16,7 +17,7 @@ STAMP  := $(VENV)/.installed-stamp
 # dvc stages call `python`: it must be the venv's, whatever the caller's PATH holds
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup browser lint repro test bench bench-seeds bench-curve train-gpu clean
+.PHONY: setup browser lint repro test bench bench-seeds bench-curve bench-scale train-gpu clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -57,6 +58,11 @@ bench-seeds: setup
 BUDGETS ?= 250 1000 4000 16000
 bench-curve: setup
 	$(PY) benchmarks/learning_curve.py --budgets $(BUDGETS) --variants pluto cafe
+
+# the paper-scale dry run (benchmarks/scale_dry_run.py; SCALE_ARGS="--logs 60" for a third of it)
+SCALE_DIR ?= /tmp/cafe-ad-scale
+bench-scale: setup
+	$(PY) benchmarks/scale_dry_run.py --workdir $(SCALE_DIR) $(SCALE_ARGS)
 
 # training on a GPU: the upstream (synth .. cache) is built or reused by dvc, each variant trains
 # outside dvc with train.accelerator overridden (same params otherwise, same data/train/<variant>/
