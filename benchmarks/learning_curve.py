@@ -109,6 +109,24 @@ def eval_set(split_path: Path, per_type: int, seed: int) -> pd.DataFrame:
     return pd.concat(parts, ignore_index=True)[["token", "log_name", "scenario_type"]]
 
 
+def losses_text(res: pd.DataFrame) -> str:
+    """Where the closed-loop points go, over the simulated scenarios that ran: the ego's progress
+    along the expert's route against the expert's, and the shares with an at-fault collision (by
+    what was hit) and with a drivable-area violation."""
+    ok = res[res["status"] == "ok"]
+    if ok.empty:
+        return "no scenario ran"
+    hit = ok["no_ego_at_fault_collisions"] < 1
+    return (
+        f"progress {ok['ego_progress_along_expert_route.ego_progress_m'].mean():.1f} m of the expert's "
+        f"{ok['ego_progress_along_expert_route.expert_progress_m'].mean():.1f} m; making progress "
+        f"{ok['ego_is_making_progress'].mean():.0%}; at-fault collision {hit.mean():.0%} (vehicle "
+        f"{(ok['no_ego_at_fault_collisions.at_fault_vehicle'] > 0).mean():.0%}, pedestrian or cyclist "
+        f"{(ok['no_ego_at_fault_collisions.at_fault_vru'] > 0).mean():.0%}); off the drivable area "
+        f"{(ok['drivable_area_compliance'] < 1).mean():.0%}"
+    )
+
+
 def ci_text(values: np.ndarray, scale: float, rng: np.random.Generator) -> str:
     iv = mean_ci(values * scale, RESAMPLES, CONFIDENCE, rng)
     return f"{iv.estimate:6.2f} [{iv.low:6.2f}, {iv.high:6.2f}]"
@@ -172,6 +190,7 @@ def main() -> None:
                 t1 = time.perf_counter()
                 res = simulate_table(table, variant, "nonreactive", "curve", workers, params, False, REPO)
                 eval_s = time.perf_counter() - t1
+                res.to_parquet(run_dir / "closed_loop.parquet")  # every metric of every scenario, for a closer look
                 scores = np.where(res["status"] == "ok", res[SCORE].astype(float), 0.0)  # failed = 0
                 rows.append(
                     dict(
@@ -191,7 +210,7 @@ def main() -> None:
                     f"{variant:5s} budget {steps:6d} (steps {report['steps']:6d}, {epochs} x {batches}) seed {seed}: "
                     f"train {train_s:7.0f} s, eval {eval_s:5.0f} s; val ADE@8s {ci_text(ade, 1.0, rng)} m "
                     f"(n={len(ade)}); CLS-NR {ci_text(rows[-1]['cls'], 100.0, rng)} (n={len(scores)}, "
-                    f"{rows[-1]['failed']} failed)",
+                    f"{rows[-1]['failed']} failed)\n      where it loses: {losses_text(res)}",
                     flush=True,
                 )
     print("\nvariant budget steps seeds  train_s  ADE@8s mean (seed sd)  CLS-NR mean (seed sd)")
