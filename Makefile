@@ -59,7 +59,7 @@ BUDGETS ?= 250 1000 4000 16000
 bench-curve: setup
 	$(PY) benchmarks/learning_curve.py --budgets $(BUDGETS) --variants pluto cafe
 
-# the paper-scale dry run (benchmarks/scale_dry_run.py; SCALE_ARGS="--logs 60" for a third of it)
+# the paper-scale dry run (benchmarks/scale_dry_run.py; SCALE_ARGS shrinks it: docs/scale.md gives the arguments of its run)
 SCALE_DIR ?= /tmp/cafe-ad-scale
 bench-scale: setup
 	$(PY) benchmarks/scale_dry_run.py --workdir $(SCALE_DIR) $(SCALE_ARGS)

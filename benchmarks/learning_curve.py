@@ -49,6 +49,7 @@ from cafe_ad.outputs import MODEL_FILE  # noqa: E402
 from cafe_ad.sim.evaluation import simulate_table  # noqa: E402
 from cafe_ad.sim.metrics.aggregate import SCORE  # noqa: E402
 from cafe_ad.sim.metrics.config import EvaluateConfig  # noqa: E402
+from cafe_ad.sim.runner import STATUS_OK  # noqa: E402
 from cafe_ad.training.inference import load_planner  # noqa: E402
 from cafe_ad.training.metrics import XY, ade_fde, displacement, selected_trajectory  # noqa: E402
 
@@ -113,7 +114,7 @@ def losses_text(res: pd.DataFrame) -> str:
     """Where the closed-loop points go, over the simulated scenarios that ran: the ego's progress
     along the expert's route against the expert's, and the shares with an at-fault collision (by
     what was hit) and with a drivable-area violation."""
-    ok = res[res["status"] == "ok"]
+    ok = res[res["status"] == STATUS_OK]
     if ok.empty:
         return "no scenario ran"
     hit = ok["no_ego_at_fault_collisions"] < 1
@@ -191,7 +192,7 @@ def main() -> None:
                 res = simulate_table(table, variant, "nonreactive", "curve", workers, params, False, REPO)
                 eval_s = time.perf_counter() - t1
                 res.to_parquet(run_dir / "closed_loop.parquet")  # every metric of every scenario, for a closer look
-                scores = np.where(res["status"] == "ok", res[SCORE].astype(float), 0.0)  # failed = 0
+                scores = np.where(res["status"] == STATUS_OK, res[SCORE].astype(float), 0.0)  # failed = 0
                 rows.append(
                     dict(
                         variant=variant,
@@ -202,7 +203,7 @@ def main() -> None:
                         eval_wall_s=eval_s,
                         ade=ade,
                         cls=np.nan_to_num(scores),
-                        failed=int((res["status"] != "ok").sum()),
+                        failed=int((res["status"] != STATUS_OK).sum()),
                     )
                 )
                 rng = np.random.default_rng(0)
