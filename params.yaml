@@ -66,7 +66,7 @@ synth:
       long_length_m: [9.0, 13.0]   # > 8 m: "long vehicle" (behind_long_vehicle, [C])
       long_width_m: 2.55
       long_height_m: 3.2
-      scripted_long_speed_factor: 0.45  # the long_vehicle episode's bus/truck ahead crawls (a bus between stops): the
+      scripted_long_speed_factor: 0.3   # the long_vehicle episode's bus/truck ahead crawls (a bus between stops): the
                                    # ego follows it 3-10 m behind (behind_long_vehicle [C]) only below ~5 m/s
       speed_factor: [0.8, 1.05]    # desired speed / speed limit, per vehicle
       turn_weights: [0.6, 0.2, 0.2, 0.02]  # STRAIGHT, LEFT, RIGHT, UTURN at each junction
@@ -144,6 +144,10 @@ synth:
     max_steer_rad: 0.6
     max_steer_rate: 0.8            # rad/s
     max_jerk: 3.0                  # m/s^3 on the acceleration command
+    stop_finish_speed_mps: 1.5     # below this, braking for a standing obstacle (lead, line, pedestrian), the ego
+                                   # brakes at the constant rate that stops it at its standstill gap, as drivers do:
+                                   # the IDM's braking fades to 0 as the gap closes (it crept the last metre at
+                                   # < 0.35 m/s^2, so no frame had stopping_with_lead's a < -0.6 at v < 0.3 [C])
     lane_change_duration_s: 4.0    # the shortest lane change; at lower speed it takes longer, so that the quintic
     lane_change_max_heading_rad: 0.14  # path crosses the lane at most this steeply (8 deg: 4 s takes 11.7 m/s, 4.7 s at
                                    # 10 m/s); 4 s at 6 m/s crossed at 15 deg and the replayed ego's straight TTC

@@ -138,6 +138,7 @@ class ExpertConfig:
     max_steer_rad: float
     max_steer_rate: float  # rad/s
     max_jerk: float  # m/s³, limit on the commanded acceleration's rate
+    stop_finish_speed_mps: float  # below this a stop behind a standing obstacle ends at a constant deceleration
     lane_change_duration_s: float  # shortest lane change (s); slower ones last longer (lane_change_max_heading_rad)
     lane_change_max_heading_rad: float  # ... so that the path crosses at most this angle to the lane
     lane_change_rate_per_s: float  # discretionary lane changes per second on lanes with a neighbour

@@ -9,7 +9,8 @@ meets (``cafe_ad.synth.world`` implements the set-up of each kind):
   red_light_queue        denser traffic ahead so the ego queues at lights
   pickup_dropoff         the ego pulls over at the curb (a PUDO zone where there is one) and waits
   crossing_pedestrians   pedestrians cross at the next crosswalk on the route; the ego yields
-  long_vehicle           a bus/truck appears ahead in the ego's lane
+  long_vehicle           a crawling bus/truck appears ahead in the ego's lane, on the ego's route; the
+                         ego follows it (no discretionary lane change)
   construction           cones, barriers and a czone sign at the curb side of the ego's lane ahead
   lane_change            the ego changes to a neighbour lane (rare)
   waiting                the ego stands at the curb for a while (stationary)

@@ -21,7 +21,25 @@ from cafe_ad.synth.traffic.lanegeom import NONE, LaneTable, turn_choice
 from cafe_ad.synth.traffic.vehicles import PATH_DEPTH, lane_change_time, quintic
 
 STOPPED_MPS = 0.05  # below this the ego counts as standing (reaction delay applies)
+STANDING_OBSTACLE_MPS = 0.3  # an obstacle slower than this is one to stop behind (a lead about to stand)
 _PROJECTION_WINDOW_M = 30.0  # search the route this far around the last projection
+
+
+def firm_stop(
+    a_idm: float, v: float, gap: float, v_obstacle: float, min_gap_m: float, finish_speed_mps: float
+) -> float:
+    """Below ``finish_speed_mps``, braking for a standing obstacle, the constant deceleration
+    that stops the ego exactly ``min_gap_m`` before it (in place of the IDM's command).
+
+    The IDM's approach to its standstill gap is exponential (speed proportional to the room
+    left), so its braking fades to 0 and its ego crept the last metre of every stop at
+    < 0.35 m/s^2; a driver brakes on at a steady rate to a standstill. Once engaged the rate stays
+    (it is the kinematic one). An obstacle stands when slower than ``STANDING_OBSTACLE_MPS``.
+    """
+    room = gap - min_gap_m
+    if a_idm >= 0.0 or v <= 0.0 or v >= finish_speed_mps or room <= 0.0 or v_obstacle > STANDING_OBSTACLE_MPS:
+        return a_idm
+    return -v * v / (2.0 * room)
 
 
 @dataclass

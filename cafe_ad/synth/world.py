@@ -13,7 +13,7 @@ import numpy as np
 from cafe_ad.constants import US_PER_S
 from cafe_ad.synth.config import WorldSimConfig
 from cafe_ad.synth.episodes import EPISODE_NAMES, Episode, EpisodeKind, schedule
-from cafe_ad.synth.expert import Expert
+from cafe_ad.synth.expert import Expert, firm_stop
 from cafe_ad.synth.lights import SignalTable
 from cafe_ad.synth.recording import (
     DT_S,
@@ -41,6 +41,7 @@ from cafe_ad.synth.traffic.pedestrians import (
 from cafe_ad.synth.traffic.statics import StaticStore, construction_zone, curb_objects
 from cafe_ad.synth.traffic.vehicles import (
     EGO,
+    PATH_DEPTH,
     Fleet,
     RightOfWay,
     desired_speed,
@@ -138,6 +139,7 @@ class World:
         self.stop_events: list[tuple[int, int, float, float]] = []  # (frame, kind, x, y): dwell starts
         self.frame = 0
         self.dwelling = False
+        self.bus_pending = False  # a long_vehicle episode waits for a gap to place its bus
         self.stop_kind = EpisodeKind.WAITING
         self.n_tracks = 0
         self.meta_rows: list[tuple] = []  # (category, w, l, h, parked, long, static) per track
@@ -165,13 +167,24 @@ class World:
         return ids
 
     def spawn_vehicles(
-        self, lanes: np.ndarray, s: np.ndarray, long_: np.ndarray, bike: np.ndarray, v_factor: np.ndarray
-    ) -> None:
-        """Add road users at (lane, s), with a speed safe for the gap ahead; skip where full."""
+        self,
+        lanes: np.ndarray,
+        s: np.ndarray,
+        long_: np.ndarray,
+        bike: np.ndarray,
+        v_factor: np.ndarray,
+        paths: np.ndarray | None = None,
+    ) -> int:
+        """Add road users at (lane, s), with a speed safe for the gap ahead; skip where full (the
+        number added is returned). ``paths`` (n, PATH_DEPTH), starting with ``lanes``, replaces
+        their random lane paths."""
         tc, f = self.cfg.traffic, self.fleet
         rows = f.free_rows(len(lanes))
         n = len(rows)
         lanes, s, long_, bike, v_factor = lanes[:n], s[:n], long_[:n], bike[:n], v_factor[:n]
+        if paths is None:
+            paths = fill_path(self.table, lanes, self.rng, self.turn_w)
+        paths = paths[:n]
         vc, cc = tc.vehicles, tc.cyclists
         length = np.where(long_, self.rng.uniform(*vc.long_length_m, n), self.rng.uniform(*vc.car_length_m, n))
         length = np.where(bike, cc.size_m[1], length)
@@ -201,9 +214,10 @@ class World:
                 keep[i] = False
                 continue
             ox, oy, o_half = np.append(ox, x[i]), np.append(oy, y[i]), np.append(o_half, 0.5 * length[i])
-        rows, lanes, s, length, width, height = (
+        rows, lanes, paths, s, length, width, height = (
             rows[keep],
             lanes[keep],
+            paths[keep],
             s[keep],
             length[keep],
             width[keep],
@@ -211,10 +225,10 @@ class World:
         )
         long_, bike, v_factor = long_[keep], bike[keep], v_factor[keep]
         if not len(rows):
-            return
+            return 0
         f.active[rows], f.is_bike[rows] = True, bike
         f.length[rows], f.width[rows], f.height[rows] = length, width, height
-        f.path[rows] = fill_path(self.table, lanes, self.rng, self.turn_w)
+        f.path[rows] = paths
         f.s[rows], f.a[rows] = s, 0.0
         f.v_factor[rows] = v_factor
         f.edge_lat[rows] = np.where(bike, self.table.curb_sign * cc.edge_offset_m, 0.0)
@@ -231,6 +245,7 @@ class World:
         f.track[rows] = self._new_tracks(
             len(rows), np.where(bike, Category.BICYCLE, Category.VEHICLE), width, length, height, False, long_, False
         )
+        return len(rows)
 
     def _ego_center(self) -> tuple[float, float]:
         st, c = self.expert.state, Pacifica.REAR_AXLE_TO_CENTER
@@ -381,6 +396,7 @@ class World:
         lo, hi = self.cfg.expert.speed_factor
         self.fleet.v_factor[EGO] = rng.uniform(lo, hi)
         ex.lane_bonus = None
+        self.bus_pending = k == EpisodeKind.LONG_VEHICLE  # placed at the next spawn time with a gap for it
         if k in (EpisodeKind.CRUISE, EpisodeKind.PICKUP_DROPOFF):  # seek the arterials (fast; PUDO zones)
             ex.lane_bonus = np.where(self.ctx.arterial, self.cfg.expert.cruise_arterial_bonus, 1.0)
             if self.pudo_stop is None:  # a pending stop keeps its route
@@ -389,17 +405,6 @@ class World:
             self._set_stop(k, self._pudo_stop_ahead(), self.cfg.expert.pudo_dwell_s)
         elif k == EpisodeKind.WAITING:
             self._set_stop(k, self._route_point_ahead(need_outer=True), self.cfg.expert.waiting_dwell_s)
-        elif k == EpisodeKind.LONG_VEHICLE:
-            pt = self._route_point_ahead(need_outer=False)
-            if pt:
-                lane = ex.route.lanes[pt[0]]
-                self.spawn_vehicles(
-                    np.array([lane]),
-                    np.array([pt[1]]),
-                    np.array([True]),
-                    np.array([False]),
-                    np.array([self.cfg.traffic.vehicles.scripted_long_speed_factor]),
-                )
         elif k == EpisodeKind.CONSTRUCTION:
             pt = self._route_point_ahead(need_outer=True)
             if pt:
@@ -418,6 +423,27 @@ class World:
         elif k == EpisodeKind.LANE_CHANGE:
             self._ego_lane_change(forced=True)
 
+    def _spawn_scripted_long(self) -> bool:
+        """The long_vehicle episode's bus at a route point ahead, crawling along the ego's route
+        (so the ego stays behind it), then its own way; False when none is in reach or it does not
+        fit there (a queue)."""
+        ex = self.expert
+        pt = self._route_point_ahead(need_outer=False)
+        if pt is None:
+            return False
+        route = ex.route.lanes[pt[0] : pt[0] + PATH_DEPTH]
+        tail = fill_path(self.table, np.array(route[-1:], np.int64), self.rng, self.turn_w)[0]
+        path = np.concatenate([np.array(route[:-1], np.int64), tail])[None, :PATH_DEPTH]
+        added = self.spawn_vehicles(
+            path[:, 0],
+            np.array([pt[1]]),
+            np.array([True]),
+            np.array([False]),
+            np.array([self.cfg.traffic.vehicles.scripted_long_speed_factor]),
+            path,
+        )
+        return added > 0
+
     def _ego_lane_change(self, forced: bool = False) -> None:
         """Start a lane change of the ego to a neighbour lane: at the lane_change episode's start
         (``forced``) or at random (``expert.lane_change_rate_per_s``), when the lane is long enough
@@ -427,6 +453,8 @@ class World:
         lane = ex.lane()
         if ex.lc_left > 0 or t.is_connector[lane] or self.pudo_stop is not None:
             return
+        if not forced and self.episode.kind == EpisodeKind.LONG_VEHICLE:
+            return  # the episode is following the bus: no overtaking it
         if not forced and (
             ex.lc_cooldown > 0
             or ex.state.v < cfg.lane_change_min_speed_mps
@@ -508,6 +536,8 @@ class World:
         self._ego_reservations(prev_lane)
         if i % max(int(round(tc.spawn_interval_s / DT_S)), 1) == 0:
             self.populate(first=i == 0)
+            if self.bus_pending:
+                self.bus_pending = not self._spawn_scripted_long()
         status = self.ctx.signals.status(self.light_t0 + time_s)
         lane_status = np.full(t.num_lanes, NONE, np.int64)
         lane_status[self.ctx.signal_lane] = status
@@ -551,7 +581,15 @@ class World:
         self._ego_lane_change()
         dead = step_fleet(f, t, acc, DT_S, self.rng, self.turn_w)
         f.active[dead] = False
-        a = ex.command(float(acc[EGO]), DT_S)
+        a_ego = firm_stop(
+            float(acc[EGO]),
+            ex.state.v,
+            float(obs.gap[EGO]),
+            float(obs.v_lead[EGO]),
+            float(f.min_gap[EGO]),
+            ec.stop_finish_speed_mps,
+        )
+        a = ex.command(a_ego, DT_S)
         ex.step(a, DT_S)
         # remove what fell out of range
         act = np.flatnonzero(f.active)

@@ -110,31 +110,73 @@ def test_ego_changes_lanes_into_a_free_gap_and_ends_centred(town):
     )
     sim = dataclasses.replace(cfg.sim(), expert=eager)
     start = int(np.flatnonzero(ctx.arterial & ~t.is_connector & (t.left >= 0) & (t.length > 90.0))[0])
-    world = World(ctx, sim, np.random.default_rng(4), DURATION_S, "t", "veh-01", 0)
-    world.expert = Expert(t, eager, world.rng, start, np.asarray(eager.turn_weights))
-    world.episodes = [Episode(EpisodeKind.URBAN, 0.0, DURATION_S, kind_configs(cfg.episodes)[EpisodeKind.URBAN])]
-    rec = world.run()
-    lane = t.index_of(rec.ego.lane_id)
-    moves = np.flatnonzero(lane[1:] != lane[:-1])
-    sideways = [i for i in moves if lane[i + 1] in (t.left[lane[i]], t.right[lane[i]])]
-    assert sideways, "the ego never changed lanes"
-    assert sum(_bench().ego_collisions(rec).values()) == 0
-    # a second after the lane-change time the rear axle is back on the new lane's centreline, when
-    # the ego kept driving (it moves sideways only while it rolls)
-    proj = ctx.net.project(np.stack([rec.ego.x, rec.ego.y], 1), 5.0)
-    after = []
-    for i in sideways:
-        # the lane change lasts longer at low speed (never steeper than lane_change_max_heading_rad)
-        width = 2.0 * t.half_width[lane[i + 1]]
-        need = 15.0 / 8.0 * width / (rec.ego.speed[i] * np.tan(cfg.expert.lane_change_max_heading_rad))
-        settle = int((max(cfg.expert.lane_change_duration_s, need) + 1.0) / DT_S)
-        if (
-            i + settle < len(lane)
-            and lane[i + settle] == lane[i + 1]
-            and rec.ego.speed[i : i + settle].min() > cfg.expert.lane_change_min_speed_mps
-        ):
-            after.append(i + settle)
-            # never steeper than the bound (the quintic's slope, the tracking adds little)
-            dh = np.abs(np.angle(np.exp(1j * (rec.ego.heading[i : i + settle] - proj.heading[i : i + settle]))))
-            assert dh.max() < cfg.expert.lane_change_max_heading_rad + 0.03, dh.max()
-    assert after and np.abs(proj.lateral[after]).max() < 0.3, np.abs(proj.lateral[after])
+    # which lane changes the ego drives on out of (rather than slowing behind traffic) depends on
+    # the traffic the seed draws: a few drives give some
+    checked = 0
+    for seed in (4, 5, 6):
+        world = World(ctx, sim, np.random.default_rng(seed), DURATION_S, "t", "veh-01", 0)
+        world.expert = Expert(t, eager, world.rng, start, np.asarray(eager.turn_weights))
+        world.episodes = [Episode(EpisodeKind.URBAN, 0.0, DURATION_S, kind_configs(cfg.episodes)[EpisodeKind.URBAN])]
+        rec = world.run()
+        lane = t.index_of(rec.ego.lane_id)
+        moves = np.flatnonzero(lane[1:] != lane[:-1])
+        sideways = [i for i in moves if lane[i + 1] in (t.left[lane[i]], t.right[lane[i]])]
+        assert sideways, f"seed {seed}: the ego never changed lanes"
+        assert sum(_bench().ego_collisions(rec).values()) == 0
+        # a second after the lane-change time the rear axle is back on the new lane's centreline,
+        # when the ego kept driving (it moves sideways only while it rolls)
+        proj = ctx.net.project(np.stack([rec.ego.x, rec.ego.y], 1), 5.0)
+        for i in sideways:
+            # the lane change lasts longer at low speed (never steeper than lane_change_max_heading_rad)
+            width = 2.0 * t.half_width[lane[i + 1]]
+            need = 15.0 / 8.0 * width / (rec.ego.speed[i] * np.tan(cfg.expert.lane_change_max_heading_rad))
+            settle = int((max(cfg.expert.lane_change_duration_s, need) + 1.0) / DT_S)
+            if (
+                i + settle < len(lane)
+                and lane[i + settle] == lane[i + 1]
+                and rec.ego.speed[i : i + settle].min() > cfg.expert.lane_change_min_speed_mps
+            ):
+                checked += 1
+                # never steeper than the bound (the quintic's slope, the tracking adds little); the
+                # change is timed at its starting speed, so slowing during it steepens it by v0 / v
+                dh = np.abs(np.angle(np.exp(1j * (rec.ego.heading[i : i + settle] - proj.heading[i : i + settle]))))
+                v = rec.ego.speed[i : i + settle]
+                bound = np.tan(cfg.expert.lane_change_max_heading_rad) * rec.ego.speed[i] / v
+                assert (np.tan(dh) < bound + 0.03).all(), (seed, i, dh.max())
+                assert abs(proj.lateral[i + settle]) < 0.3, (seed, i, proj.lateral[i + settle])
+    assert checked, "no lane change was driven out of"
+
+
+def _tag_counts(town, kind: EpisodeKind, seeds) -> tuple[dict[str, int], list]:
+    from cafe_ad.synth.taggers import tag_drive
+    from cafe_ad.synth.taggers.emit import tag_histogram
+
+    ctx, cfg = town
+    total: dict[str, int] = {}
+    recs = []
+    for seed in seeds:
+        _, rec = _drive(town, kind, seed)
+        recs.append(rec)
+        for name, n in tag_histogram(tag_drive(rec, ctx.net, cfg.tags)).items():
+            total[name] = total.get(name, 0) + n
+    return total, recs
+
+
+def test_long_vehicle_episode_puts_the_ego_behind_the_bus(town):
+    """The bus crawls along the ego's route and the ego does not overtake it: behind_long_vehicle
+    (3-10 m behind a vehicle longer than 8 m, same lane [C]) is tagged."""
+    counts, _ = _tag_counts(town, EpisodeKind.LONG_VEHICLE, (1, 3))
+    assert counts.get("behind_long_vehicle", 0) > 0, counts
+
+
+def test_stops_end_at_a_firm_deceleration(town):
+    """The last of a stop is braked at a steady rate (expert.stop_finish_speed_mps), not crept at the
+    IDM's vanishing one: stopping_with_lead (a < -0.6 at v < 0.3, lead within 6 m [C]) occurs."""
+    counts, recs = _tag_counts(town, EpisodeKind.RED_LIGHT_QUEUE, (1, 3))
+    assert counts.get("stopping_with_lead", 0) > 0, counts
+    ends = []
+    for rec in recs:
+        v = rec.ego.speed
+        ends.append(rec.ego.ax[(v > 0.02) & (v < 0.3) & (np.r_[np.diff(v), 0.0] < 0.0)])
+    # the IDM alone ended its stops at a median -0.19 m/s^2 on these drives
+    assert np.median(np.concatenate(ends)) < -0.4

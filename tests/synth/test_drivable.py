@@ -92,7 +92,7 @@ def _corners(rec) -> np.ndarray:
 
 
 def test_recorded_drive_keeps_every_corner_on_the_road(cfg):
-    """An urban drive in Boston (tight blocks) that turns left and right and changes lanes: no ego
+    """Urban drives in Boston (tight blocks) that turn left and right and change lanes: no ego
     corner ever leaves the lanes, junctions and road surfaces."""
     from cafe_ad.synth.traffic.lanegeom import NONE
     from cafe_ad.synth.world import TownContext, World
@@ -102,19 +102,23 @@ def test_recorded_drive_keeps_every_corner_on_the_road(cfg):
     eager = dataclasses.replace(cfg.expert, lane_change_rate_per_s=0.5)
     sim = dataclasses.replace(cfg.sim(), expert=eager)
     ctx = TownContext(net, sim)
-    world = World(ctx, sim, np.random.default_rng(2), DRIVE_S, "t", "veh-01", 0)
-    world.episodes = [Episode(EpisodeKind.URBAN, 0.0, DRIVE_S, kind_configs(cfg.episodes)[EpisodeKind.URBAN])]
-    rec = world.run()
     t = ctx.table
-    lanes = t.index_of(rec.ego.lane_id)
-    driven = t.turn[np.unique(lanes[t.is_connector[lanes]])]
-    assert {Turn.LEFT, Turn.RIGHT} <= set(driven.tolist()), driven
-    moves = np.flatnonzero(lanes[1:] != lanes[:-1])
-    assert any(
-        lanes[i + 1] in (t.left[lanes[i]], t.right[lanes[i]])
-        for i in moves
-        if t.left[lanes[i]] != NONE or t.right[lanes[i]] != NONE
-    ), "no lane change"
-    pts = _corners(rec).reshape(-1, 2)
-    inside = api.in_drivable_area(pts) | api.is_in_lane_or_connector(pts)
-    assert inside.all(), f"{(~inside).sum()} ego corners off the road"
+    driven: set[int] = set()
+    lane_changes = 0
+    for seed in (2, 3, 4):  # together they take every manoeuvre (which drive takes which is the seed's)
+        world = World(ctx, sim, np.random.default_rng(seed), DRIVE_S, "t", "veh-01", 0)
+        world.episodes = [Episode(EpisodeKind.URBAN, 0.0, DRIVE_S, kind_configs(cfg.episodes)[EpisodeKind.URBAN])]
+        rec = world.run()
+        lanes = t.index_of(rec.ego.lane_id)
+        driven |= set(t.turn[np.unique(lanes[t.is_connector[lanes]])].tolist())
+        moves = np.flatnonzero(lanes[1:] != lanes[:-1])
+        lane_changes += sum(
+            lanes[i + 1] in (t.left[lanes[i]], t.right[lanes[i]])
+            for i in moves
+            if t.left[lanes[i]] != NONE or t.right[lanes[i]] != NONE
+        )
+        pts = _corners(rec).reshape(-1, 2)
+        inside = api.in_drivable_area(pts) | api.is_in_lane_or_connector(pts)
+        assert inside.all(), f"seed {seed}: {(~inside).sum()} ego corners off the road"
+    assert {Turn.LEFT, Turn.RIGHT} <= driven, driven
+    assert lane_changes, "no lane change"

@@ -59,3 +59,27 @@ def test_expert_moves_and_records_consistent_kinematics(drive):
     step = np.hypot(np.diff(e.x), np.diff(e.y))
     assert np.allclose(step, 0.5 * (e.vx[1:] + e.vx[:-1]) * DT_S, atol=0.02)
     assert np.all(np.diff(e.timestamp_us) == 50_000)
+
+
+def test_firm_stop_is_the_kinematic_deceleration_to_the_standstill_gap():
+    from cafe_ad.synth.expert import STANDING_OBSTACLE_MPS, firm_stop
+
+    s0, finish = 2.5, 1.5
+    # below the finish speed, braking for a standing obstacle: v^2 / (2 room), whatever the IDM says
+    assert firm_stop(-0.2, 1.0, s0 + 0.5, 0.0, s0, finish) == pytest.approx(-1.0)
+    assert firm_stop(-3.0, 1.0, s0 + 0.5, 0.0, s0, finish) == pytest.approx(-1.0)
+    # otherwise the IDM's command stands
+    assert firm_stop(0.4, 1.0, s0 + 0.5, 0.0, s0, finish) == 0.4  # not braking
+    assert firm_stop(-0.2, 2.0, s0 + 0.5, 0.0, s0, finish) == -0.2  # still fast
+    assert firm_stop(-0.2, 1.0, s0 + 0.5, STANDING_OBSTACLE_MPS + 0.1, s0, finish) == -0.2  # obstacle moves
+    assert firm_stop(-0.2, 1.0, s0 - 0.1, 0.0, s0, finish) == -0.2  # already inside the gap
+    assert firm_stop(-0.2, 0.0, s0 + 0.5, 0.0, s0, finish) == -0.2  # standing
+    # followed step by step, the rate stays constant and the ego stops at the standstill gap
+    v, gap, dt, rates = 1.2, s0 + 1.2, 0.01, []
+    while v > 0.0:
+        a = firm_stop(-0.1, v, gap, 0.0, s0, finish)
+        rates.append(a)
+        gap -= v * dt + 0.5 * a * dt * dt
+        v = max(v + a * dt, 0.0)
+    assert gap == pytest.approx(s0, abs=0.02)
+    assert np.ptp(rates[:-2]) < 0.05 and rates[0] == pytest.approx(-0.6)

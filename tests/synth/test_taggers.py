@@ -47,7 +47,9 @@ CFG = load_tagger_config(PARAMS)
 HALF = 1.75  # m, half lane width of the test road
 
 
-def _lane(lid, pts, *, conn=False, left=None, right=None, succ=(), pred=(), turn=Turn.STRAIGHT, isect=None, stop=None):
+def _lane(
+    lid, pts, *, conn=False, left=None, right=None, succ=(), pred=(), turn=Turn.STRAIGHT, isect=None, stop=None, rb=None
+):
     pts = np.asarray(pts, float)
     d = np.gradient(pts, axis=0)
     n = np.stack([-d[:, 1], d[:, 0]], 1) / np.hypot(d[:, 0], d[:, 1])[:, None]
@@ -58,7 +60,7 @@ def _lane(lid, pts, *, conn=False, left=None, right=None, succ=(), pred=(), turn
         pts + HALF * n,
         pts - HALF * n,
         15.0,
-        lid,
+        lid if rb is None else rb,
         0,
         left,
         right,
@@ -80,7 +82,7 @@ def make_net() -> RoadNetwork:
     arc = np.linspace(0, np.pi / 2, 20)
     lanes = [
         _lane(1, np.c_[xs, np.full_like(xs, HALF)], right=2, succ=(11,)),
-        _lane(2, np.c_[xs, np.full_like(xs, -HALF)], left=1, succ=(10,)),
+        _lane(2, np.c_[xs, np.full_like(xs, -HALF)], left=1, succ=(10,), rb=1),  # lane 1's neighbour: one road
         _lane(
             10, np.c_[np.linspace(200, 230, 7), np.full(7, -HALF)], conn=True, succ=(3,), pred=(2,), isect=100, stop=50
         ),
@@ -106,7 +108,7 @@ def make_net() -> RoadNetwork:
         32611,
         False,
         {ln.id: ln for ln in lanes},
-        {ln.id: (ln.id,) for ln in lanes},
+        {rb: tuple(ln.id for ln in lanes if ln.roadblock_id == rb) for rb in {ln.roadblock_id for ln in lanes}},
         {},
         {100: isect},
         areas,
@@ -488,3 +490,51 @@ def test_summary_of_a_histogram():
     assert s.top == (("stationary", 6), ("high_magnitude_speed", 3))
     assert s.challenge_counts["changing_lane"] == 1 and s.challenge_counts["stopping_with_lead"] == 0
     assert s.dominant_above_mean == ("stationary",)  # mean 10/3: high_magnitude_speed (3) is below
+
+
+def test_a_bend_of_the_road_is_no_turn():
+    """A connector whose road has no other way on (a ring-road corner) is a bend: it carries no
+    starting_*_turn, and the lateral acceleration of driving it is high_lateral_acceleration."""
+    arc = np.linspace(0, np.pi / 2, 20)
+    xs = np.linspace(0, 200, 41)
+    radius = 15.0
+    lanes = [
+        _lane(1, np.c_[xs, np.zeros_like(xs)], succ=(11,)),
+        _lane(
+            11,
+            np.c_[200 + radius * np.sin(arc), radius * (1 - np.cos(arc))],
+            conn=True,
+            pred=(1,),
+            succ=(2,),
+            turn=Turn.LEFT,
+            isect=100,
+        ),
+        _lane(2, np.c_[np.full(20, 200 + radius), radius + np.linspace(0, 100, 20)], pred=(11,)),
+    ]
+    net = RoadNetwork(
+        "us-nv-las-vegas-strip",
+        32611,
+        False,
+        {ln.id: ln for ln in lanes},
+        {ln.id: (ln.id,) for ln in lanes},
+        {},
+        {100: Intersection(100, _box(200, 200 + radius + 2, -3, radius), Control.NONE)},
+        {},
+    )
+    idx = build_map_index(net, CFG.lead.lane_path_depth)
+    assert idx.bend[11] and not idx.bend[1]
+    assert not INDEX.bend[11]  # the test road's left turn: that road also goes straight on
+    T = 3 * FRAME_RATE_HZ
+    th = np.linspace(0, np.pi / 2 * 0.8, T)
+    v = 5.0  # a_lat = v^2 / R = 1.67 m/s^2, yaw rate v / R = 0.33 rad/s
+    turning = dict(heading=th, v=v, ax=0.0, lane=11, ay=np.full(T, v * v / radius), yaw_rate=np.full(T, v / radius))
+    ego = ego_track(200 + radius * np.sin(th), y=radius * (1 - np.cos(th)), **turning)
+    tags = tag_drive(recording(ego, agents(T, [])), idx, CFG)
+    assert len(frames_of(tags, "starting_left_turn")) == 0
+    assert len(frames_of(tags, "starting_low_speed_turn")) == 0
+    assert len(frames_of(tags, "high_lateral_acceleration")) > 0
+    # the same motion on a real junction's left turn is a turn, not high_lateral_acceleration
+    ego2 = ego_track(200 + radius * np.sin(th), y=HALF + radius * (1 - np.cos(th)), **turning)
+    tags2 = tag_drive(recording(ego2, agents(T, [])), INDEX, CFG)
+    assert len(frames_of(tags2, "starting_left_turn")) == 1
+    assert len(frames_of(tags2, "high_lateral_acceleration")) == 0

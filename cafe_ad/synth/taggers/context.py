@@ -40,7 +40,8 @@ class EgoContext:
     """Ego-only per-frame quantities; every field is (T,).
 
     speed, ax, ay (m/s, m/s²: lon/lat acceleration), jerk (m/s³, d ax/dt), yaw_rate (rad/s);
-    lane (int64 lane id or NO_LANE); on_connector, turning (on a LEFT/RIGHT/UTURN connector);
+    lane (int64 lane id or NO_LANE); on_connector, turning (on a LEFT/RIGHT/UTURN connector that is
+    not a bend of the road, ``MapIndex.bend``);
     turn (int8 Turn or -1); connector_control (int8 Control); connector_travel (m driven since
     entering the current lane/connector); lane_width (m); stop_control (int8 Control of the stop
     line ending the current lane) and stop_dist (m, front bumper to that lane end, inf if none);
@@ -159,7 +160,7 @@ def build_ego_context(rec: Recording, idx: MapIndex, cfg: TaggerConfig) -> EgoCo
         yaw_rate=ego.yaw_rate,
         lane=lane,
         on_connector=on_conn,
-        turning=np.isin(turn, (Turn.LEFT, Turn.RIGHT, Turn.UTURN)),
+        turning=np.isin(turn, (Turn.LEFT, Turn.RIGHT, Turn.UTURN)) & ~lut(idx.bend, lane),
         turn=turn,
         connector_control=lut(idx.connector_control, lane),
         connector_travel=geo.distance_since_run_start(speed * DT_S, lane),

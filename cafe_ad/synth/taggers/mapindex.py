@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from cafe_ad.synth.roadnet import Control, RoadNetwork
+from cafe_ad.synth.roadnet import Control, RoadNetwork, Turn
 
 NO_TURN = -1  # ``turn`` of a lane that is not a connector
 
@@ -34,7 +34,9 @@ class MapIndex:
 
     Attributes:
         left_hand_traffic: the location drives on the left (cross turns are right turns).
-        is_connector: bool. turn: int8 Turn or NO_TURN. connector_control: int8 Control of the
+        is_connector: bool. turn: int8 Turn or NO_TURN. bend: bool, a left/right/straight connector
+            whose road has no other way on (a ring-road corner: the road bends, no one chooses a
+            turn; nuPlan draws such a road as curved lanes). connector_control: int8 Control of the
             connector's intersection (NONE for lanes). lane_end_control: int8 Control of the stop
             line at the end of a lane (the entry of its successor connectors), NONE if none.
         left_neighbor, right_neighbor: int64 lane id or -1. width, length: float64 m.
@@ -52,6 +54,7 @@ class MapIndex:
     key_base: int
     is_connector: np.ndarray
     turn: np.ndarray
+    bend: np.ndarray
     connector_control: np.ndarray
     lane_end_control: np.ndarray
     left_neighbor: np.ndarray
@@ -97,6 +100,7 @@ def build_map_index(net: RoadNetwork, lane_path_depth: int) -> MapIndex:
     size = max(lanes) + 2  # + the NO_LANE slot at index -1
     is_conn = np.zeros(size, bool)
     turn = np.full(size, NO_TURN, np.int8)
+    bend = np.zeros(size, bool)
     conn_ctrl = np.full(size, Control.NONE, np.int8)
     end_ctrl = np.full(size, Control.NONE, np.int8)
     left_nb = np.full(size, -1, np.int64)
@@ -109,6 +113,17 @@ def build_map_index(net: RoadNetwork, lane_path_depth: int) -> MapIndex:
             return Control.NONE
         return net.intersections[lane.intersection_id].control
 
+    # where each road (roadblock) can go on to: one way only, and the road bends there
+    def way_on(conn) -> object:
+        nxt = [lanes[n].roadblock_id for n in conn.successors if n in lanes]
+        return nxt[0] if nxt else ("connector", conn.id)
+
+    ways: dict[int, set] = {}
+    for lane in lanes.values():
+        if not lane.is_connector:
+            conns = [lanes[c] for c in lane.successors if c in lanes and lanes[c].is_connector]
+            ways.setdefault(lane.roadblock_id, set()).update(way_on(c) for c in conns)
+
     for lid, lane in lanes.items():
         is_conn[lid] = lane.is_connector
         left_nb[lid] = -1 if lane.left_neighbor is None else lane.left_neighbor
@@ -117,6 +132,8 @@ def build_map_index(net: RoadNetwork, lane_path_depth: int) -> MapIndex:
         length[lid] = lane.length
         if lane.is_connector:
             turn[lid] = int(lane.turn)
+            entering = {lanes[p].roadblock_id for p in lane.predecessors if p in lanes}
+            bend[lid] = lane.turn != Turn.UTURN and bool(entering) and all(len(ways[r]) == 1 for r in entering)
             conn_ctrl[lid] = control_of(lane)
             continue
         stops = [control_of(lanes[s]) for s in lane.successors if s in lanes and lanes[s].stop_line_id is not None]
@@ -144,6 +161,7 @@ def build_map_index(net: RoadNetwork, lane_path_depth: int) -> MapIndex:
         key_base=size,
         is_connector=is_conn,
         turn=turn,
+        bend=bend,
         connector_control=conn_ctrl,
         lane_end_control=end_ctrl,
         left_neighbor=left_nb,

@@ -35,7 +35,8 @@ def intersection_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx
     moving = ego.speed > cfg.motion.stationary_speed
     # "At the start of a traversal ... while not stopped" [C]: the first metres on a connector.
     start = ego.on_connector & (ego.connector_travel < cfg.map.turn_start_window) & moving
-    left, right = start & (ego.turn == Turn.LEFT), start & (ego.turn == Turn.RIGHT)
+    # a bend of the road (MapIndex.bend) is no turn
+    left, right = start & ego.turning & (ego.turn == Turn.LEFT), start & ego.turning & (ego.turn == Turn.RIGHT)
     straight = start & (ego.turn == Turn.STRAIGHT)
     turn = left | right
     # Crossing opposing traffic: left under right-hand traffic, right under left-hand (INF).
@@ -45,7 +46,7 @@ def intersection_types(ego: EgoContext, ag: AgentContext, cfg: TaggerConfig, idx
     return {
         "starting_left_turn": plain(left),
         "starting_right_turn": plain(right),
-        "starting_u_turn": plain(start & (ego.turn == Turn.UTURN)),
+        "starting_u_turn": plain(start & ego.turning & (ego.turn == Turn.UTURN)),
         "starting_straight_traffic_light_intersection_traversal": plain(
             straight & (ego.connector_control == Control.TRAFFIC_LIGHT)
         ),
