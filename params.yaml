@@ -854,6 +854,16 @@ analyze:
     observation: nonreactive
     split: hard
     planners: {pluto: pluto, apt: apt, csfi: csfi, cafe: cafe}  # variant -> evaluate planner name
+  per_type:                       # per-type Test14 score of each challenge type (reports/analysis/per_type_score.png)
+    observation: nonreactive      # CLS-NR
+    splits: [hard, random]        # one panel each
+    planners:                     # label -> evaluate planner name, in the figure's order
+      log replay: log_replay
+      PDM-Closed: pdm_closed
+      PLUTO w/o post.: pluto
+      CAFE-AD w/o post.: cafe
+      PLUTO hybrid: pluto_hybrid
+      CAFE-AD hybrid: cafe_hybrid
   baseline_variant: pluto         # the long-tail gap of compared_variant is reported relative to this one
   compared_variant: cafe
   render:                         # bird's-eye-view pictures (cafe_ad/analysis/render.py)

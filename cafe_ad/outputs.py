@@ -94,6 +94,7 @@ ANALYSIS_TABLES = (
     "pruning_map",
     "stationary_progress",
     "long_tail",
+    "per_type_scores",
 )
 
 

@@ -99,6 +99,26 @@ class EvalRunConfig:
 
 
 @dataclass(frozen=True)
+class PerTypeConfig:
+    """Per-type Test14 scores (the challenge types) of several planners.
+
+    Attributes:
+        observation: the run scored (nonreactive: CLS-NR). splits: mine-stage splits, one panel each.
+        planners: {label: evaluate planner name}, in the figure's order.
+    """
+
+    observation: str
+    splits: tuple[str, ...]
+    planners: dict[str, str]
+
+    def validate(self) -> None:
+        if self.observation not in OBSERVATIONS:
+            raise ValueError(f"observation must be one of {OBSERVATIONS}")
+        if not self.splits or not self.planners:
+            raise ValueError("per_type needs at least one split and one planner")
+
+
+@dataclass(frozen=True)
 class RenderConfig:
     """The bird's-eye-view pictures.
 
@@ -122,6 +142,7 @@ class AnalyzeConfig:
         stationary: the pluto-vs-cafe progress comparison (planners: {variant: planner}; the
             first entry is the baseline of the paired difference).
         long_tail: per-type score vs training frequency (planners: {variant: planner}).
+        per_type: per-type Test14 scores of the challenge types, per planner and split.
         baseline_variant / compared_variant: the pair whose long-tail gaps are compared.
     """
 
@@ -132,6 +153,7 @@ class AnalyzeConfig:
     bootstrap: BootstrapConfig
     stationary: EvalRunConfig
     long_tail: EvalRunConfig
+    per_type: PerTypeConfig
     render: RenderConfig
     baseline_variant: str
     compared_variant: str

@@ -9,6 +9,7 @@ Parquet tables (``data/analysis/``), one row per:
 - pruning_agents / pruning_map: (variant, sample, token, layer) -- pruning.agent_rows / map_rows
 - stationary_progress: (planner or difference, type, metric) with intervals -- stationary
 - long_tail: (variant, type) score and training count -- long_tail.long_tail_table
+- per_type_scores: (planner, split, challenge type) score with interval -- per_type.per_type_table
 """
 
 from __future__ import annotations

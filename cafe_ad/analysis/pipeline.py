@@ -17,7 +17,7 @@ from typing import Any, Optional
 import numpy as np
 import pandas as pd
 
-from cafe_ad.analysis import long_tail, plots, pruning, relevance, stationary
+from cafe_ad.analysis import long_tail, per_type, plots, pruning, relevance, stationary
 from cafe_ad.analysis.config import AnalyzeConfig
 from cafe_ad.analysis.models import find_checkpoints, load_model
 from cafe_ad.analysis.outputs import ANALYSIS_DIR, FIGURES_DIR, FINAL_EPOCH, figure_path, write_summary, write_table
@@ -25,6 +25,7 @@ from cafe_ad.analysis.render import KeptIndices, render_bev
 from cafe_ad.analysis.samples import batches, draw_sample, load_samples, read_index
 from cafe_ad.features.config import FeatureConfig
 from cafe_ad.outputs import SCENARIO_TYPE
+from cafe_ad.sim.mining import CHALLENGE_TYPES
 
 log = logging.getLogger(__name__)
 
@@ -133,8 +134,8 @@ class Analyzer:
         }
         return self._samples
 
-    def eval_table(self, analysis: str, planner: str, run) -> Optional[pd.DataFrame]:
-        path = self._p(self.inputs.eval_dir) / f"{planner}_{run.observation}_{run.split}.parquet"
+    def eval_table(self, analysis: str, planner: str, observation: str, split: str) -> Optional[pd.DataFrame]:
+        path = self._p(self.inputs.eval_dir) / f"{planner}_{observation}_{split}.parquet"
         if not path.exists():
             self.summary.miss(analysis, path, "the evaluate stage did not produce this run")
             return None
@@ -344,7 +345,7 @@ class Analyzer:
         meta = pd.read_parquet(path, columns=["token", "expert_moves"])
         tables = {}
         for label, planner in run.planners.items():
-            t = self.eval_table("stationary", planner, run)
+            t = self.eval_table("stationary", planner, run.observation, run.split)
             if t is not None:
                 tables[label] = stationary.select_stationary(t, meta, self.inputs.static_types)
         if not tables:
@@ -407,7 +408,11 @@ class Analyzer:
         dom = self.dominant_doc("long_tail")
         if dom is None:
             return
-        tables = {v: t for v, p in run.planners.items() if (t := self.eval_table("long_tail", p, run)) is not None}
+        tables = {
+            v: t
+            for v, p in run.planners.items()
+            if (t := self.eval_table("long_tail", p, run.observation, run.split)) is not None
+        }
         if not tables:
             return
         table = long_tail.long_tail_table(
@@ -423,6 +428,25 @@ class Analyzer:
         }
         plots.long_tail_scatter(table, self._figure("long_tail_score"))
 
+    def run_per_type(self) -> None:
+        run = self.cfg.per_type
+        tables = {
+            (label, split): t
+            for split in run.splits
+            for label, p in run.planners.items()
+            if (t := self.eval_table("per_type", p, run.observation, split)) is not None
+        }
+        if not tables:
+            return
+        table = per_type.per_type_table(tables, CHALLENGE_TYPES, self.inputs.failed_as_zero, self.cfg.bootstrap)
+        self._write("per_type_scores", table)
+        self.summary.results["per_type"] = {
+            "observation": run.observation,
+            "absent_types": per_type.absent_types(table),
+        }
+        title = f"Per-type score, {run.observation} (n: scenarios of the type; bars: 95% bootstrap over them)"
+        plots.per_type_dots(table, self._figure("per_type_score"), title)
+
 
 def run_analyze(cfg: AnalyzeConfig, inputs: AnalyzeInputs, out_root: Path) -> dict:
     """Every analysis; writes the summary json and returns it."""
@@ -433,6 +457,7 @@ def run_analyze(cfg: AnalyzeConfig, inputs: AnalyzeInputs, out_root: Path) -> di
     a.run_pruning()
     a.run_stationary()
     a.run_long_tail()
+    a.run_per_type()
     doc = a.summary.document()
     write_summary(out_root, doc)
     return doc

@@ -173,3 +173,38 @@ def progress_bars(summary: pd.DataFrame, metric: str, path: Path, title: str) ->
     ax.set_ylabel(metric)
     ax.set_title(title, fontsize=9)
     return save(fig, path)
+
+
+def per_type_dots(table: pd.DataFrame, path: Path, title: str) -> Path:
+    """Per-type score (x100) of each planner, one panel per split (planners in table order), with
+    the bootstrap interval over the type's scenarios; n (the type's scenarios) at the right."""
+    splits = list(dict.fromkeys(table["split"]))
+    types = list(dict.fromkeys(table[SCENARIO_TYPE]))
+    planners = list(dict.fromkeys(table["planner"]))
+    height = max(MIN_SIDE_IN, INCH_PER_ROW * 1.6 * len(types) + 1.5)
+    fig, axes = plt.subplots(
+        1, max(len(splits), 1), figsize=(WIDTH_IN * 1.4, height), sharex=True, sharey=True, squeeze=False
+    )
+    offsets = np.linspace(-0.3, 0.3, len(planners)) if len(planners) > 1 else np.zeros(1)
+    y0 = np.arange(len(types))
+    for ax, split in zip(axes[0], splits):
+        g = table[table["split"] == split]
+        for k, planner in enumerate(planners):
+            p = g[g["planner"] == planner].set_index(SCENARIO_TYPE).reindex(types)
+            est = 100 * p["estimate"].to_numpy(np.float64)
+            err = 100 * np.abs(np.stack([p["estimate"] - p["low"], p["high"] - p["estimate"]]).astype(np.float64))
+            marker = VARIANT_MARKERS[k % len(VARIANT_MARKERS)]
+            ax.errorbar(est, y0 + offsets[k], xerr=err, fmt=marker, ms=4, capsize=2, lw=0.8, label=planner)
+        n = g.groupby(SCENARIO_TYPE, sort=False)["n"].max().reindex(types).fillna(0).astype(int)
+        for y, c in zip(y0, n):
+            ax.text(1.01, y, f"n={c}", transform=ax.get_yaxis_transform(), va="center", fontsize=7)
+        ax.set_xlim(-5, 105)
+        ax.set_xlabel("score of the type (x100)")
+        ax.set_title(str(split), fontsize=9)
+        ax.grid(axis="x", lw=0.3)
+    axes[0][0].set_yticks(y0)
+    axes[0][0].set_yticklabels(types, fontsize=7)
+    axes[0][0].invert_yaxis()
+    axes[0][-1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.12, 1.0))
+    fig.suptitle(title, fontsize=9)
+    return save(fig, path)

@@ -85,6 +85,28 @@ def _long_tail(inputs: ReportInputs) -> str:
     return "\n".join(out)
 
 
+def _per_type(inputs: ReportInputs) -> str:
+    out = [
+        "## Per-type scores (Test14 challenge types)",
+        "",
+        _figure(inputs, "per_type_score", "per-type score of each planner"),
+        "",
+    ]
+    res = (inputs.analysis or {}).get("per_type")
+    if res is not None:
+        for split, absent in res["absent_types"].items():
+            which = f": {', '.join(absent)}" if absent else ""
+            out.append(f"- {SPLIT_TITLES.get(split, split)}: {len(absent)} of the 14 types have no scenario{which}.")
+        out += [
+            "",
+            "Each marker is the mean score of the type's scenarios (x100), its bar the 95% bootstrap "
+            "interval over them; with n = 1 the score is one scenario's and carries no interval, so two "
+            "planners' scores on such a type differ by one scenario's outcome.",
+        ]
+    out += ["", _missing(inputs, "per_type")]
+    return "\n".join(out)
+
+
 def _relevance(inputs: ReportInputs) -> str:
     out = ["## Scenario-relevant channels (CSFI)", ""]
     res = (inputs.analysis or {}).get("relevance", {})
@@ -221,6 +243,8 @@ def build_readme(cfg: ReportConfig, inputs: ReportInputs) -> str:
         "",
     ]
     parts += [
+        _per_type(inputs),
+        "",
         _failures(inputs),
         "",
         _long_tail(inputs),

@@ -55,9 +55,12 @@ def test_analyze_writes_every_output_it_has_inputs_for(world):
         assert (root / outputs.table_path(name)).exists(), name
     assert (root / outputs.figure_path("example_pruning")).exists()
     assert (root / outputs.figure_path("example_stationary_cafe")).exists()
+    assert (root / outputs.figure_path("per_type_score")).exists()
     summary = json.loads((root / outputs.SUMMARY).read_text())
     assert summary["sample"]["num_samples"] == 8
     assert summary["long_tail"]["gaps"]["cafe"]["num_dominant_types"] == 2
+    # the world's scenarios cover 3 of the 14 challenge types (following, stationary_in_traffic, left turn)
+    assert len(summary["per_type"]["absent_types"]["hard"]) == 11
     con = connect(root)
     assert {"relevance_channels", "pruning_agents", "long_tail"} <= set(views(con))
     n = con.execute("SELECT count(DISTINCT scenario_type) FROM relevance_channels").fetchone()[0]
@@ -85,6 +88,7 @@ def test_report_tables_and_figures(world):
     assert "## Table I: Test14-hard" in text and "## Table II" in text and "**Data:** test" in text
     assert "not run: pdm_closed_reactive_hard.parquet" in text  # no PDM run in the world
     assert "analysis/example_pruning.png" in text
+    assert "## Per-type scores" in text and "analysis/per_type_score.png" in text
     assert "## Failed simulations\n\nNone" in text
     evals["cafe_reactive_hard"] = evals["cafe_reactive_hard"].assign(score=0.0)
     assert build_readme(cfg, dataclasses.replace(inputs, eval_tables=evals)) != text
