@@ -33,10 +33,11 @@ executor:
 # --- synth: the synthetic nuPlan-format world (cafe_ad/synth) ---
 synth:
   # The synthetic world (cafe_ad/synth): logs of an expert ego driving through traffic in the four
-  # towns. Default profile: 8 logs x 225 s = 30 min of driving. The devkit drops the first 2 and
+  # towns. Default profile: 10 logs x 225 s = 37.5 min of driving. The devkit drops the first 2 and
   # last 2 scenes of each log, so longer logs waste less: 225 s = 11 scenes, 7 of them valid.
   seed: 20240601          # root seed: per-log seeds and the towns derive from it
-  logs: 8                 # number of log DBs
+  logs: 10                # number of log DBs (10: 4 test logs, enough for the type-covering split to put
+                          # every challenge type the root holds into test; 8 left one out)
   log_duration_s: 225.0   # driving per log (s)
   scene_duration_s: 20.0  # nuPlan scenes are at most ~20 s (docs/nuplan_schema.md)
   split: trainval         # nuplan-v1.1/splits/<split>/
@@ -386,7 +387,7 @@ split:
   test_log_fraction: 0.2  # share of logs assigned whole to test (chosen first)
   val_log_fraction: 0.1   # share of logs assigned whole to val (from the rest); train/val/test are log-disjoint
   test_covers_types: true # test logs = a greedy cover of the scenario types (Test14 needs all 14 there); false = seeded random logs
-  test_log_fraction_max: 0.4  # ... test may grow to this share of logs (default: 2 -> 3 of 8) while each extra log adds a missing type
+  test_log_fraction_max: 0.4  # ... test may grow to this share of logs (default: 2 -> 4 of 10) while each extra log adds a missing type
   test_size: null       # cap of test scenarios (uniform sample of the test logs); null = all
   val_size: null        # cap of val scenarios; null = all
   filter:               # nuPlan ScenarioFilter semantics (cafe_ad/scenarios/filter.py); null = no restriction
