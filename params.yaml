@@ -890,6 +890,12 @@ report:
     - [CAFE-AD (APT + CSFI), cafe]
   table2_split: hard              # the ablation's split
   metrics_observation: reactive   # the run whose per-metric columns (Collisions ... Speed) the tables show
+  interval_observations: [nonreactive, reactive]  # scores given a bootstrap interval over scenarios (analyze.bootstrap)
+  pairs:                          # paired differences compared - baseline, [baseline, compared] evaluate planner names,
+    - [pluto, cafe]               # on each Table I split where both ran (bootstrap over the shared scenarios)
+    - [pluto_hybrid, cafe_hybrid]
+    - [pluto, apt]
+    - [pluto, csfi]
 
 # --- notebooks: the report stage executes these and renders them to HTML (cafe_ad/report_notebooks) ---
 notebooks:

@@ -175,6 +175,9 @@ class ReportConfig:
         table1: Table I rows [label, planner]. table1_splits: splits, one table each.
         table2: Table II rows (the APT x CSFI ablation). table2_split: its split.
         metrics_observation: the run whose per-metric columns the tables show.
+        pairs: (baseline, compared) evaluate planner names whose paired difference the report
+            gives on each Table I split. interval_observations: the runs whose scores get
+            intervals over scenarios (nonreactive: CLS-NR, reactive: CLS-R).
     """
 
     table1: tuple[tuple[str, str], ...]
@@ -182,10 +185,13 @@ class ReportConfig:
     table2: tuple[tuple[str, str], ...]
     table2_split: str
     metrics_observation: str
+    pairs: tuple[tuple[str, str], ...]
+    interval_observations: tuple[str, ...]
 
     def validate(self) -> None:
-        if self.metrics_observation not in OBSERVATIONS:
-            raise ValueError(f"metrics_observation must be one of {OBSERVATIONS}")
+        for obs in (self.metrics_observation, *self.interval_observations):
+            if obs not in OBSERVATIONS:
+                raise ValueError(f"report observations must be among {OBSERVATIONS}, got {obs!r}")
 
     @property
     def table1_rows(self) -> tuple[TableRow, ...]:

@@ -13,8 +13,8 @@ from typing import Any, Mapping, Optional
 
 import pandas as pd
 
-from cafe_ad.analysis import long_tail, outputs
-from cafe_ad.analysis.config import ReportConfig
+from cafe_ad.analysis import long_tail, outputs, paired
+from cafe_ad.analysis.config import BootstrapConfig, ReportConfig
 from cafe_ad.analysis.tables import TABLE1_COLUMNS, TABLE2_COLUMNS, build_table, frame_table, markdown_table
 from cafe_ad.outputs import SCENARIO_TYPE
 from cafe_ad.sim.metrics.config import MetricsConfig
@@ -33,6 +33,7 @@ class ReportInputs:
         figures: {name: path relative to the README} of the PNGs that exist.
         data_line: what the numbers were computed on.
         metrics_cfg, failed_as_zero: the evaluate stage's aggregation.
+        bootstrap: the intervals' settings (``analyze.bootstrap``).
     """
 
     eval_tables: Mapping[str, pd.DataFrame]
@@ -42,6 +43,7 @@ class ReportInputs:
     data_line: str
     metrics_cfg: MetricsConfig
     failed_as_zero: bool
+    bootstrap: BootstrapConfig
 
 
 def _figure(inputs: ReportInputs, name: str, caption: str) -> str:
@@ -82,6 +84,57 @@ def _long_tail(inputs: ReportInputs) -> str:
                 f"Gap change {lt['compared']} - {lt['baseline']}: {lt['gap_change']:+.4f} (negative: the gap narrows).",
             ]
     out += ["", _missing(inputs, "long_tail")]
+    return "\n".join(out)
+
+
+def _intervals(cfg: ReportConfig, inputs: ReportInputs) -> str:
+    conf = f"{100 * inputs.bootstrap.confidence:.0f}%"
+    rows = [(r.label, r.planner) for r in cfg.table1_rows]
+    scores = paired.score_intervals(
+        inputs.eval_tables, rows, cfg.table1_splits, cfg.interval_observations, inputs.failed_as_zero, inputs.bootstrap
+    )
+    diffs = paired.paired_differences(
+        inputs.eval_tables,
+        cfg.pairs,
+        cfg.table1_splits,
+        cfg.interval_observations,
+        inputs.failed_as_zero,
+        inputs.bootstrap,
+    )
+    out = [
+        "## Intervals over scenarios and paired differences",
+        "",
+        f"Scores x100 with their {conf} percentile-bootstrap interval over the split's scenarios "
+        f"({inputs.bootstrap.resamples} resamples, seed {inputs.bootstrap.seed}):",
+        "",
+        frame_table(scores, "{:.1f}"),
+        "",
+        "Paired differences compared - baseline over the scenarios both ran (one resample draws the "
+        "same scenarios for both):",
+        "",
+        frame_table(
+            diffs.assign(**{c: diffs[c].map("{:+.1f}".format) for c in ("difference", "low", "high")}), "{:.1f}"
+        ),
+        "",
+    ]
+    outside = diffs[diffs["reading"] == paired.OUTSIDE]
+    if len(diffs):
+        out.append(
+            f"{len(outside)} of {len(diffs)} differences have an interval that excludes 0"
+            + (
+                ": "
+                + "; ".join(
+                    f"{r.compared} vs {r.baseline} ({r.split}, {r.observation}) {r.difference:+.1f}"
+                    for r in outside.itertuples()
+                )
+                if len(outside)
+                else ""
+            )
+            + ". An interval here is the noise of these scenarios for one training run; whether a "
+            "difference survives another training seed is not in it (`make bench-seeds`, the "
+            "project README's benchmark table). With n scenarios one scenario moves a score by up "
+            "to 100/n points."
+        )
     return "\n".join(out)
 
 
@@ -243,6 +296,8 @@ def build_readme(cfg: ReportConfig, inputs: ReportInputs) -> str:
         "",
     ]
     parts += [
+        _intervals(cfg, inputs),
+        "",
         _per_type(inputs),
         "",
         _failures(inputs),

@@ -16,7 +16,7 @@ import pandas as pd
 
 from cafe_ad import outputs
 from cafe_ad.analysis import outputs as analysis_outputs
-from cafe_ad.analysis.config import ReportConfig
+from cafe_ad.analysis.config import AnalyzeConfig, ReportConfig
 from cafe_ad.analysis.notebooks import load_notebooks_config, render_notebooks
 from cafe_ad.analysis.readme import (
     ReportInputs,
@@ -72,6 +72,7 @@ def collect_inputs(root: Path, params: Path) -> ReportInputs:
         line,
         load_section(MetricsConfig, "metrics", params),
         failed_as_zero(params),
+        load_section(AnalyzeConfig, "analyze", params).bootstrap,
     )
 
 

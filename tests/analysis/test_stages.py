@@ -18,6 +18,7 @@ from cafe_ad.sim.metrics.config import MetricsConfig
 from tests.analysis.builders import write_world
 
 PARAMS = Path(__file__).resolve().parents[2] / "params.yaml"
+BOOT = load_section(AnalyzeConfig, "analyze", PARAMS).bootstrap
 INPUTS = AnalyzeInputs(
     Path("data/train"),
     Path("data/eval"),
@@ -82,13 +83,14 @@ def test_report_tables_and_figures(world):
     tables = {n: outputs.read_table(root, n) for n in outputs.TABLES}
     figures = {p.stem: f"analysis/{p.name}" for p in (root / outputs.FIGURES_DIR).glob("*.png")}
     inputs = ReportInputs(
-        evals, doc, tables, figures, "**Data:** test", load_section(MetricsConfig, "metrics", PARAMS), True
+        evals, doc, tables, figures, "**Data:** test", load_section(MetricsConfig, "metrics", PARAMS), True, BOOT
     )
     text = build_readme(cfg, inputs)
     assert "## Table I: Test14-hard" in text and "## Table II" in text and "**Data:** test" in text
     assert "not run: pdm_closed_reactive_hard.parquet" in text  # no PDM run in the world
     assert "analysis/example_pruning.png" in text
     assert "## Per-type scores" in text and "analysis/per_type_score.png" in text
+    assert "## Intervals over scenarios and paired differences" in text and "| pluto | cafe | hard |" in text
     assert "## Failed simulations\n\nNone" in text
     evals["cafe_reactive_hard"] = evals["cafe_reactive_hard"].assign(score=0.0)
     assert build_readme(cfg, dataclasses.replace(inputs, eval_tables=evals)) != text
@@ -104,7 +106,9 @@ def test_report_lists_each_failed_simulation_with_its_error(world):
         "Traceback (most recent call last):\nRuntimeError: boom at 5",
     ]
     evals["cafe_reactive_hard"] = t
-    inputs = ReportInputs(evals, doc, {}, {}, "**Data:** test", load_section(MetricsConfig, "metrics", PARAMS), False)
+    inputs = ReportInputs(
+        evals, doc, {}, {}, "**Data:** test", load_section(MetricsConfig, "metrics", PARAMS), False, BOOT
+    )
     text = build_readme(cfg, inputs)
     assert "1 simulations failed; they are left out of the scores" in text
     assert (

@@ -1,0 +1,48 @@
+"""Intervals over scenarios and paired differences for the report: the estimate is the table's
+score, a constant shift is read as outside the noise, a tie as inside, and pairs use only the
+scenarios both planners ran."""
+
+import numpy as np
+import pytest
+
+from cafe_ad.analysis.config import BootstrapConfig
+from cafe_ad.analysis.paired import INSIDE, OUTSIDE, paired_differences, score_intervals
+from tests.analysis.builders import eval_table, token
+
+CFG = BootstrapConfig(seed=0, resamples=1000, confidence=0.95)
+BASE = {token(i): s for i, s in enumerate([0.2, 0.9, 0.5, 0.0, 1.0, 0.4])}
+
+
+def _tables(compared: dict[str, float]) -> dict[str, object]:
+    return {
+        "pluto_nonreactive_hard": eval_table("pluto", BASE),
+        "cafe_nonreactive_hard": eval_table("cafe", compared),
+    }
+
+
+def test_score_interval_is_the_mean_score_with_bounds_around_it():
+    t = score_intervals(_tables(BASE), [("PLUTO", "pluto"), ("IDM", "idm")], ["hard"], ["nonreactive"], True, CFG)
+    assert list(t["planner"]) == ["PLUTO"]  # no idm run: no row, never a number
+    row = t.iloc[0]
+    assert row["estimate"] == pytest.approx(100 * np.mean(list(BASE.values())))
+    assert row["low"] <= row["estimate"] <= row["high"] and row["n"] == len(BASE)
+
+
+def test_a_constant_shift_is_outside_and_a_tie_inside():
+    shifted = {k: min(v + 0.1, 1.0) if v < 1.0 else v for k, v in BASE.items()}  # up by 0.1 except the 1.0
+    d = paired_differences(_tables(shifted), [("pluto", "cafe")], ["hard"], ["nonreactive"], True, CFG).iloc[0]
+    assert d["difference"] == pytest.approx(100 * 0.1 * 5 / 6)
+    assert d["low"] >= 0.0 and d["reading"] == OUTSIDE
+    tie = paired_differences(_tables(BASE), [("pluto", "cafe")], ["hard"], ["nonreactive"], True, CFG).iloc[0]
+    assert tie["difference"] == 0.0 and tie["low"] == tie["high"] == 0.0 and tie["reading"] == INSIDE
+
+
+def test_pairs_use_the_shared_scenarios_and_skip_missing_runs():
+    part = {token(0): 1.0, token(1): 1.0}
+    d = paired_differences(
+        _tables(part), [("pluto", "cafe"), ("pluto", "apt")], ["hard", "random"], ["nonreactive"], True, CFG
+    )
+    assert len(d) == 1 and d.iloc[0]["n"] == 2
+    assert d.iloc[0]["baseline_score"] == pytest.approx(100 * (0.2 + 0.9) / 2)
+    again = paired_differences(_tables(part), [("pluto", "cafe")], ["hard"], ["nonreactive"], True, CFG)
+    assert again.equals(d)
