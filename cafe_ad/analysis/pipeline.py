@@ -444,7 +444,8 @@ class Analyzer:
             "observation": run.observation,
             "absent_types": per_type.absent_types(table),
         }
-        title = f"Per-type score, {run.observation} (n: scenarios of the type; bars: 95% bootstrap over them)"
+        conf = 100 * self.cfg.bootstrap.confidence
+        title = f"Per-type score, {run.observation} (n: scenarios of the type; bars: {conf:.0f}% bootstrap over them)"
         plots.per_type_dots(table, self._figure("per_type_score"), title)
 
 

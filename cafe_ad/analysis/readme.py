@@ -18,6 +18,7 @@ from cafe_ad.analysis.config import BootstrapConfig, ReportConfig
 from cafe_ad.analysis.tables import TABLE1_COLUMNS, TABLE2_COLUMNS, build_table, frame_table, markdown_table
 from cafe_ad.outputs import SCENARIO_TYPE
 from cafe_ad.sim.metrics.config import MetricsConfig
+from cafe_ad.sim.mining import CHALLENGE_TYPES
 
 SPLIT_TITLES = {"hard": "Test14-hard", "random": "Test14-random"}
 
@@ -149,12 +150,16 @@ def _per_type(inputs: ReportInputs) -> str:
     if res is not None:
         for split, absent in res["absent_types"].items():
             which = f": {', '.join(absent)}" if absent else ""
-            out.append(f"- {SPLIT_TITLES.get(split, split)}: {len(absent)} of the 14 types have no scenario{which}.")
+            total = len(CHALLENGE_TYPES)
+            out.append(
+                f"- {SPLIT_TITLES.get(split, split)}: {len(absent)} of the {total} types have no scenario{which}."
+            )
         out += [
             "",
-            "Each marker is the mean score of the type's scenarios (x100), its bar the 95% bootstrap "
-            "interval over them; with n = 1 the score is one scenario's and carries no interval, so two "
-            "planners' scores on such a type differ by one scenario's outcome.",
+            f"Each marker is the mean score of the type's scenarios (x100), its bar the "
+            f"{100 * inputs.bootstrap.confidence:.0f}% bootstrap interval over them; with n = 1 the score is one "
+            "scenario's and carries no interval, so two planners' scores on such a type differ by one "
+            "scenario's outcome.",
         ]
     out += ["", _missing(inputs, "per_type")]
     return "\n".join(out)
