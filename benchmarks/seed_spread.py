@@ -64,12 +64,17 @@ def _seed_of(params: dict) -> tuple[int, int]:
 
 
 def _scores(repo: Path, planners: list[str]) -> dict[tuple[str, str, str], float]:
-    """(planner, split, NR/R) -> CLS x 100 from the evaluate reports."""
+    """(planner, split, NR/R) -> CLS x 100 from the evaluate reports of the runs this pipeline
+    made (its data/eval table exists: a report JSON alone may be left from an older setting of
+    ``evaluate.planner_splits`` and is not read)."""
     out = {}
     for planner in planners:
         for split in SPLITS:
             for obs, short in OBSERVATIONS:
-                doc = json.loads((repo / "reports" / "eval" / f"{planner}_{obs}_{split}.json").read_text())
+                stem = f"{planner}_{obs}_{split}"
+                if not (repo / "data" / "eval" / f"{stem}.parquet").exists():
+                    continue
+                doc = json.loads((repo / "reports" / "eval" / f"{stem}.json").read_text())
                 out[(planner, split, short)] = float("nan") if doc["score"] is None else 100.0 * doc["score"]
     return out
 
@@ -125,7 +130,7 @@ def main() -> None:
         + "    mean    std   range"
     )
     for key in results[seeds[0]]:
-        v = np.array([results[s][key] for s in seeds])
+        v = np.array([results[s].get(key, float("nan")) for s in seeds])
         std = v.std(ddof=1) if len(v) > 1 else float("nan")
         print(
             f"{key[0]:14s} {key[1]:7s} {key[2]:3s} "
