@@ -120,17 +120,13 @@ def _intervals(cfg: ReportConfig, inputs: ReportInputs) -> str:
     ]
     outside = diffs[diffs["reading"] == paired.OUTSIDE]
     if len(diffs):
+        which = "; ".join(
+            f"{r.compared} vs {r.baseline} ({r.split}, {r.observation}) {r.difference:+.1f}"
+            for r in outside.itertuples()
+        )
         out.append(
             f"{len(outside)} of {len(diffs)} differences have an interval that excludes 0"
-            + (
-                ": "
-                + "; ".join(
-                    f"{r.compared} vs {r.baseline} ({r.split}, {r.observation}) {r.difference:+.1f}"
-                    for r in outside.itertuples()
-                )
-                if len(outside)
-                else ""
-            )
+            + (f": {which}" if which else "")
             + ". An interval here is the noise of these scenarios for one training run; whether a "
             "difference survives another training seed is not in it (`make bench-seeds`, the "
             "project README's benchmark table). With n scenarios one scenario moves a score by up "
@@ -148,9 +144,9 @@ def _per_type(inputs: ReportInputs) -> str:
     ]
     res = (inputs.analysis or {}).get("per_type")
     if res is not None:
+        total = len(CHALLENGE_TYPES)
         for split, absent in res["absent_types"].items():
             which = f": {', '.join(absent)}" if absent else ""
-            total = len(CHALLENGE_TYPES)
             out.append(
                 f"- {SPLIT_TITLES.get(split, split)}: {len(absent)} of the {total} types have no scenario{which}."
             )
