@@ -6,6 +6,8 @@
 #   make bench   print the benchmark figures
 #   make bench-seeds  seed-to-seed spread of the headline numbers (after make repro)
 #   make bench-curve  learning curve: val ADE and CLS-NR vs training steps (after dvc repro cache)
+#   make study   the study: profiles/study.yaml start to finish with 3 training seeds (~2 h on 2 cores),
+#                its report written to reports/study/ (benchmarks/study.py; STUDY_DIR holds the data)
 #   make bench-scale  the paper-scale dry run on synthetic data (profiles/scale.yaml; hours on 2 cores)
 #   make train-gpu  train the variants on a CUDA GPU with the current params.yaml and record them
 #                in dvc.lock; copy data/train/, reports/train/ and dvc.lock back and `dvc repro`
@@ -17,7 +19,7 @@ STAMP  := $(VENV)/.installed-stamp
 # dvc stages call `python`: it must be the venv's, whatever the caller's PATH holds
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup browser lint repro test bench bench-seeds bench-curve bench-scale train-gpu clean
+.PHONY: setup browser lint repro test bench bench-seeds bench-curve bench-scale study train-gpu clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -58,6 +60,11 @@ bench-seeds: setup
 BUDGETS ?= 250 1000 4000 16000
 bench-curve: setup
 	$(PY) benchmarks/learning_curve.py --budgets $(BUDGETS) --variants pluto cafe
+
+# the study (benchmarks/study.py: resumes after its last finished step; STUDY_ARGS="--redo" starts over)
+STUDY_DIR ?= /tmp/cafe-ad-study
+study: setup
+	$(PY) benchmarks/study.py --workdir $(STUDY_DIR) --seeds 0 1 2 $(STUDY_ARGS)
 
 # the paper-scale dry run (benchmarks/scale_dry_run.py; SCALE_ARGS shrinks it: docs/scale.md gives the arguments of its run)
 SCALE_DIR ?= /tmp/cafe-ad-scale

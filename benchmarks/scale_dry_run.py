@@ -63,6 +63,24 @@ def _run_stage(repo: Path, args: list[str], env: dict) -> dict:
     }
 
 
+def open_workdir(workdir: Path, figures_name: str, redo: bool) -> tuple[Path, dict]:
+    """The work folder's figures file and what it recorded (``redo``: drop both it and the copy)."""
+    workdir.mkdir(parents=True, exist_ok=True)
+    fig_path = workdir / figures_name
+    if redo:
+        shutil.rmtree(workdir / "repo", ignore_errors=True)
+        fig_path.unlink(missing_ok=True)
+    return fig_path, json.loads(fig_path.read_text()) if fig_path.exists() else {}
+
+
+def stage_env(repo: Path) -> dict:
+    """The stage scripts' environment: the copy's code, the synthetic world (no nuPlan root)."""
+    env = {**os.environ, "PYTHONPATH": str(repo)}
+    for var in ("NUPLAN_DATA_ROOT", "NUPLAN_MAPS_ROOT", "NUPLAN_DB_FILES"):
+        env.pop(var, None)
+    return env
+
+
 def _digest(paths: list[Path]) -> str:
     """One hash over the bytes of every file under ``paths`` (relative names included)."""
     h = hashlib.sha256()
@@ -221,16 +239,9 @@ def main() -> int:
     ap.add_argument("--logs", type=int, default=None, help="override synth.logs (a quick try)")
     ap.add_argument("--redo", action="store_true", help="start over (drop the recorded figures)")
     args = ap.parse_args()
-    args.workdir.mkdir(parents=True, exist_ok=True)
-    fig_path = args.workdir / "scale_figures.json"
-    if args.redo:
-        shutil.rmtree(args.workdir / "repo", ignore_errors=True)
-        fig_path.unlink(missing_ok=True)
-    fig = json.loads(fig_path.read_text()) if fig_path.exists() else {}
+    fig_path, fig = open_workdir(args.workdir, "scale_figures.json", args.redo)
     repo = _prepare(args.workdir, args)
-    env = {**os.environ, "PYTHONPATH": str(repo)}
-    for var in ("NUPLAN_DATA_ROOT", "NUPLAN_MAPS_ROOT", "NUPLAN_DB_FILES"):
-        env.pop(var, None)  # the synthetic world
+    env = stage_env(repo)
     plan = [
         ("synth", []),
         ("extract", []),

@@ -144,11 +144,17 @@ def read_yaml(path: Path) -> dict:
     return traced(data)
 
 
+# Mappings keyed by a name the params file need not list (a planner's runs): a profile may add keys
+# there; the section's own loader checks them (EvaluateConfig: known planners, splits, observations).
+OPEN_MAPPINGS = ("evaluate.planner_splits.", "evaluate.planner_observations.")
+
+
 def deep_merge(base: Mapping, override: Mapping, *, source: str = "<profile>", prefix: str = "") -> dict:
-    """Merge ``override`` into ``base``; a key unknown to ``base`` is an error (typos never pass)."""
+    """Merge ``override`` into ``base``; a key unknown to ``base`` is an error (typos never pass),
+    except inside the OPEN_MAPPINGS."""
     out = dict(base)
     for key, value in override.items():
-        if key not in base:
+        if key not in base and prefix not in OPEN_MAPPINGS:
             raise ParamsError(f"{source}: unknown key {prefix}{key}")
         if isinstance(value, Mapping) and isinstance(base[key], Mapping):
             out[key] = deep_merge(base[key], value, source=source, prefix=f"{prefix}{key}.")

@@ -102,3 +102,32 @@ def test_load_value_reads_one_typed_key_and_names_what_is_wrong(tmp_path):
         load_value(p, "cache.nope", str)
     with pytest.raises(ParamsError, match=r"'cache.workers' must be str, got int"):
         load_value(p, "cache.workers", str)
+
+
+def test_profiles_may_add_planners_to_the_open_mappings_only():
+    base = {"evaluate": {"planner_splits": {"apt": ["hard"]}, "workers": 2}}
+    merged = deep_merge(base, {"evaluate": {"planner_splits": {"cafe_hybrid": ["random"]}}})
+    assert merged["evaluate"]["planner_splits"] == {"apt": ["hard"], "cafe_hybrid": ["random"]}
+    with pytest.raises(ParamsError, match="unknown key evaluate.worker"):
+        deep_merge(base, {"evaluate": {"worker": 1}})
+
+
+def test_every_profile_gives_a_valid_evaluate_section(tmp_path):
+    from cafe_ad.sim.metrics.config import EvaluateConfig
+
+    for prof in sorted((REPO / "profiles").glob("*.yaml")):
+        params = tmp_path / "params.yaml"
+        params.write_text((REPO / "params.yaml").read_text())
+        apply_profile(params, prof.stem, REPO / "profiles")
+        load_section(EvaluateConfig, "evaluate", params)  # raises on a bad planner, split or observation
+
+
+def test_evaluate_section_rejects_an_unknown_planner(tmp_path):
+    from cafe_ad.sim.metrics.config import EvaluateConfig
+
+    params = tmp_path / "params.yaml"
+    doc = yaml.safe_load((REPO / "params.yaml").read_text())
+    doc["evaluate"]["planner_observations"]["plutoo"] = ["nonreactive"]
+    params.write_text(yaml.safe_dump(doc))
+    with pytest.raises(ParamsError, match="planner_observations.plutoo: no such planner"):
+        load_section(EvaluateConfig, "evaluate", params)

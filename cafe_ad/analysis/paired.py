@@ -86,12 +86,45 @@ def paired_differences(
                 if a is None or b is None:
                     continue
                 both = pd.concat([_scores(a, failed_as_zero), _scores(b, failed_as_zero)], axis=1, join="inner")
-                sa, sb = both.iloc[:, 0].to_numpy(np.float64), both.iloc[:, 1].to_numpy(np.float64)
-                d = diff_ci(sa, sb, cfg.resamples, cfg.confidence, rng, paired=True)
-                outside = d.n > 0 and (d.low > 0.0 or d.high < 0.0)
-                rows.append(
-                    [base, comp, split, obs, PERCENT * sa.mean(), PERCENT * sb.mean()]
-                    + [PERCENT * v for v in (d.estimate, d.low, d.high)]
-                    + [d.n, OUTSIDE if outside else INSIDE]
-                )
+                rows.append([base, comp, split, obs, *_paired_row(both.iloc[:, 0], both.iloc[:, 1], cfg, rng)])
     return pd.DataFrame(rows, columns=DIFF_COLUMNS)
+
+
+SEED_COLUMNS = ["seed", "baseline_score", "compared_score", "difference", "low", "high", "n", "reading"]
+SEED_MEAN = "mean over seeds"  # the ``seed`` of the row whose scenario scores are seed-averaged
+
+
+def seed_differences(
+    runs: Mapping[int, tuple[pd.DataFrame, pd.DataFrame]],
+    failed_as_zero: bool,
+    cfg: BootstrapConfig,
+) -> pd.DataFrame:
+    """compared - baseline (x100) per training seed and over the seeds (SEED_COLUMNS).
+
+    ``runs``: seed -> (baseline's table, compared's table), one split and observation. A seed's
+    row is the paired bootstrap over the scenarios both ran with that seed. The last row
+    (``seed`` = SEED_MEAN) averages each scenario's score over the seeds first (the scenarios
+    every seed ran) and bootstraps that paired difference over the scenarios: its interval
+    holds the test set's noise with the seed noise averaged in, not a spread over seeds (the
+    per-seed rows show that)."""
+    rng = np.random.default_rng(cfg.seed)
+    rows, base_cols, comp_cols = [], [], []
+    for seed, (a, b) in sorted(runs.items()):
+        both = pd.concat([_scores(a, failed_as_zero), _scores(b, failed_as_zero)], axis=1, join="inner")
+        base_cols.append(both.iloc[:, 0].rename(seed))
+        comp_cols.append(both.iloc[:, 1].rename(seed))
+        rows.append([seed, *_paired_row(both.iloc[:, 0], both.iloc[:, 1], cfg, rng)])
+    if rows:
+        base = pd.concat(base_cols, axis=1, join="inner").mean(axis=1)
+        comp = pd.concat(comp_cols, axis=1, join="inner").mean(axis=1)
+        rows.append([SEED_MEAN, *_paired_row(base, comp.reindex(base.index), cfg, rng)])
+    return pd.DataFrame(rows, columns=SEED_COLUMNS)
+
+
+def _paired_row(base: pd.Series, comp: pd.Series, cfg: BootstrapConfig, rng: np.random.Generator) -> list:
+    sa, sb = base.to_numpy(np.float64), comp.to_numpy(np.float64)
+    d = diff_ci(sa, sb, cfg.resamples, cfg.confidence, rng, paired=True)
+    outside = d.n > 0 and (d.low > 0.0 or d.high < 0.0)
+    return [PERCENT * sa.mean(), PERCENT * sb.mean(), *(PERCENT * v for v in (d.estimate, d.low, d.high)), d.n] + [
+        OUTSIDE if outside else INSIDE
+    ]

@@ -46,3 +46,26 @@ def test_pairs_use_the_shared_scenarios_and_skip_missing_runs():
     assert d.iloc[0]["baseline_score"] == pytest.approx(100 * (0.2 + 0.9) / 2)
     again = paired_differences(_tables(part), [("pluto", "cafe")], ["hard"], ["nonreactive"], True, CFG)
     assert again.equals(d)
+
+
+def test_seed_differences_pair_each_seed_and_average_the_scenarios_over_seeds():
+    from cafe_ad.analysis.paired import SEED_MEAN, seed_differences
+
+    up = {k: min(v + 0.1, 1.0) for k, v in BASE.items()}  # seed 0: cafe above on 5 of 6
+    down = {k: max(v - 0.1, 0.0) for k, v in BASE.items()}  # seed 1: cafe below on 5 of 6
+    runs = {
+        0: (eval_table("pluto", BASE), eval_table("cafe", up)),
+        1: (eval_table("pluto", BASE), eval_table("cafe", down)),
+    }
+    d = seed_differences(runs, True, CFG)
+    assert list(d["seed"]) == [0, 1, SEED_MEAN]
+    assert d.iloc[0]["reading"] == OUTSIDE and d.iloc[0]["difference"] > 0
+    assert d.iloc[1]["reading"] == OUTSIDE and d.iloc[1]["difference"] < 0
+    mean = {k: (up[k] + down[k]) / 2 for k in BASE}
+    assert d.iloc[2]["compared_score"] == pytest.approx(100 * np.mean(list(mean.values())))
+    assert d.iloc[2]["difference"] == pytest.approx(d.iloc[:2]["difference"].mean())
+    # a seed whose runs hold fewer scenarios: the seed-averaged row keeps those every seed ran
+    part = {token(0): 0.5, token(1): 0.5}
+    runs[2] = (eval_table("pluto", part), eval_table("cafe", part))
+    assert seed_differences(runs, True, CFG).iloc[-1]["n"] == 2
+    assert seed_differences({}, True, CFG).empty

@@ -1,0 +1,88 @@
+"""reports/study/README.md from the study's outputs: every Table I planner's CLS-NR with its
+interval (a run it did not make says so), CAFE-AD - PLUTO per seed and seed-averaged with the
+reading its interval gives, the stationary set's progress, the time of every step."""
+
+import json
+from pathlib import Path
+
+from cafe_ad.analysis.study import StudyInputs, study_markdown
+from cafe_ad.config import apply_profile
+from cafe_ad.outputs import STATIONARY
+from tests.analysis.builders import eval_table, token
+
+REPO = Path(__file__).resolve().parents[2]
+BASE = {token(i): s for i, s in enumerate([0.2, 0.9, 0.5, 0.0, 1.0, 0.4])}
+UP = {k: min(v + 0.2, 1.0) for k, v in BASE.items()}
+FIGURES = {
+    "synth": {"wall_s": 600.0, "cpu_s": 1100.0, "peak_rss_mib": 2000.0},
+    "mine": {"wall_s": 60.0, "cpu_s": 100.0, "peak_rss_mib": 300.0},
+}
+
+
+def _write(root, tables):
+    (root / "data" / "eval").mkdir(parents=True, exist_ok=True)
+    for stem, table in tables.items():
+        table.to_parquet(root / "data" / "eval" / f"{stem}.parquet")
+
+
+def _study(tmp_path):
+    repo = tmp_path / "repo"
+    (repo / "reports").mkdir(parents=True)
+    (repo / "params.yaml").write_text((REPO / "params.yaml").read_text())
+    apply_profile(repo / "params.yaml", "study", REPO / "profiles")
+    (repo / "reports" / "split.json").write_text(
+        json.dumps({"num_candidates": 25000, "num_logs": 34, "num_train": 21000, "num_val": 800, "num_test": 3200})
+    )
+    mine = {"num_hard": 6, "num_random": 6, "num_stationary": 3, "keep_per_type": 10, "pool_per_type": 15}
+    mine.update(absent_types=[], short_types_hard={})
+    (repo / "reports" / "mine.json").write_text(json.dumps(mine))
+    still = {token(i): 0.0 for i in range(3)}
+    _write(
+        repo,
+        {
+            "pluto_nonreactive_hard": eval_table("pluto", BASE),
+            "cafe_nonreactive_hard": eval_table("cafe", BASE),
+            "pluto_nonreactive_random": eval_table("pluto", BASE, split="random"),
+            "cafe_nonreactive_random": eval_table("cafe", UP, split="random"),
+            f"pluto_nonreactive_{STATIONARY}": eval_table("pluto", still, making=still, split=STATIONARY),
+        },
+    )
+    seed1 = tmp_path / "seed1"
+    _write(
+        seed1,
+        {
+            "pluto_nonreactive_random": eval_table("pluto", BASE, split="random"),
+            "cafe_nonreactive_random": eval_table("cafe", UP, split="random"),
+        },
+    )
+    return StudyInputs(repo=repo, seed_roots={0: repo, 1: seed1}, seed_split="random", figures=FIGURES)
+
+
+def test_study_readme_reads_every_number_from_the_outputs(tmp_path):
+    text = study_markdown(_study(tmp_path))
+    lines = text.splitlines()
+    pluto = next(line for line in lines if line.startswith("| PLUTO w/o post."))
+    assert "50.0 [" in pluto and "(n=6)" in pluto  # mean of BASE x 100 on both splits
+    assert next(line for line in lines if line.startswith("| IDM")).count("not run") == 2
+    rows = [line for line in lines if line.startswith("| 0 |") or line.startswith("| 1 |")]
+    assert len(rows) == 2 and all("interval excludes 0" in r for r in rows)
+    assert "| mean over seeds |" in text and "Seed-averaged: CAFE-AD above PLUTO" in text
+    assert "Over 2 seeds: PLUTO 50.0 +- 0.0" in text
+    stationary = next(line for line in lines if line.startswith("| PLUTO w/o post. | 3 |"))
+    assert "| 0.00 |" in stationary  # it never moved off
+    assert "**660** (11.0 min)" in text
+    assert "cafe - pluto, Test14-hard: 0.0 [0.0, 0.0] over 6: interval holds 0." in text
+
+
+def test_a_study_with_one_seed_has_no_spread_line(tmp_path):
+    inp = _study(tmp_path)
+    text = study_markdown(StudyInputs(repo=inp.repo, seed_roots={0: inp.repo}, seed_split="random", figures=FIGURES))
+    assert "Over " not in text and "| 0 |" in text
+
+
+def test_targets_say_met_or_not_met_with_their_figure(tmp_path):
+    text = study_markdown(_study(tmp_path))
+    assert "start to finish in at most 150 minutes on 2 cores: 11 min, met." in text
+    assert "PLUTO w/o post-processing CLS-NR >= 60.0 on Test14-random: 50.0, **not met**." in text
+    assert "pluto on the stationary set: making progress 0.00" in text
+    assert "2 seeds, **not met**." in text
