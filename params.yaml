@@ -899,7 +899,7 @@ report:
 
 # --- notebooks: the report stage executes these and renders them to HTML (cafe_ad/report_notebooks) ---
 notebooks:
-  names: [relevance_quantiles, pruning_statistics, long_tail]  # notebooks/<name>.ipynb
+  names: [relevance_quantiles, pruning_statistics, long_tail, curation]  # notebooks/<name>.ipynb
   out_dir: reports/notebooks    # <out_dir>/<name>.html, committed for the default run
   cell_timeout_s: 600           # per cell, while executing
   kernel: python3               # the Jupyter kernel that runs them (ipykernel)

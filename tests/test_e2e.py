@@ -127,7 +127,7 @@ def test_notebooks_run_on_the_pipeline_outputs(tiny_repo, name):
 
 
 def test_report_rendered_the_notebooks_with_their_figures(tiny_repo):
-    for name in ("relevance_quantiles", "pruning_statistics", "long_tail"):
+    for name in ("relevance_quantiles", "pruning_statistics", "long_tail", "curation"):
         page = (tiny_repo / "reports/notebooks" / f"{name}.html").read_text()
         assert "data:image/png" in page and "<td" in page, name
 

@@ -188,3 +188,29 @@ def test_the_report_stage_writes_reports_curation_md(root, tmp_path):
     assert _cli("report", "--params", str(quick), "--out-root", str(r)) == 0
     text = (r / outputs.CURATION_REPORT).read_text()
     assert NOT_YET in text and all(f"| {s} |" in text for s in STRATEGIES)
+
+
+def test_curation_notebook_runs_on_the_stage_outputs(root, monkeypatch):
+    """notebooks/curation.ipynb executes on the curate outputs: its tables and its figure show,
+    and its own check that the view's counts equal every manifest's passes (an error otherwise)."""
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    from jupyter_client.kernelspec import NoSuchKernel
+
+    from tests.notebook_checks import counts, problems
+
+    r, _ = root
+    monkeypatch.setenv("CAFE_AD_ROOT", str(r))
+    monkeypatch.delenv("MPLBACKEND", raising=False)
+    path = Path(__file__).resolve().parents[2] / "notebooks" / "curation.ipynb"
+    nb = nbformat.read(path, as_version=4)
+    assert all(not c.outputs for c in nb.cells if c.cell_type == "code")  # stored without outputs
+    client = nbclient.NotebookClient(nb, timeout=120, kernel_name="python3", resources={"metadata": {"path": str(r)}})
+    try:
+        client.execute()
+    except NoSuchKernel:
+        pytest.skip("no python3 Jupyter kernel is installed")
+    assert not problems(nb), problems(nb)
+    assert counts(nb) == (1, 2)
+    shown = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.outputs)
+    assert f"strategies run: {list(STRATEGIES)}" in shown
