@@ -19,7 +19,7 @@ from cafe_ad.analysis.bootstrap import diff_ci, mean_ci
 from cafe_ad.analysis.config import BootstrapConfig
 from cafe_ad.analysis.long_tail import counted_scores
 from cafe_ad.analysis.tables import PERCENT, run_stem
-from cafe_ad.outputs import TOKEN
+from cafe_ad.outputs import SCENARIO_KEY
 from cafe_ad.sim.metrics.aggregate import SCORE
 
 SCORE_COLUMNS = ["planner", "split", "observation", "estimate", "low", "high", "n"]
@@ -40,7 +40,9 @@ OUTSIDE, INSIDE = "interval excludes 0", "interval holds 0"
 
 
 def _scores(table: pd.DataFrame, failed_as_zero: bool) -> pd.Series:
-    return counted_scores(table, failed_as_zero).set_index(TOKEN)[SCORE]
+    """Scores keyed by scenario: a token is in a mined split once per challenge type it is tagged
+    with (``mine.all_tags``), so the token alone does not pair two planners' rows."""
+    return counted_scores(table, failed_as_zero).set_index(list(SCENARIO_KEY))[SCORE]
 
 
 def score_intervals(

@@ -3,6 +3,7 @@ score, a constant shift is read as outside the noise, a tie as inside, and pairs
 scenarios both planners ran."""
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from cafe_ad.analysis.config import BootstrapConfig
@@ -69,3 +70,15 @@ def test_seed_differences_pair_each_seed_and_average_the_scenarios_over_seeds():
     runs[2] = (eval_table("pluto", part), eval_table("cafe", part))
     assert seed_differences(runs, True, CFG).iloc[-1]["n"] == 2
     assert seed_differences({}, True, CFG).empty
+
+
+def test_a_token_in_the_split_under_two_types_pairs_per_type():
+    """A token tagged with two challenge types is two scenarios of a mined split (mine.all_tags):
+    each pairs with the same (token, type) of the other planner."""
+    base, comp = eval_table("pluto", BASE), eval_table("cafe", BASE)
+    twin = base.iloc[[0]].assign(scenario_type="another_type", score=0.0)
+    base = pd.concat([base, twin], ignore_index=True)
+    comp = pd.concat([comp, twin.assign(planner="cafe", score=1.0)], ignore_index=True)
+    tables = {"pluto_nonreactive_hard": base, "cafe_nonreactive_hard": comp}
+    d = paired_differences(tables, [("pluto", "cafe")], ["hard"], ["nonreactive"], True, CFG).iloc[0]
+    assert d["n"] == len(BASE) + 1 and d["difference"] == pytest.approx(100 / (len(BASE) + 1))
