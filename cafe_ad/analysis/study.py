@@ -16,6 +16,7 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 import yaml
+from scipy import stats
 
 from cafe_ad.analysis.config import BootstrapConfig
 from cafe_ad.analysis.paired import OUTSIDE, SEED_MEAN, paired_differences, score_intervals, seed_differences
@@ -78,11 +79,35 @@ def _stationary(tables: Mapping[str, pd.DataFrame], planners: list[tuple[str, st
     return lines
 
 
-def _reading(row: pd.Series, what: str) -> str:
-    side = "CAFE-AD above PLUTO" if row["difference"] > 0 else "CAFE-AD below PLUTO"
-    if row["reading"] == OUTSIDE:
-        return f"{what}: {side} by {abs(row['difference']):.1f}, and the interval excludes 0."
-    return f"{what}: a difference of {row['difference']:+.1f} whose interval holds 0: no difference can be read."
+def seed_t_interval(differences: np.ndarray, confidence: float) -> tuple[float, float]:
+    """Student-t interval of the mean difference over training seeds (k - 1 degrees of freedom):
+    what a new training seed's difference is expected around, the seed noise included."""
+    k = len(differences)
+    half = stats.t.ppf((1 + confidence) / 2, k - 1) * differences.std(ddof=1) / np.sqrt(k)
+    return float(differences.mean() - half), float(differences.mean() + half)
+
+
+def _seed_reading(per_seed: pd.DataFrame, pooled: pd.Series, confidence: float) -> str:
+    """What the seed table says, in words: a difference counts only when it holds across seeds."""
+    pooled_text = (
+        f"The seed-averaged scores differ by {pooled['difference']:+.1f} [{pooled['low']:.1f}, {pooled['high']:.1f}] "
+        "over scenarios, an interval that does not hold the seed noise."
+    )
+    if len(per_seed) < 2:
+        return pooled_text + " One seed: nothing can be said of the spread over training seeds."
+    d = per_seed["difference"].to_numpy(np.float64)
+    lo, hi = seed_t_interval(d, confidence)
+    above = int(((per_seed["reading"] == OUTSIDE) & (per_seed["difference"] > 0)).sum())
+    below = int(((per_seed["reading"] == OUTSIDE) & (per_seed["difference"] < 0)).sum())
+    seeds = f"{len(d)} seeds: CAFE-AD above PLUTO outside the scenario interval on {above}, below on {below}"
+    t_text = f"the {confidence:.0%} t interval of the difference over the seeds is [{lo:.1f}, {hi:.1f}]"
+    if lo > 0 or hi < 0:
+        side = "above" if lo > 0 else "below"
+        return f"{pooled_text} Over {seeds}; {t_text}, outside 0: CAFE-AD is {side} PLUTO here, seeds included."
+    return (
+        f"{pooled_text} Over {seeds}; {t_text}, which holds 0: the spread over training seeds is larger than "
+        "the difference, and this table does not say which of CAFE-AD and PLUTO is better."
+    )
 
 
 def study_markdown(inp: StudyInputs) -> str:
@@ -169,7 +194,7 @@ def study_markdown(inp: StudyInputs) -> str:
             f"{per_seed['difference'].mean():+.1f} +- {per_seed['difference'].std(ddof=1):.1f}.",
         ]
     if not sd.empty:
-        out += ["", _reading(sd.iloc[-1], "Seed-averaged")]
+        out += ["", _seed_reading(per_seed, sd.iloc[-1], boot.confidence)]
     out += [
         "",
         f"## The stationary set (seed {first}, CLS-NR): does the ego move off?",

@@ -5,6 +5,9 @@ reading its interval gives, the stationary set's progress, the time of every ste
 import json
 from pathlib import Path
 
+import numpy as np
+import pytest
+
 from cafe_ad.analysis.study import StudyInputs, study_markdown
 from cafe_ad.config import apply_profile
 from cafe_ad.outputs import STATIONARY
@@ -25,7 +28,7 @@ def _write(root, tables):
         table.to_parquet(root / "data" / "eval" / f"{stem}.parquet")
 
 
-def _study(tmp_path):
+def _study(tmp_path, seed1_compared=UP):
     repo = tmp_path / "repo"
     (repo / "reports").mkdir(parents=True)
     (repo / "params.yaml").write_text((REPO / "params.yaml").read_text())
@@ -52,7 +55,7 @@ def _study(tmp_path):
         seed1,
         {
             "pluto_nonreactive_random": eval_table("pluto", BASE, split="random"),
-            "cafe_nonreactive_random": eval_table("cafe", UP, split="random"),
+            "cafe_nonreactive_random": eval_table("cafe", seed1_compared, split="random"),
         },
     )
     return StudyInputs(repo=repo, seed_roots={0: repo, 1: seed1}, seed_split="random", figures=FIGURES)
@@ -66,7 +69,8 @@ def test_study_readme_reads_every_number_from_the_outputs(tmp_path):
     assert next(line for line in lines if line.startswith("| IDM")).count("not run") == 2
     rows = [line for line in lines if line.startswith("| 0 |") or line.startswith("| 1 |")]
     assert len(rows) == 2 and all("interval excludes 0" in r for r in rows)
-    assert "| mean over seeds |" in text and "Seed-averaged: CAFE-AD above PLUTO" in text
+    assert "| mean over seeds |" in text
+    assert "over the seeds is [15.0, 15.0], outside 0: CAFE-AD is above PLUTO here, seeds included." in text
     assert "Over 2 seeds: PLUTO 50.0 +- 0.0" in text
     stationary = next(line for line in lines if line.startswith("| PLUTO w/o post. | 3 |"))
     assert "| 0.00 |" in stationary  # it never moved off
@@ -86,3 +90,17 @@ def test_targets_say_met_or_not_met_with_their_figure(tmp_path):
     assert "PLUTO w/o post-processing CLS-NR >= 60.0 on Test14-random: 50.0, **not met**." in text
     assert "pluto on the stationary set: making progress 0.00" in text
     assert "2 seeds, **not met**." in text
+
+
+def test_seeds_that_disagree_are_read_as_no_difference(tmp_path):
+    down = {k: max(v - 0.2, 0.0) for k, v in BASE.items()}
+    text = study_markdown(_study(tmp_path, seed1_compared=down))
+    assert "above PLUTO outside the scenario interval on 1, below on 1" in text
+    assert "which holds 0: the spread over training seeds is larger than the difference" in text
+
+
+def test_seed_t_interval_is_students():
+    from cafe_ad.analysis.study import seed_t_interval
+
+    lo, hi = seed_t_interval(np.array([1.0, 2.0, 3.0]), 0.95)
+    assert (lo, hi) == pytest.approx((2 - 4.302653 / np.sqrt(3), 2 + 4.302653 / np.sqrt(3)), rel=1e-6)
