@@ -122,12 +122,7 @@ def test_every_profile_gives_a_valid_evaluate_section(tmp_path):
         load_section(EvaluateConfig, "evaluate", params)  # raises on a bad planner, split or observation
 
 
-def test_evaluate_section_rejects_an_unknown_planner(tmp_path):
-    from cafe_ad.sim.metrics.config import EvaluateConfig
-
-    params = tmp_path / "params.yaml"
-    doc = yaml.safe_load((REPO / "params.yaml").read_text())
-    doc["evaluate"]["planner_observations"]["plutoo"] = ["nonreactive"]
-    params.write_text(yaml.safe_dump(doc))
-    with pytest.raises(ParamsError, match="planner_observations.plutoo: no such planner"):
-        load_section(EvaluateConfig, "evaluate", params)
+def test_a_profile_naming_an_unknown_planner_is_refused():
+    base = {"evaluate": {"planner_observations": {"apt": ["nonreactive"]}}}
+    with pytest.raises(ParamsError, match=r"unknown key evaluate.planner_observations.plutoo \(known: .*'pluto'"):
+        deep_merge(base, {"evaluate": {"planner_observations": {"plutoo": ["nonreactive"]}}}, source="study.yaml")

@@ -167,15 +167,12 @@ class EvaluateConfig:
 
     def validate(self) -> None:
         from cafe_ad.outputs import MINED_SPLITS, OBSERVATIONS
-        from cafe_ad.sim.evaluation import EVAL_PLANNERS
 
         for name, allowed, table in (
             ("planner_splits", MINED_SPLITS, self.planner_splits),
             ("planner_observations", OBSERVATIONS, self.planner_observations),
         ):
             for planner, values in table.items():
-                if planner not in EVAL_PLANNERS:
-                    raise ValueError(f"{name}.{planner}: no such planner (known: {sorted(EVAL_PLANNERS)})")
                 unknown = sorted(set(values) - set(allowed))
                 if unknown or not values:
                     raise ValueError(f"{name}.{planner}: {unknown or 'empty'} (known: {list(allowed)})")
