@@ -35,6 +35,7 @@ from scale_dry_run import _copy_project, _figures_of, _run_stage, open_workdir, 
 
 from cafe_ad.analysis.study import StudyInputs, write_study_readme  # noqa: E402
 from cafe_ad.config import apply_profile  # noqa: E402
+from cafe_ad.stages.params import check_profile_planners  # noqa: E402
 
 LEARNED = ("pluto", "cafe")  # the variants every seed trains
 SEED_SPLIT = "random"  # the split the further seeds are evaluated on (the goal's Test14-random)
@@ -107,6 +108,7 @@ def _prepare(workdir: Path, seeds: list[int], extra: str | None) -> Path:
     repo = workdir / "repo"
     if not (repo / "params.yaml").exists():
         _copy_project(repo)
+        check_profile_planners(repo / "profiles" / "study.yaml")
         apply_profile(repo / "params.yaml", "study", repo / "profiles")
         if extra:  # a quick try: a YAML overlay on the study profile
             (repo / "profiles" / "_study_try.yaml").write_text(Path(extra).read_text())

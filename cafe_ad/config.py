@@ -144,28 +144,19 @@ def read_yaml(path: Path) -> dict:
     return traced(data)
 
 
-def _planner_names() -> set[str]:
-    from cafe_ad.sim.evaluation import EVAL_PLANNERS  # here, not at the top: the params layer stays light
-
-    return set(EVAL_PLANNERS)
-
-
 # Mappings keyed by a name the params file need not list (a planner's runs): a profile may add keys
-# there, each a name the mapping's function knows (EvaluateConfig checks the values).
-OPEN_MAPPINGS = {"evaluate.planner_splits.": _planner_names, "evaluate.planner_observations.": _planner_names}
+# there; which names are planners is the simulation layer's knowledge, so `cafe-ad params`
+# (cafe_ad/stages/params.py: check_profile_planners) checks them, and EvaluateConfig the values.
+OPEN_MAPPINGS = ("evaluate.planner_splits.", "evaluate.planner_observations.")
 
 
 def deep_merge(base: Mapping, override: Mapping, *, source: str = "<profile>", prefix: str = "") -> dict:
     """Merge ``override`` into ``base``; a key unknown to ``base`` is an error (typos never pass),
-    except a known name inside the OPEN_MAPPINGS."""
+    except inside the OPEN_MAPPINGS."""
     out = dict(base)
     for key, value in override.items():
-        if key not in base:
-            known = OPEN_MAPPINGS.get(prefix)
-            if known is None:
-                raise ParamsError(f"{source}: unknown key {prefix}{key}")
-            if key not in known():
-                raise ParamsError(f"{source}: unknown key {prefix}{key} (known: {sorted(known())})")
+        if key not in base and prefix not in OPEN_MAPPINGS:
+            raise ParamsError(f"{source}: unknown key {prefix}{key}")
         if isinstance(value, Mapping) and isinstance(base[key], Mapping):
             out[key] = deep_merge(base[key], value, source=source, prefix=f"{prefix}{key}.")
         else:

@@ -122,7 +122,14 @@ def test_every_profile_gives_a_valid_evaluate_section(tmp_path):
         load_section(EvaluateConfig, "evaluate", params)  # raises on a bad planner, split or observation
 
 
-def test_a_profile_naming_an_unknown_planner_is_refused():
-    base = {"evaluate": {"planner_observations": {"apt": ["nonreactive"]}}}
-    with pytest.raises(ParamsError, match=r"unknown key evaluate.planner_observations.plutoo \(known: .*'pluto'"):
-        deep_merge(base, {"evaluate": {"planner_observations": {"plutoo": ["nonreactive"]}}}, source="study.yaml")
+def test_a_profile_naming_an_unknown_planner_is_refused(tmp_path):
+    from cafe_ad.stages.params import check_profile_planners
+
+    for prof in sorted((REPO / "profiles").glob("*.yaml")):
+        check_profile_planners(prof)  # the repo's own pass
+    bad = tmp_path / "study.yaml"
+    bad.write_text("evaluate:\n  planner_observations:\n    plutoo: [nonreactive]\n")
+    with pytest.raises(
+        ParamsError, match=r"study.yaml: unknown planner\(s\) \['plutoo'\] in evaluate.planner_observations"
+    ):
+        check_profile_planners(bad)
