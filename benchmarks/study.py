@@ -33,11 +33,11 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 
 from scale_dry_run import _copy_project, _figures_of, _run_stage, open_workdir, stage_env  # noqa: E402
 
+from cafe_ad.analysis.study import LEARNED_PLANNERS as LEARNED  # noqa: E402  (the variants every seed trains)
 from cafe_ad.analysis.study import StudyInputs, write_study_readme  # noqa: E402
 from cafe_ad.config import apply_profile  # noqa: E402
 from cafe_ad.stages.params import check_profile_planners  # noqa: E402
 
-LEARNED = ("pluto", "cafe")  # the variants every seed trains
 SEED_SPLIT = "random"  # the split the further seeds are evaluated on (the goal's Test14-random)
 REPORT_COPY = (
     "README.md",

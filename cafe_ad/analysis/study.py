@@ -18,10 +18,12 @@ import pandas as pd
 import yaml
 from scipy import stats
 
-from cafe_ad.analysis.config import BootstrapConfig
+from cafe_ad.analysis.config import AnalyzeConfig
 from cafe_ad.analysis.paired import OUTSIDE, SEED_MEAN, paired_differences, score_intervals, seed_differences
 from cafe_ad.analysis.tables import PERCENT, run_stem
+from cafe_ad.config import load_section
 from cafe_ad.outputs import STATIONARY
+from cafe_ad.sim.metrics.config import failed_as_zero
 
 NR = "nonreactive"
 PROGRESS, COLLISIONS = "ego_is_making_progress", "no_ego_at_fault_collisions"
@@ -65,17 +67,20 @@ def _steps_table(figures: Mapping[str, Mapping]) -> list[str]:
     return lines
 
 
+def _stationary_rates(table: pd.DataFrame) -> tuple[int, float, float, float]:
+    """Of a stationary-set run's finished simulations: count, mean making-progress, share without
+    an at-fault collision, CLS-NR x100."""
+    ok = table[table["status"] == "ok"]
+    return len(ok), ok[PROGRESS].mean(), (ok[COLLISIONS] == 1.0).mean(), PERCENT * ok["score"].mean()
+
+
 def _stationary(tables: Mapping[str, pd.DataFrame], planners: list[tuple[str, str]]) -> list[str]:
     lines = ["| planner | n | making progress | no at-fault collision | CLS-NR |", "|---|---:|---:|---:|---:|"]
     for label, planner in planners:
         t = tables.get(run_stem(planner, NR, STATIONARY))
-        if t is None:
-            continue
-        ok = t[t["status"] == "ok"]
-        lines.append(
-            f"| {label} | {len(ok)} | {ok[PROGRESS].mean():.2f} | {(ok[COLLISIONS] == 1.0).mean():.2f} "
-            f"| {PERCENT * ok['score'].mean():.1f} |"
-        )
+        if t is not None:
+            n, progress, clean, score = _stationary_rates(t)
+            lines.append(f"| {label} | {n} | {progress:.2f} | {clean:.2f} | {score:.1f} |")
     return lines
 
 
@@ -111,9 +116,10 @@ def _seed_reading(per_seed: pd.DataFrame, pooled: pd.Series, confidence: float) 
 
 
 def study_markdown(inp: StudyInputs) -> str:
-    params = yaml.safe_load((inp.repo / "params.yaml").read_text())
-    boot = BootstrapConfig(**params["analyze"]["bootstrap"])
-    zero = params["evaluate"]["failed_scenarios"] == "zero"
+    params_path = inp.repo / "params.yaml"
+    params = yaml.safe_load(params_path.read_text())
+    boot = load_section(AnalyzeConfig, "analyze", params_path).bootstrap
+    zero = failed_as_zero(params_path)
     split_rep = json.loads((inp.repo / "reports" / "split.json").read_text())
     mine_rep = json.loads((inp.repo / "reports" / "mine.json").read_text())
     planners = [(label, p) for label, p in params["report"]["table1"]]
@@ -167,7 +173,7 @@ def study_markdown(inp: StudyInputs) -> str:
         )
     runs = {}
     for seed, root in inp.seed_roots.items():
-        t = _tables(root)
+        t = tables if seed == first else _tables(root)
         a, b = t.get(run_stem("pluto", NR, inp.seed_split)), t.get(run_stem("cafe", NR, inp.seed_split))
         if a is not None and b is not None:
             runs[seed] = (a, b)
@@ -206,20 +212,23 @@ def study_markdown(inp: StudyInputs) -> str:
         "",
         "## Against the study's targets",
         "",
-        *_targets(inp, iv, tables, len(runs)),
+        *_targets(inp, iv, planners, tables, len(runs)),
         "",
     ]
     return "\n".join(out)
 
 
-def _targets(inp: StudyInputs, iv: pd.DataFrame, tables: Mapping[str, pd.DataFrame], seeds: int) -> list[str]:
+def _targets(
+    inp: StudyInputs, iv: pd.DataFrame, planners: list[tuple[str, str]], tables: Mapping[str, pd.DataFrame], seeds: int
+) -> list[str]:
     """One line per target, met or not, with the figure it is judged on."""
     wall_min = sum(f["wall_s"] for f in inp.figures.values()) / 60
 
     def met(ok: bool) -> str:
         return "met" if ok else "**not met**"
 
-    rnd = iv[(iv["planner"] == "PLUTO w/o post.") & (iv["split"] == "random")]
+    pluto_label = next((label for label, planner in planners if planner == "pluto"), None)
+    rnd = iv[(iv["planner"] == pluto_label) & (iv["split"] == "random")]
     pluto = float(rnd.iloc[0]["estimate"]) if not rnd.empty else float("nan")
     lines = [
         f"- start to finish in at most {TARGET_WALL_MIN} minutes on 2 cores: {wall_min:.0f} min, {met(wall_min <= TARGET_WALL_MIN)}.",
@@ -229,8 +238,7 @@ def _targets(inp: StudyInputs, iv: pd.DataFrame, tables: Mapping[str, pd.DataFra
         t = tables.get(run_stem(planner, NR, STATIONARY))
         if t is None:
             continue
-        ok = t[t["status"] == "ok"]
-        progress, clean = ok[PROGRESS].mean(), (ok[COLLISIONS] == 1.0).mean()
+        _, progress, clean, _ = _stationary_rates(t)
         lines.append(
             f"- {planner} on the stationary set: making progress {progress:.2f} (target >= {TARGET_PROGRESS}), "
             f"no at-fault collision in {clean:.0%} of the scenarios (target: all): "
