@@ -801,6 +801,9 @@ train:
     epochs: 6                   # total epochs (paper 25)
   batch_size: 4                 # anchors per device and step; x3 with the contrastive triplet (paper 32)
   seed: 0                       # global RNGs, epoch shuffle, augmentation draws
+  shuffle_window_groups: 16     # cache row groups (cache.row_group_size samples of one log each) shuffled together: a batch
+                                #   mixes 16 log snippets (1 = one snippet for tens of batches: the planner learned only the
+                                #   mode prior); each loader worker holds 16 x 64 decoded samples (~200 MB on the study world)
   num_workers: 2                # DataLoader workers per device (augmentation runs in them)
   accelerator: auto             # Lightning: CPU here, GPU where there is one
   devices: auto                 # Lightning: several GPUs -> DDP (find_unused_parameters, as released)

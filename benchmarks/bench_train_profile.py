@@ -138,7 +138,9 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         store, names, dominant, source = store_and_types(Path(tmp))
         n_anchor = (args.steps + 2) * b
-        base = ShardedFeatureDataset(store, cfg.seed, True, splits=cfg.train_splits)
+        base = ShardedFeatureDataset(
+            store, cfg.seed, True, splits=cfg.train_splits, window_groups=cfg.shuffle_window_groups
+        )
         t = CLOCK()
         epoch = list(base)  # a whole epoch: row-group reads amortised as in training
         load = (CLOCK() - t) / len(epoch)

@@ -1,8 +1,14 @@
 """Torch data loading of the feature cache: a sharded, deterministic iterable dataset and a
 padding collate.
 
-Epoch order: the row groups of every shard are permuted with ``(seed, epoch)``, and the rows of
-each row group are permuted inside it; this gives one global sequence of samples. DDP rank ``r``
+Epoch order: the row groups of every shard are permuted with ``(seed, epoch)`` and taken in
+windows of ``window_groups`` consecutive groups; the rows of a window are permuted together. This
+gives one global sequence of samples. A row group holds consecutive frames of one log (the cache
+writes one log per shard), so with one group a window (the order before the window existed) a
+batch is a few seconds of a single log and the next tens of batches come from the same snippet:
+the training stream is so correlated that the planner learns the mode prior and not the scene
+(a window of 16 groups mixes 16 snippets; memory: window x row_group_size decoded samples per
+worker). DDP rank ``r``
 of ``W`` takes a contiguous slice of the samples of the wanted splits: ``[r * n // W, (r + 1) * n // W)``
 (disjoint and covering) or, with ``equal_ranks`` (training: every DDP step all-reduces one batch
 of every rank, so the ranks must have as many batches), ``n // W`` each, the last ``n mod W``
@@ -33,15 +39,26 @@ from cafe_ad.features.containers import (
 from cafe_ad.features.store import FeatureStore, RowGroupRef
 
 
-def epoch_order(sizes: Sequence[int], seed: int, epoch: int, shuffle: bool) -> np.ndarray:
-    """(n, 2) int64 (row-group index, row) of every sample in the epoch's order."""
+def epoch_order(sizes: Sequence[int], seed: int, epoch: int, shuffle: bool, window_groups: int = 1) -> np.ndarray:
+    """(n, 2) int64 (row-group index, row) of every sample in the epoch's order.
+
+    Shuffled: the groups in a permuted order, cut into windows of ``window_groups`` consecutive
+    groups, the rows of each window permuted together (``window_groups = 1``: each group's rows
+    permuted on their own). Unshuffled: every group's rows in order, groups in order.
+    """
+    if window_groups < 1:
+        raise ValueError(f"window_groups must be >= 1, got {window_groups}")
     sizes = np.asarray(sizes, dtype=np.int64)
     rng = np.random.default_rng([seed, epoch])
-    groups = rng.permutation(len(sizes)) if shuffle else np.arange(len(sizes))
+    if not shuffle:
+        parts = [np.stack([np.full(sizes[g], g), np.arange(sizes[g])], axis=1) for g in range(len(sizes))]
+        return np.concatenate(parts) if parts else np.zeros((0, 2), np.int64)
+    groups = rng.permutation(len(sizes))
     parts = []
-    for g in groups:  # one entry per row group, not per sample
-        rows = rng.permutation(sizes[g]) if shuffle else np.arange(sizes[g])
-        parts.append(np.stack([np.full(sizes[g], g), rows], axis=1))
+    for start in range(0, len(groups), window_groups):  # one entry per window, not per sample
+        window = groups[start : start + window_groups]
+        pairs = np.concatenate([np.stack([np.full(sizes[g], g), np.arange(sizes[g])], axis=1) for g in window])
+        parts.append(pairs[rng.permutation(len(pairs))])
     return np.concatenate(parts) if parts else np.zeros((0, 2), np.int64)
 
 
@@ -58,6 +75,8 @@ class ShardedFeatureDataset(IterableDataset):
         rank, world_size: DDP position (0, 1 without DDP).
         splits: keep only samples whose ``split`` is in it (None: all).
         equal_ranks: every rank gets the same number of samples (see the module docstring).
+        window_groups: row groups whose rows are shuffled together (``train.shuffle_window_groups``);
+            a reader holds that many decoded groups at a time.
     Call ``set_epoch(e)`` before each epoch for a fresh order.
     """
 
@@ -70,11 +89,15 @@ class ShardedFeatureDataset(IterableDataset):
         world_size: int = 1,
         splits: Optional[Sequence[str]] = None,
         equal_ranks: bool = False,
+        window_groups: int = 1,
     ):
         if not 0 <= rank < world_size:
             raise ValueError(f"rank {rank} is not in [0, {world_size})")
         self.store, self.seed, self.shuffle = store, seed, shuffle
         self.rank, self.world_size, self.equal_ranks = rank, world_size, equal_ranks
+        if window_groups < 1:
+            raise ValueError(f"window_groups must be >= 1, got {window_groups}")
+        self.window_groups = window_groups
         self.splits = None if splits is None else frozenset(splits)
         self.refs: list[RowGroupRef] = store.row_groups()
         sizes = np.array([r.num_rows for r in self.refs], dtype=np.int64)
@@ -105,7 +128,7 @@ class ShardedFeatureDataset(IterableDataset):
         self.epoch = int(epoch)
 
     def _rank_order(self) -> np.ndarray:
-        order = epoch_order([r.num_rows for r in self.refs], self.seed, self.epoch, self.shuffle)
+        order = epoch_order([r.num_rows for r in self.refs], self.seed, self.epoch, self.shuffle, self.window_groups)
         if self._row_wanted is None:
             return order
         if len(order):
@@ -124,12 +147,16 @@ class ShardedFeatureDataset(IterableDataset):
         info = get_worker_info()
         if info is not None:
             order = order[contiguous_slice(len(order), info.id, info.num_workers)]
-        cached_group, cached = -1, []
+        # the decoded groups of the current window (insertion order: the oldest is evicted first);
+        # a window's rows are contiguous in the order, so each group is read once per window
+        cached: dict[int, list[FeatureSample]] = {}
         order = order[self.wanted[order[:, 0]]] if len(order) else order
         for g, row in order.tolist():
-            if g != cached_group:
-                cached_group, cached = g, self.store.read_row_group(self.refs[g])
-            sample = cached[row]
+            if g not in cached:
+                if len(cached) >= self.window_groups:
+                    del cached[next(iter(cached))]
+                cached[g] = self.store.read_row_group(self.refs[g])
+            sample = cached[g][row]
             if self.splits is None or sample.meta.split in self.splits:
                 yield sample
 

@@ -136,8 +136,9 @@ def train_variant(variant: str, params: Path, split_root: Path, resume: str, acc
         ContrastiveGenerator(cfg.augmentation, cfg.seed, feat.history_steps, dt, res) if cfg.contrastive else None
     )
     data = FeatureDataModule(
-        Path(feat.out_dir), cfg.seed, cfg.batch_size, cfg.num_workers, cfg.train_splits, cfg.val_splits, generator
-    )
+        Path(feat.out_dir), cfg.seed, cfg.batch_size, cfg.num_workers, cfg.train_splits, cfg.val_splits, generator,
+        cfg.shuffle_window_groups,
+    )  # fmt: skip
     module = PlannerModule(model_cfg, cfg, variant, type_names, dominant, res, dt)
     ranks = RankConsistency()
     trainer = build_trainer(cfg, run_dir, reports, variant, resume=ckpt is not None, callbacks=(ranks,))

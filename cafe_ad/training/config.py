@@ -65,6 +65,8 @@ class TrainConfig:
             the CSFI-free phase and ``optim.epochs`` is the run length.
         batch_size: anchors per device and step (a contrastive batch holds 3x as many samples).
         seed: seeds Lightning's global RNGs, the per-epoch shuffle and the augmentation.
+        shuffle_window_groups: cache row groups whose samples are shuffled together
+            (``features.dataset.epoch_order``): a batch mixes that many log snippets.
         num_workers: DataLoader worker processes per device.
         accelerator: Lightning accelerator ('auto', 'cpu', 'gpu').
         devices: Lightning devices ('auto' or a count); several GPUs run DDP.
@@ -84,6 +86,7 @@ class TrainConfig:
     optim: OptimConfig
     batch_size: int
     seed: int
+    shuffle_window_groups: int
     num_workers: int
     accelerator: str
     devices: int | str
@@ -104,6 +107,8 @@ class TrainConfig:
     def validate(self) -> None:
         if self.batch_size < 1 or self.num_workers < 0 or self.log_every_n_steps < 1:
             raise ValueError("need batch_size >= 1, num_workers >= 0, log_every_n_steps >= 1")
+        if self.shuffle_window_groups < 1:
+            raise ValueError(f"shuffle_window_groups must be >= 1, got {self.shuffle_window_groups}")
         if isinstance(self.devices, str) and self.devices != "auto":
             raise ValueError("devices must be 'auto' or a count")
         if self.num_nodes < 1:

@@ -83,6 +83,7 @@ class FeatureDataModule(L.LightningDataModule):
         store_root: the cache folder. seed: shuffle seed. batch_size: anchors per rank.
         num_workers: loader workers. train_splits / val_splits: ``split`` values.
         generator: the contrastive generator, None for plain batches.
+        window_groups: row groups shuffled together in the training order (``epoch_order``).
     """
 
     def __init__(
@@ -94,8 +95,10 @@ class FeatureDataModule(L.LightningDataModule):
         train_splits: Sequence[str],
         val_splits: Sequence[str],
         generator: ContrastiveGenerator | None,
+        window_groups: int,
     ) -> None:
         super().__init__()
+        self.window_groups = window_groups
         self.store = FeatureStore(Path(store_root))
         self.seed, self.batch_size, self.num_workers = seed, batch_size, num_workers
         self.train_splits, self.val_splits, self.generator = tuple(train_splits), tuple(val_splits), generator
@@ -120,7 +123,16 @@ class FeatureDataModule(L.LightningDataModule):
 
     def train_dataloader(self) -> DataLoader:
         rank, world = self._rank()
-        base = ShardedFeatureDataset(self.store, self.seed, True, rank, world, self.train_splits, equal_ranks=True)
+        base = ShardedFeatureDataset(
+            self.store,
+            self.seed,
+            True,
+            rank,
+            world,
+            self.train_splits,
+            equal_ranks=True,
+            window_groups=self.window_groups,
+        )
         base.set_epoch(self._epoch())
         if self.generator is None:
             return self._loader(base, collate_plain)

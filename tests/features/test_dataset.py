@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 from torch.utils.data import DataLoader
 
@@ -43,6 +44,58 @@ def test_epoch_order_deterministic_and_a_permutation():
     assert not np.array_equal(a, epoch_order(sizes, 7, 4, True))
     pairs = {tuple(x) for x in a.tolist()}
     assert pairs == {(g, r) for g, n in enumerate(sizes) for r in range(n)}
+
+
+def test_epoch_order_window_of_one_permutes_each_group_on_its_own():
+    sizes = [4, 3, 4, 2]
+    order = epoch_order(sizes, 11, 0, True, window_groups=1)
+    assert order.tolist() == epoch_order(sizes, 11, 0, True).tolist()  # the default
+    groups = order[:, 0].tolist()
+    # every group's rows are one contiguous block: exactly len(sizes) - 1 group changes
+    assert sum(a != b for a, b in zip(groups, groups[1:])) == len(sizes) - 1
+
+
+@pytest.mark.parametrize("window", [2, 3, 5])
+def test_epoch_order_windows_mix_their_groups_and_only_theirs(window):
+    sizes = [8, 8, 5, 8, 8, 8, 3, 8]
+    order = epoch_order(sizes, 4, 2, True, window_groups=window)
+    assert {tuple(x) for x in order.tolist()} == {(g, r) for g, n in enumerate(sizes) for r in range(n)}
+    first_seen = list(dict.fromkeys(order[:, 0].tolist()))  # the groups in the order they start
+    start = 0
+    for w in range(0, len(sizes), window):
+        members = first_seen[w : w + window]
+        n = sum(sizes[g] for g in members)
+        block = order[start : start + n, 0].tolist()
+        assert set(block) == set(members)  # a window is one contiguous block of its groups' rows
+        changes = sum(a != b for a, b in zip(block, block[1:]))
+        assert len(members) == 1 or changes > len(members) - 1  # rows interleave, not group after group
+        start += n
+    assert epoch_order(sizes, 4, 2, True, window).tolist() == order.tolist()
+    with pytest.raises(ValueError, match="window_groups must be >= 1"):
+        epoch_order(sizes, 4, 2, True, window_groups=0)
+
+
+@pytest.mark.parametrize("window", [1, 3])
+def test_windowed_reader_reads_each_group_once_in_the_epoch_order_and_covers_the_ranks(tmp_path, make_sample, window):
+    store, samples = _store(tmp_path, make_sample)
+    reads = []
+    original = store.read_row_group
+    store.read_row_group = lambda ref: reads.append(ref) or original(ref)
+    for world in (1, 2, 3):
+        seen = []
+        for rank in range(world):
+            ds = ShardedFeatureDataset(store, 1, True, rank, world, window_groups=window)
+            ds.set_epoch(3)
+            reads.clear()
+            toks = [s.meta.token for s in ds]
+            assert len(reads) == len(set(reads))  # no group decoded twice in the epoch
+            seen += toks
+        assert sorted(seen) == sorted(s.meta.token for s in samples) and len(seen) == len(set(seen))
+    one = ShardedFeatureDataset(store, 1, True, window_groups=window)
+    one.set_epoch(3)
+    expected = [tuple(x) for x in epoch_order([r.num_rows for r in one.refs], 1, 3, True, window).tolist()]
+    by_key = {(i, r): s.meta.token for i, ref in enumerate(one.refs) for r, s in enumerate(original(ref))}
+    assert [s.meta.token for s in one] == [by_key[k] for k in expected]
 
 
 def test_ddp_ranks_disjoint_and_covering(tmp_path, make_sample):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import lightning as L
 import pytest
 import torch
@@ -124,3 +126,16 @@ def test_foreach_adamw_takes_the_single_tensor_steps_bit_for_bit(variant):
             o.step()
     for (n, p), q in zip(module.named_parameters(), reference.parameters()):
         assert torch.equal(p, q), n
+
+
+def test_train_loader_shuffles_in_windows_of_the_configured_row_groups(tmp_path):
+    from cafe_ad.training.data import FeatureDataModule
+
+    cfg = train_config()
+    assert cfg.shuffle_window_groups >= 1
+    with pytest.raises(ValueError, match="shuffle_window_groups must be >= 1"):
+        dataclasses.replace(cfg, shuffle_window_groups=0).validate()
+    dm = FeatureDataModule(tmp_path, 0, 2, 0, ("train",), ("val",), None, window_groups=3)
+    loader = dm.train_dataloader()
+    assert loader.dataset.window_groups == 3
+    assert dm.val_dataloader().dataset.shuffle is False
