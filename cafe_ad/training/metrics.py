@@ -5,6 +5,13 @@
   step of h (only samples whose step h is valid count).
 - minADE: over every candidate of a present reference line, the smallest 8 s ADE.
 - classifier accuracy overall and per scenario type (CSFI variants).
+- the mode choice against its training target (r*, m*) (``losses.assign_modes``), over samples
+  with a reference line: ``mode_accuracy`` (argmax = target), ``mode_ce`` (cross-entropy of the
+  target candidate, the validation ``cls`` term), ``target_mode_entropy`` (the entropy of the
+  target longitudinal modes m* of these samples: a classifier that ignores the scene and predicts
+  their frequencies scores about this ``mode_ce``), and the shares of target and chosen modes
+  (``target_mode_share_m<m>``, ``chosen_mode_share_m<m>``; ``mode_shares`` gathers them). A ``mode_ce`` near the entropy and
+  chosen shares piled on one mode say the planner learned the mode prior, not the scene.
 - ``samples``: how many validation samples the metrics cover (the whole split unless
   ``train.limit_val_batches`` caps it), and per scenario type the sample count and the ADE / FDE
   at the longest horizon (``ade_8s/<type>``, ``fde_8s/<type>``, ``samples/<type>``).
@@ -19,11 +26,13 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 
 import torch
+import torch.nn.functional as F
 
 from cafe_ad.model.planner_model import PlannerOutput, TrajectoryChannel
 
 XY = slice(TrajectoryChannel.X, TrajectoryChannel.Y + 1)
 SAMPLES = "samples"  # the sample-count metric (a total, not a mean)
+TARGET_SHARE, CHOSEN_SHARE = "target_mode_share_m", "chosen_mode_share_m"  # + the mode index
 
 
 class PerType(IntEnum):
@@ -83,6 +92,19 @@ def min_ade(
     return torch.where(ok, best, torch.zeros_like(best)), ok
 
 
+@dataclass(frozen=True)
+class ModeTarget:
+    """The classification target of a batch (``losses.assign_modes``).
+
+    Attributes:
+        line: (B,) int64 r*. mode: (B,) int64 m*. has_line: (B,) bool, the sample has a line.
+    """
+
+    line: torch.Tensor
+    mode: torch.Tensor
+    has_line: torch.Tensor
+
+
 @dataclass
 class OpenLoopAccumulator:
     """Running sums of the open-loop metrics.
@@ -94,6 +116,7 @@ class OpenLoopAccumulator:
         type_correct / type_total: (n_types,) per-type classifier counts (classifier variants).
         type_sums: (PerType.SIZE, n_types) float64 per-type sums of the longest horizon (rows
             ``PerType``): samples, ADE sum, ADE step count, FDE sum, FDE count.
+        mode_counts: (2, M) float64 counts of the target (row 0) and chosen (row 1) modes.
     """
 
     horizons_s: tuple[float, ...]
@@ -104,6 +127,7 @@ class OpenLoopAccumulator:
     type_correct: torch.Tensor | None = None
     type_total: torch.Tensor | None = None
     type_sums: torch.Tensor | None = None
+    mode_counts: torch.Tensor | None = None
 
     def _add(self, name: str, total: torch.Tensor, count: torch.Tensor) -> None:
         total, count = total.detach().double().sum(), count.detach().double().sum()
@@ -117,8 +141,10 @@ class OpenLoopAccumulator:
         valid: torch.Tensor,
         line_present: torch.Tensor,
         labels: torch.Tensor | None,
+        target: ModeTarget | None = None,
     ) -> None:
-        """Add one batch: ``target_xy`` (B, T, 2) and ``valid`` (B, T) of the ego's future."""
+        """Add one batch: ``target_xy`` (B, T, 2) and ``valid`` (B, T) of the ego's future, and
+        the mode-choice metrics where ``target`` (the loss's r*, m*) is given."""
         err = displacement(selected_trajectory(out)[..., XY], target_xy)
         self._add(SAMPLES, torch.ones(err.shape[0]), torch.ones(()))
         for h, s in zip(self.horizons_s, self.steps):
@@ -133,6 +159,8 @@ class OpenLoopAccumulator:
             self.type_sums.index_add_(1, labels, rows.detach())
         best, ok = min_ade(out.trajectory, line_present, target_xy, valid)
         self._add("min_ade", best, ok)
+        if target is not None:
+            self._add_modes(out.logits, target)
         if out.scenario_logits is not None and labels is not None and self.n_types:
             correct = out.scenario_logits.argmax(dim=1) == labels
             self._add("classifier_accuracy", correct, torch.ones_like(correct))
@@ -143,6 +171,21 @@ class OpenLoopAccumulator:
             self.type_correct.index_add_(0, labels, correct.double())
             self.type_total.index_add_(0, labels, torch.ones_like(labels, dtype=torch.float64))
 
+    def _add_modes(self, logits: torch.Tensor, target: ModeTarget) -> None:
+        b, r, m = logits.shape
+        flat = logits.reshape(b, r * m)
+        index = target.line * m + target.mode
+        has = target.has_line
+        ce = F.cross_entropy(flat, index, reduction="none")
+        chosen = flat.argmax(dim=1)
+        self._add("mode_accuracy", (chosen == index) & has, has)
+        self._add("mode_ce", ce * has, has)
+        if self.mode_counts is None:
+            self.mode_counts = torch.zeros(2, m, dtype=torch.float64, device=logits.device)
+        w = has.double()
+        self.mode_counts[0].index_add_(0, target.mode, w)
+        self.mode_counts[1].index_add_(0, chosen % m, w)
+
     def state(self) -> dict[str, torch.Tensor]:
         """Every sum and count as one flat dict of tensors (for an all-reduce)."""
         out = {f"sum/{k}": torch.as_tensor(v) for k, v in self.sums.items()}
@@ -151,6 +194,8 @@ class OpenLoopAccumulator:
             out["type_correct"], out["type_total"] = self.type_correct, self.type_total
         if self.type_sums is not None:
             out["type_sums"] = self.type_sums
+        if self.mode_counts is not None:
+            out["mode_counts"] = self.mode_counts
         return out
 
     @staticmethod
@@ -178,9 +223,32 @@ class OpenLoopAccumulator:
                     out[f"ade_{horizon_s:g}s/{names[i]}"] = float(t[PerType.ADE_SUM, i] / t[PerType.ADE_COUNT, i])
                 if t[PerType.FDE_COUNT, i] > 0:
                     out[f"fde_{horizon_s:g}s/{names[i]}"] = float(t[PerType.FDE_SUM, i] / t[PerType.FDE_COUNT, i])
+        if "mode_counts" in state and float(state["mode_counts"][0].sum()) > 0:
+            counts = state["mode_counts"].double().cpu()
+            shares = counts / counts[0].sum()
+            p = shares[0][shares[0] > 0]
+            out["target_mode_entropy"] = float(-(p * p.log()).sum())
+            for mode in range(counts.shape[1]):
+                out[f"{TARGET_SHARE}{mode}"] = float(shares[0, mode])
+                out[f"{CHOSEN_SHARE}{mode}"] = float(shares[1, mode])
         if "type_total" in state:
             names = type_names or [str(i) for i in range(len(state["type_total"]))]
             for i, (c, n) in enumerate(zip(state["type_correct"].tolist(), state["type_total"].tolist())):
                 if n > 0:
                     out[f"classifier_accuracy/{names[i]}"] = c / n
         return out
+
+
+def mode_shares(metrics: dict[str, float]) -> tuple[dict[str, list[float]], dict[str, float]]:
+    """``({"target": [share of m* = m], "chosen": [...]}, the other metrics)`` of a ``compute_from``
+    result (empty lists without mode metrics)."""
+    shares: dict[str, list[float]] = {"target": [], "chosen": []}
+    rest = {}
+    for key, value in metrics.items():
+        for name, prefix in (("target", TARGET_SHARE), ("chosen", CHOSEN_SHARE)):
+            if key.startswith(prefix):
+                shares[name].append((int(key[len(prefix) :]), value))
+                break
+        else:
+            rest[key] = value
+    return {k: [v for _, v in sorted(pairs)] for k, pairs in shares.items()}, rest

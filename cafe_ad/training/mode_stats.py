@@ -20,6 +20,7 @@ from cafe_ad.features.store import FeatureStore
 from cafe_ad.model.config import ModelConfig
 from cafe_ad.model.decoder import at_least_one_line
 from cafe_ad.model.losses import assign_modes, future_state
+from cafe_ad.training.metrics import ModeTarget
 
 EGO = 0  # the ego's agent row
 
@@ -54,14 +55,19 @@ class ModeHistogram:
         }
 
 
-def target_modes(batch: FeatureBatch, cfg: ModelConfig) -> tuple[torch.Tensor, torch.Tensor]:
-    """(B,) int64 target mode m* and (B,) bool "has a reference line", as the loss assigns them."""
+def mode_target(batch: FeatureBatch, cfg: ModelConfig) -> ModeTarget:
+    """The (r*, m*) target of every sample, as the loss assigns them."""
     _, valid = future_state(batch.agents, cfg.history_frames, cfg.future_steps)
     lines = at_least_one_line(batch.reference_lines)
-    _, m_star, has_line = assign_modes(
-        lines.future_projection, lines.valid_mask, valid[:, EGO], cfg.num_modes, cfg.mode_interval_m
+    return ModeTarget(
+        *assign_modes(lines.future_projection, lines.valid_mask, valid[:, EGO], cfg.num_modes, cfg.mode_interval_m)
     )
-    return m_star, has_line
+
+
+def target_modes(batch: FeatureBatch, cfg: ModelConfig) -> tuple[torch.Tensor, torch.Tensor]:
+    """(B,) int64 target mode m* and (B,) bool "has a reference line", as the loss assigns them."""
+    target = mode_target(batch, cfg)
+    return target.mode, target.has_line
 
 
 def target_mode_histogram(

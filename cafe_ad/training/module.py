@@ -37,6 +37,7 @@ from cafe_ad.training.config import TrainConfig
 from cafe_ad.training.data import TrainBatch
 from cafe_ad.training.ddp import gather_objects
 from cafe_ad.training.metrics import OpenLoopAccumulator, horizon_steps
+from cafe_ad.training.mode_stats import mode_target
 
 STATE_KEY = "cafe_ad"  # our entries in the Lightning checkpoint
 PASS_E, PASS_E_PRIME = "e", "e_prime"  # L(E) and L(E') in the logged names
@@ -177,7 +178,8 @@ class PlannerModule(L.LightningModule):
         out = self.model(fb, prune=False)
         state, valid = future_state(fb.agents, self.model_cfg.history_frames, self.model_cfg.future_steps)
         # the model's own line mask: (B, R') with R' >= 1 even for a batch without reference lines
-        self._val.update(out, state[:, 0, :, :2], valid[:, 0], out.line_valid, fb.meta.type_id)
+        target = mode_target(fb, self.model_cfg)
+        self._val.update(out, state[:, 0, :, :2], valid[:, 0], out.line_valid, fb.meta.type_id, target)
         terms = planner_loss(out, fb, self.model_cfg, None, self.cost_map_resolution_m)
         self.log("val/loss", terms.total, batch_size=fb.batch_size, sync_dist=True)
 

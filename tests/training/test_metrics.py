@@ -8,7 +8,15 @@ import numpy as np
 import pytest
 import torch
 
-from cafe_ad.training.metrics import OpenLoopAccumulator, ade_fde, displacement, horizon_steps, min_ade
+from cafe_ad.training.metrics import (
+    ModeTarget,
+    OpenLoopAccumulator,
+    ade_fde,
+    displacement,
+    horizon_steps,
+    min_ade,
+    mode_shares,
+)
 from cafe_ad.training.sample_ops import to_frame
 from tests.support.feature_world import random_sample
 
@@ -94,3 +102,34 @@ def test_to_frame_moves_points_and_resamples_the_cost_map():
     rotated = to_frame(s, np.array([0.0, 0.0, np.pi / 2]), 20, res)
     p_old, p_new = s.static_objects.position, rotated.static_objects.position
     assert np.allclose(p_new, np.stack([p_old[:, 1], -p_old[:, 0]], -1), atol=1e-5)
+
+
+def test_mode_choice_metrics_against_the_target_and_the_prior_entropy():
+    b, r, m = 4, 2, 3
+    traj = torch.zeros(b, r, m, T, 6)
+    logits = torch.full((b, r, m), -1e6)
+    logits[:, 0] = torch.tensor([[3.0, 0.0, 0.0], [0.0, 3.0, 0.0], [3.0, 0.0, 0.0], [0.0, 0.0, 3.0]])
+    present = torch.tensor([[True, False]] * b)
+    target = ModeTarget(
+        line=torch.zeros(b, dtype=torch.long),
+        mode=torch.tensor([0, 1, 1, 2]),
+        has_line=torch.tensor([True, True, True, False]),  # the last has no line: not counted
+    )
+    acc = OpenLoopAccumulator((8.0,), [80], 0)
+    acc.update(
+        fake_output(traj, logits), torch.zeros(b, T, 2), torch.ones(b, T, dtype=torch.bool), present, None, target
+    )
+    out = OpenLoopAccumulator.compute_from(acc.state())
+    assert out["mode_accuracy"] == pytest.approx(2 / 3)  # samples 0 and 1 right, 2 wrong
+    ce_right = -torch.log_softmax(torch.tensor([3.0, 0.0, 0.0]), 0)[0].item()
+    ce_wrong = -torch.log_softmax(torch.tensor([3.0, 0.0, 0.0]), 0)[1].item()
+    assert out["mode_ce"] == pytest.approx((2 * ce_right + ce_wrong) / 3, rel=1e-6)
+    p = torch.tensor([1 / 3, 2 / 3])  # targets m* = 0, 1, 1
+    assert out["target_mode_entropy"] == pytest.approx(float(-(p * p.log()).sum()))
+    shares, rest = mode_shares(out)
+    assert shares["target"] == pytest.approx([1 / 3, 2 / 3, 0.0])
+    assert shares["chosen"] == pytest.approx([2 / 3, 1 / 3, 0.0])
+    assert "mode_ce" in rest and not any(k.startswith("target_mode_share") for k in rest)
+    plain = OpenLoopAccumulator((8.0,), [80], 0)
+    plain.update(fake_output(traj, logits), torch.zeros(b, T, 2), torch.ones(b, T, dtype=torch.bool), present, None)
+    assert "mode_ce" not in OpenLoopAccumulator.compute_from(plain.state())

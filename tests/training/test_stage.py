@@ -12,6 +12,7 @@ from cafe_ad.config import load_section
 from cafe_ad.features.config import FeatureConfig
 from cafe_ad.features.dataset import collate_samples
 from cafe_ad.features.store import FeatureStore, iter_samples
+from cafe_ad.model.config import load_model_config
 from cafe_ad.sim.planners.config import load_planner_config
 from cafe_ad.sim.planners.learned import resolve_model
 from cafe_ad.training.inference import load_planner, plan
@@ -82,6 +83,12 @@ def test_validation_covers_the_whole_val_split_per_type(tmp_path):
     # write_store labels sample i with type i % N_TYPES; the val rows follow the 12 train rows
     expected = {f"type_{i % N_TYPES}" for i in range(12, 12 + n_val)}
     assert set(per_type) == expected and all("ade_8s" in t and t["ade_8s"] >= 0 for t in per_type.values())
+    modes = metrics["val_modes"]  # the mode choice against its target, every mode bin listed
+    num_modes = load_model_config(params).num_modes
+    assert len(modes["target"]) == len(modes["chosen"]) == num_modes
+    assert sum(modes["target"]) == pytest.approx(1.0) and sum(modes["chosen"]) == pytest.approx(1.0)
+    assert 0.0 <= metrics["val"]["mode_accuracy"] <= 1.0 and metrics["val"]["mode_ce"] > 0
+    assert metrics["val"]["target_mode_entropy"] >= 0 and not any("mode_share" in k for k in metrics["val"])
 
 
 def test_accelerator_override_trains_into_the_same_layout_and_plans_on_cpu(tmp_path):
