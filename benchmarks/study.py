@@ -131,7 +131,13 @@ def _publish(repo: Path, fig: dict, seeds: list[int], dest: Path) -> None:
             shutil.copy2(src, tmp / "pipeline" / name)
     (tmp / "study_figures.json").write_text(json.dumps(fig, indent=1) + "\n")
     roots = {seeds[0]: repo, **{s: repo / "seeds" / str(s) for s in seeds[1:]}}
-    write_study_readme(StudyInputs(repo=repo, seed_roots=roots, seed_split=SEED_SPLIT, figures=fig), tmp / "README.md")
+    params = yaml.safe_load((repo / "params.yaml").read_text())
+    reports = {seeds[0]: repo / params["train"]["reports_dir"]}
+    reports.update(
+        {s: repo / yaml.safe_load(_seed_params(repo, s).read_text())["train"]["reports_dir"] for s in seeds[1:]}
+    )
+    inputs = StudyInputs(repo=repo, seed_roots=roots, seed_split=SEED_SPLIT, figures=fig, train_reports=reports)
+    write_study_readme(inputs, tmp / "README.md")
     shutil.rmtree(dest, ignore_errors=True)
     tmp.replace(dest)
 

@@ -41,12 +41,14 @@ class StudyInputs:
         seed_roots: training seed -> the folder whose data/eval holds its runs (the first seed: repo).
         seed_split: the mined split every seed is evaluated on.
         figures: step -> {wall_s, cpu_s, peak_rss_mib, ...} (benchmarks/study.py).
+        train_reports: training seed -> the folder of its ``<variant>.json`` training reports.
     """
 
     repo: Path
     seed_roots: Mapping[int, Path]
     seed_split: str
     figures: Mapping[str, Mapping]
+    train_reports: Mapping[int, Path]
 
 
 def _tables(root: Path) -> dict[str, pd.DataFrame]:
@@ -82,6 +84,33 @@ def _stationary(tables: Mapping[str, pd.DataFrame], planners: list[tuple[str, st
             n, progress, clean, score = _stationary_rates(t)
             lines.append(f"| {label} | {n} | {progress:.2f} | {clean:.2f} | {score:.1f} |")
     return lines
+
+
+OPEN_LOOP = (  # (column, key of the training report's "val", format)
+    ("ADE@8s m", "ade_8s", "{:.2f}"),
+    ("minADE m", "min_ade", "{:.2f}"),
+    ("mode accuracy", "mode_accuracy", "{:.2f}"),
+    ("mode CE", "mode_ce", "{:.2f}"),
+    ("target-mode entropy", "target_mode_entropy", "{:.2f}"),
+)
+
+
+def _open_loop(train_reports: Mapping[int, Path]) -> list[str]:
+    """The open-loop validation of every trained model (reports/train*/<variant>.json)."""
+    rows = [
+        "| seed | variant | val samples | " + " | ".join(c for c, _, _ in OPEN_LOOP) + " |",
+        "|---|---|---:|" + "---:|" * len(OPEN_LOOP),
+    ]
+    for seed, folder in sorted(train_reports.items()):
+        for variant in LEARNED_PLANNERS:
+            path = folder / f"{variant}.json"
+            if not path.exists():
+                rows.append(f"| {seed} | {variant} | not run |" + " |" * len(OPEN_LOOP))
+                continue
+            val = json.loads(path.read_text()).get("val", {})
+            cells = [fmt.format(val[key]) if key in val else "not recorded" for _, key, fmt in OPEN_LOOP]
+            rows.append(f"| {seed} | {variant} | {int(val.get('samples', 0))} | " + " | ".join(cells) + " |")
+    return rows
 
 
 def seed_t_interval(differences: np.ndarray, confidence: float) -> tuple[float, float]:
@@ -202,6 +231,14 @@ def study_markdown(inp: StudyInputs) -> str:
     if not sd.empty:
         out += ["", _seed_reading(per_seed, sd.iloc[-1], boot.confidence)]
     out += [
+        "",
+        "## Open-loop validation (the fixed val sample, every trained model)",
+        "",
+        "ADE@8s of the chosen candidate and minADE over all candidates; the mode choice against its "
+        "training target (r*, m*): a mode CE near the entropy of the target modes means the classifier "
+        "learned the mode prior, not the scene.",
+        "",
+        *_open_loop(inp.train_reports),
         "",
         f"## The stationary set (seed {first}, CLS-NR): does the ego move off?",
         "",

@@ -2,6 +2,7 @@
 interval (a run it did not make says so), CAFE-AD - PLUTO per seed and seed-averaged with the
 reading its interval gives, the stationary set's progress, the time of every step."""
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -58,7 +59,15 @@ def _study(tmp_path, seed1_compared=UP):
             "cafe_nonreactive_random": eval_table("cafe", seed1_compared, split="random"),
         },
     )
-    return StudyInputs(repo=repo, seed_roots={0: repo, 1: seed1}, seed_split="random", figures=FIGURES)
+    train0, train1 = repo / "reports" / "train", repo / "reports" / "train_seed1"
+    train0.mkdir()
+    val = {"samples": 512, "ade_8s": 5.44, "min_ade": 1.83, "mode_accuracy": 0.49, "mode_ce": 1.34}
+    (train0 / "pluto.json").write_text(json.dumps({"val": {**val, "target_mode_entropy": 1.66}}))
+    (train0 / "cafe.json").write_text(json.dumps({"val": val}))  # an older report: no entropy
+    return StudyInputs(
+        repo=repo, seed_roots={0: repo, 1: seed1}, seed_split="random", figures=FIGURES,
+        train_reports={0: train0, 1: train1},
+    )  # fmt: skip
 
 
 def test_study_readme_reads_every_number_from_the_outputs(tmp_path):
@@ -67,7 +76,9 @@ def test_study_readme_reads_every_number_from_the_outputs(tmp_path):
     pluto = next(line for line in lines if line.startswith("| PLUTO w/o post."))
     assert "50.0 [" in pluto and "(n=6)" in pluto  # mean of BASE x 100 on both splits
     assert next(line for line in lines if line.startswith("| IDM")).count("not run") == 2
-    rows = [line for line in lines if line.startswith("| 0 |") or line.startswith("| 1 |")]
+    seed_table = lines[lines.index(next(x for x in lines if x.startswith("## CAFE-AD - PLUTO"))) :]
+    seed_table = seed_table[: seed_table.index(next(x for x in seed_table if x.startswith("## Open-loop")))]
+    rows = [line for line in seed_table if line.startswith("| 0 |") or line.startswith("| 1 |")]
     assert len(rows) == 2 and all("interval excludes 0" in r for r in rows)
     assert "| mean over seeds |" in text
     assert "over the seeds is [15.0, 15.0], outside 0: CAFE-AD is above PLUTO here, seeds included." in text
@@ -80,7 +91,7 @@ def test_study_readme_reads_every_number_from_the_outputs(tmp_path):
 
 def test_a_study_with_one_seed_has_no_spread_line(tmp_path):
     inp = _study(tmp_path)
-    text = study_markdown(StudyInputs(repo=inp.repo, seed_roots={0: inp.repo}, seed_split="random", figures=FIGURES))
+    text = study_markdown(dataclasses.replace(inp, seed_roots={0: inp.repo}))
     assert "Over " not in text and "| 0 |" in text
 
 
@@ -104,3 +115,10 @@ def test_seed_t_interval_is_students():
 
     lo, hi = seed_t_interval(np.array([1.0, 2.0, 3.0]), 0.95)
     assert (lo, hi) == pytest.approx((2 - 4.302653 / np.sqrt(3), 2 + 4.302653 / np.sqrt(3)), rel=1e-6)
+
+
+def test_the_open_loop_table_reads_every_training_report_and_says_what_is_missing(tmp_path):
+    text = study_markdown(_study(tmp_path))
+    assert "| 0 | pluto | 512 | 5.44 | 1.83 | 0.49 | 1.34 | 1.66 |" in text
+    assert "| 0 | cafe | 512 | 5.44 | 1.83 | 0.49 | 1.34 | not recorded |" in text
+    assert "| 1 | pluto | not run |" in text and "| 1 | cafe | not run |" in text
