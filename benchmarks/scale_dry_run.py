@@ -100,8 +100,12 @@ def _overlay(repo: Path, name: str, text: str) -> None:
     apply_profile(repo / "params.yaml", name, repo / "profiles")
 
 
+NOT_COPIED = ("data/", "reports/")  # a run makes its own; the checkout's reports are the default's
+
+
 def _copy_project(dest: Path) -> None:
-    """The checkout's files (tracked and untracked, not ignored), without data/."""
+    """The checkout's files (tracked and untracked, not ignored), without data/ and reports/ (a
+    copied report of the default would stand in the run's report folder as if the run had made it)."""
     names = subprocess.run(
         ["git", "ls-files", "--cached", "--others", "--exclude-standard"],
         cwd=REPO,
@@ -110,7 +114,7 @@ def _copy_project(dest: Path) -> None:
         check=True,
     ).stdout.split("\n")
     for rel in names:
-        if rel and (REPO / rel).is_file() and not rel.startswith("data/"):
+        if rel and (REPO / rel).is_file() and not rel.startswith(NOT_COPIED):
             (dest / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(REPO / rel, dest / rel)
 

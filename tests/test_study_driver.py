@@ -51,3 +51,13 @@ def test_seed_params_and_root(tmp_path):
     assert (root / "data" / "mine").resolve() == (tmp_path / "data" / "mine").resolve()
     assert not (root / "data" / "eval").exists()  # the seed's own results are written there
     assert study._seed_root(tmp_path, 3) == root  # a rerun keeps its links
+
+
+def test_the_work_folder_gets_the_code_and_params_but_no_data_or_reports_of_the_checkout(tmp_path):
+    _driver()  # puts benchmarks/ on the path
+    import scale_dry_run
+
+    scale_dry_run._copy_project(tmp_path / "repo")
+    copied = {p.relative_to(tmp_path / "repo").as_posix() for p in (tmp_path / "repo").rglob("*") if p.is_file()}
+    assert {"params.yaml", "dvc.yaml", "profiles/study.yaml", "cafe_ad/stages/train.py"} <= copied
+    assert not any(c.startswith(("reports/", "data/")) for c in copied)
