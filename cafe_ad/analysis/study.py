@@ -133,7 +133,7 @@ def _seed_reading(per_seed: pd.DataFrame, pooled: pd.Series, confidence: float) 
     lo, hi = seed_t_interval(d, confidence)
     above = int(((per_seed["reading"] == OUTSIDE) & (per_seed["difference"] > 0)).sum())
     below = int(((per_seed["reading"] == OUTSIDE) & (per_seed["difference"] < 0)).sum())
-    seeds = f"{len(d)} seeds: CAFE-AD above PLUTO outside the scenario interval on {above}, below on {below}"
+    seeds = f"{len(d)} seeds: CAFE-AD above PLUTO outside the scenario interval in {above} of them, below it in {below}"
     t_text = f"the {confidence:.0%} t interval of the difference over the seeds is [{lo:.1f}, {hi:.1f}]"
     if lo > 0 or hi < 0:
         side = "above" if lo > 0 else "below"

@@ -106,7 +106,7 @@ def test_targets_say_met_or_not_met_with_their_figure(tmp_path):
 def test_seeds_that_disagree_are_read_as_no_difference(tmp_path):
     down = {k: max(v - 0.2, 0.0) for k, v in BASE.items()}
     text = study_markdown(_study(tmp_path, seed1_compared=down))
-    assert "above PLUTO outside the scenario interval on 1, below on 1" in text
+    assert "above PLUTO outside the scenario interval in 1 of them, below it in 1" in text
     assert "which holds 0: the spread over training seeds is larger than the difference" in text
 
 
