@@ -70,7 +70,7 @@ def main() -> int:
             end_gt.append(state[:, EGO, -1, :2])
             end_plan.append(selected_trajectory(out)[:, -1, :2])
             end_ok.append(valid[:, EGO, -1])
-    shares, metrics = mode_shares(OpenLoopAccumulator.compute_from(acc.state()))
+    shares, metrics = mode_shares(acc.state()), OpenLoopAccumulator.compute_from(acc.state())
     print(f"{args.checkpoint} on {len(samples)} {args.split} samples of {args.cache}")
     for key in ("ade_8s", "min_ade", "mode_accuracy", "mode_ce", "target_mode_entropy"):
         print(f"  {key:>20}: {metrics.get(key, float('nan')):.3f}")

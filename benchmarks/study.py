@@ -57,13 +57,18 @@ def _planners(repo: Path) -> list[str]:
     return [planner for _, planner in params["report"]["table1"]]
 
 
+def _seed_reports_dir(seed: int) -> str:
+    """Where a further seed's training reports go (relative to the work folder's checkout)."""
+    return f"reports/train_seed{seed}"
+
+
 def _seed_params(repo: Path, seed: int) -> Path:
     """params.yaml with the training seeds and the training outputs of ``seed``."""
     params = yaml.safe_load((repo / "params.yaml").read_text())
     params["train"]["seed"] = seed
     params["model"]["csfi_seed"] = seed
     params["train"]["out_dir"] = f"data/train_seed{seed}"
-    params["train"]["reports_dir"] = f"reports/train_seed{seed}"
+    params["train"]["reports_dir"] = _seed_reports_dir(seed)
     path = repo / f"params_seed{seed}.yaml"
     path.write_text(yaml.safe_dump(params, sort_keys=False))
     return path
@@ -132,10 +137,7 @@ def _publish(repo: Path, fig: dict, seeds: list[int], dest: Path) -> None:
     (tmp / "study_figures.json").write_text(json.dumps(fig, indent=1) + "\n")
     roots = {seeds[0]: repo, **{s: repo / "seeds" / str(s) for s in seeds[1:]}}
     params = yaml.safe_load((repo / "params.yaml").read_text())
-    reports = {seeds[0]: repo / params["train"]["reports_dir"]}
-    reports.update(
-        {s: repo / yaml.safe_load(_seed_params(repo, s).read_text())["train"]["reports_dir"] for s in seeds[1:]}
-    )
+    reports = {seeds[0]: repo / params["train"]["reports_dir"], **{s: repo / _seed_reports_dir(s) for s in seeds[1:]}}
     inputs = StudyInputs(repo=repo, seed_roots=roots, seed_split=SEED_SPLIT, figures=fig, train_reports=reports)
     write_study_readme(inputs, tmp / "README.md")
     shutil.rmtree(dest, ignore_errors=True)

@@ -37,7 +37,6 @@ from cafe_ad.training.checkpoint import epoch_checkpoints, last_checkpoint
 from cafe_ad.training.config import TrainConfig, load_train_config
 from cafe_ad.training.data import FeatureDataModule
 from cafe_ad.training.ddp import RankConsistency
-from cafe_ad.training.metrics import mode_shares
 from cafe_ad.training.mode_stats import target_mode_histogram
 from cafe_ad.training.module import PlannerModule
 
@@ -147,7 +146,6 @@ def train_variant(variant: str, params: Path, split_root: Path, resume: str, acc
     # our checkpoints hold RNG states (numpy arrays): not loadable with weights_only
     trainer.fit(module, datamodule=data, ckpt_path=str(ckpt) if ckpt else None, weights_only=False)
     wall = time.perf_counter() - start
-    val_modes, val = mode_shares(module.val_metrics)
     result = {
         "variant": variant,
         "epochs": trainer.current_epoch,
@@ -157,11 +155,11 @@ def train_variant(variant: str, params: Path, split_root: Path, resume: str, acc
         "device": str(module.device),
         "wall_s": wall,
         "ddp": ranks.report,  # every rank's parameter and CSFI-generator digests (cafe_ad/training/ddp.py)
-        "val": {k: v for k, v in sorted(val.items()) if "/" not in k},
-        "val_per_type": per_type(val),
+        "val": {k: v for k, v in sorted(module.val_metrics.items()) if "/" not in k},
+        "val_per_type": per_type(module.val_metrics),
         # the mode choice against its target on the val samples (a prior-only classifier piles
         # its choices on one mode: cafe_ad/training/metrics.py)
-        "val_modes": val_modes,
+        "val_modes": module.val_modes,
         # the classification targets' distribution (mode bins vs the data's speeds)
         "target_modes": {
             split: target_mode_histogram(data.store, (split,), model_cfg, cfg.batch_size).as_json()

@@ -9,9 +9,9 @@
   with a reference line: ``mode_accuracy`` (argmax = target), ``mode_ce`` (cross-entropy of the
   target candidate, the validation ``cls`` term), ``target_mode_entropy`` (the entropy of the
   target longitudinal modes m* of these samples: a classifier that ignores the scene and predicts
-  their frequencies scores about this ``mode_ce``), and the shares of target and chosen modes
-  (``target_mode_share_m<m>``, ``chosen_mode_share_m<m>``; ``mode_shares`` gathers them). A ``mode_ce`` near the entropy and
-  chosen shares piled on one mode say the planner learned the mode prior, not the scene.
+  their frequencies scores about this ``mode_ce``), and (``mode_shares``, lists kept out of the
+  flat metrics) the shares of target and chosen modes. A ``mode_ce`` near the entropy and chosen
+  shares piled on one mode say the planner learned the mode prior, not the scene.
 - ``samples``: how many validation samples the metrics cover (the whole split unless
   ``train.limit_val_batches`` caps it), and per scenario type the sample count and the ADE / FDE
   at the longest horizon (``ade_8s/<type>``, ``fde_8s/<type>``, ``samples/<type>``).
@@ -32,7 +32,6 @@ from cafe_ad.model.planner_model import PlannerOutput, TrajectoryChannel
 
 XY = slice(TrajectoryChannel.X, TrajectoryChannel.Y + 1)
 SAMPLES = "samples"  # the sample-count metric (a total, not a mean)
-TARGET_SHARE, CHOSEN_SHARE = "target_mode_share_m", "chosen_mode_share_m"  # + the mode index
 
 
 class PerType(IntEnum):
@@ -223,14 +222,11 @@ class OpenLoopAccumulator:
                     out[f"ade_{horizon_s:g}s/{names[i]}"] = float(t[PerType.ADE_SUM, i] / t[PerType.ADE_COUNT, i])
                 if t[PerType.FDE_COUNT, i] > 0:
                     out[f"fde_{horizon_s:g}s/{names[i]}"] = float(t[PerType.FDE_SUM, i] / t[PerType.FDE_COUNT, i])
-        if "mode_counts" in state and float(state["mode_counts"][0].sum()) > 0:
-            counts = state["mode_counts"].double().cpu()
-            shares = counts / counts[0].sum()
-            p = shares[0][shares[0] > 0]
+        shares = mode_shares(state)
+        if shares["target"]:
+            p = torch.tensor(shares["target"], dtype=torch.float64)
+            p = p[p > 0]
             out["target_mode_entropy"] = float(-(p * p.log()).sum())
-            for mode in range(counts.shape[1]):
-                out[f"{TARGET_SHARE}{mode}"] = float(shares[0, mode])
-                out[f"{CHOSEN_SHARE}{mode}"] = float(shares[1, mode])
         if "type_total" in state:
             names = type_names or [str(i) for i in range(len(state["type_total"]))]
             for i, (c, n) in enumerate(zip(state["type_correct"].tolist(), state["type_total"].tolist())):
@@ -239,16 +235,11 @@ class OpenLoopAccumulator:
         return out
 
 
-def mode_shares(metrics: dict[str, float]) -> tuple[dict[str, list[float]], dict[str, float]]:
-    """``({"target": [share of m* = m], "chosen": [...]}, the other metrics)`` of a ``compute_from``
-    result (empty lists without mode metrics)."""
-    shares: dict[str, list[float]] = {"target": [], "chosen": []}
-    rest = {}
-    for key, value in metrics.items():
-        for name, prefix in (("target", TARGET_SHARE), ("chosen", CHOSEN_SHARE)):
-            if key.startswith(prefix):
-                shares[name].append((int(key[len(prefix) :]), value))
-                break
-        else:
-            rest[key] = value
-    return {k: [v for _, v in sorted(pairs)] for k, pairs in shares.items()}, rest
+def mode_shares(state: dict[str, torch.Tensor]) -> dict[str, list[float]]:
+    """``{"target": [share of m* = m], "chosen": [share of the chosen m]}`` of an accumulator
+    ``state`` (empty lists without mode metrics)."""
+    counts = state.get("mode_counts")
+    if counts is None or float(counts[0].sum()) == 0:
+        return {"target": [], "chosen": []}
+    shares = (counts.double().cpu() / counts[0].sum().double().cpu()).tolist()
+    return {"target": shares[0], "chosen": shares[1]}

@@ -36,7 +36,7 @@ from cafe_ad.training.checkpoint import capture_rng_state, restore_rng_state
 from cafe_ad.training.config import TrainConfig
 from cafe_ad.training.data import TrainBatch
 from cafe_ad.training.ddp import gather_objects
-from cafe_ad.training.metrics import OpenLoopAccumulator, horizon_steps
+from cafe_ad.training.metrics import OpenLoopAccumulator, horizon_steps, mode_shares
 from cafe_ad.training.mode_stats import mode_target
 
 STATE_KEY = "cafe_ad"  # our entries in the Lightning checkpoint
@@ -78,6 +78,7 @@ class PlannerModule(L.LightningModule):
         self.relevance_step = 0  # pi_o's counter: post-warm-up planner steps
         self.csfi_generator = torch.Generator().manual_seed(generator_seed(model_cfg.csfi_seed, 0))
         self.val_metrics: dict[str, float] = {}
+        self.val_modes: dict[str, list[float]] = mode_shares({})  # target / chosen mode shares
         self._val: OpenLoopAccumulator | None = None
 
     @property
@@ -191,6 +192,7 @@ class PlannerModule(L.LightningModule):
         self.val_metrics = OpenLoopAccumulator.compute_from(
             state, self.type_names, max(self.train_cfg.metric_horizons_s)
         )
+        self.val_modes = mode_shares(state)
         overall = {f"val/{k}": v for k, v in self.val_metrics.items() if "/" not in k}
         if overall:
             self.log_dict(overall, rank_zero_only=True)

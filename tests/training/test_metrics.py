@@ -126,10 +126,11 @@ def test_mode_choice_metrics_against_the_target_and_the_prior_entropy():
     assert out["mode_ce"] == pytest.approx((2 * ce_right + ce_wrong) / 3, rel=1e-6)
     p = torch.tensor([1 / 3, 2 / 3])  # targets m* = 0, 1, 1
     assert out["target_mode_entropy"] == pytest.approx(float(-(p * p.log()).sum()))
-    shares, rest = mode_shares(out)
+    shares = mode_shares(acc.state())
     assert shares["target"] == pytest.approx([1 / 3, 2 / 3, 0.0])
     assert shares["chosen"] == pytest.approx([2 / 3, 1 / 3, 0.0])
-    assert "mode_ce" in rest and not any(k.startswith("target_mode_share") for k in rest)
+    assert "mode_ce" in out and not any("mode_share" in k for k in out)  # lists stay out of the flat metrics
     plain = OpenLoopAccumulator((8.0,), [80], 0)
     plain.update(fake_output(traj, logits), torch.zeros(b, T, 2), torch.ones(b, T, dtype=torch.bool), present, None)
     assert "mode_ce" not in OpenLoopAccumulator.compute_from(plain.state())
+    assert mode_shares(plain.state()) == {"target": [], "chosen": []}
