@@ -487,6 +487,9 @@ model:
   decoder_dropout: 0.1          # dropout in the planning decoder (PLUTO 0.1)
   state_dropout: 0.75           # p of masking each of v, a, steer in the ego encoder in training (PLUTO 0.75)
   points_hidden: [32, 64]       # PointsEncoder first-MLP widths (paper 128, 256)
+  trajectory_frame: ego         # what the planning heads regress in: ego (PLUTO: x, y, heading, velocity in the ego
+                                # frame) or reference_line (arc length + lateral offset along each candidate's line,
+                                # heading / velocity in its tangent frame; cafe_ad/model/line_frame.py)
   agent_encoder:                # plain-torch stand-in for PLUTO's NAT + FPN history encoder
     stem_dim: 16                # Conv1d stem channels (paper 32)
     level_dims: [16, 32, 64]    # channels per level, length 20 -> 10 -> 5 (paper 32, 64, 128)

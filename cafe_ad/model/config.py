@@ -11,6 +11,8 @@ from pathlib import Path
 
 from cafe_ad.config import DEFAULT_PARAMS, ParamsError, from_mapping, load_section, read_yaml
 
+TRAJECTORY_FRAMES = ("ego", "reference_line")  # what the planning heads regress in (ModelConfig)
+
 
 @dataclass(frozen=True)
 class AgentEncoderConfig:
@@ -146,6 +148,10 @@ class ModelConfig:
         decoder_dropout: dropout in the planning decoder (0.1).
         state_dropout: p of key-masking each of v, a, steer in the ego encoder in training (0.75).
         points_hidden: PointsEncoder's first MLP widths (PLUTO 128, 256).
+        trajectory_frame: what the planning heads regress in: ``ego`` (PLUTO: x, y, heading,
+            velocity in the ego frame) or ``reference_line`` (arc length and lateral offset along
+            each candidate's line, heading and velocity in its tangent frame;
+            ``cafe_ad.model.line_frame``). The output trajectories are ego-frame either way.
         agent_encoder, apt, relevance_schedule, loss: see their classes. The optimiser and LR
             schedule (``OptimConfig``) live in ``train.optim`` (``cafe_ad.training.config``).
         csfi_seed: seed of the CSFI partner / lambda draws.
@@ -169,6 +175,7 @@ class ModelConfig:
     decoder_dropout: float
     state_dropout: float
     points_hidden: tuple[int, int]
+    trajectory_frame: str
     agent_encoder: AgentEncoderConfig
     apt: AptConfig
     relevance_schedule: RelevanceScheduleConfig
@@ -184,6 +191,8 @@ class ModelConfig:
     def validate(self) -> None:
         if self.dim % self.num_heads:
             raise ValueError("dim must be divisible by num_heads")
+        if self.trajectory_frame not in TRAJECTORY_FRAMES:
+            raise ValueError(f"trajectory_frame {self.trajectory_frame!r}: expected one of {TRAJECTORY_FRAMES}")
         bad = [i for i in self.apt.prune_after_blocks if not 0 <= i < self.encoder_depth]
         if bad:
             raise ValueError(f"apt.prune_after_blocks {bad} outside 0..encoder_depth-1")

@@ -9,8 +9,10 @@ import torch
 from torch import nn
 
 from cafe_ad.features.containers import ReferenceLineBatch
+from cafe_ad.model.config import TRAJECTORY_FRAMES
 from cafe_ad.model.embedding import FourierEmbedding
 from cafe_ad.model.layers import mlp, safe_key_padding
+from cafe_ad.model.line_frame import to_ego_frame
 from cafe_ad.model.map_encoder import PointsEncoder
 
 REF_POINT_CHANNELS = 6  # position - first point 2, vector 2, cos/sin orientation 2
@@ -45,10 +47,14 @@ class LineQueries:
     Attributes:
         q: (B, R', M, D) initial queries Linear([line embedding; mode embedding]), R' = max(R, 1).
         line_padding: (B, R') bool, True for lines without a valid point.
+        line_position: (B, R', L, 2) and ``line_valid`` (B, R', L): the lines' points, for a
+            decoder that regresses along them (``trajectory_frame: reference_line``).
     """
 
     q: torch.Tensor
     line_padding: torch.Tensor
+    line_position: torch.Tensor
+    line_valid: torch.Tensor
 
 
 class DecoderLayer(nn.Module):
@@ -99,8 +105,10 @@ class DecoderLayer(nn.Module):
 class PlanningDecoder(nn.Module):
     """Reference lines + encoder tokens -> trajectories (B, R, M, T, 6) and logits (B, R, M).
 
-    Trajectory channels: x, y, cos(heading), sin(heading), vx, vy in the ego frame. Logits of
-    padded lines are ``PADDED_LINE_LOGIT``. A batch without lines gets one padded line
+    Trajectory channels: x, y, cos(heading), sin(heading), vx, vy in the ego frame, whatever
+    ``trajectory_frame`` the heads regress in (``ego``: PLUTO's; ``reference_line``: arc length,
+    offset and the tangent-frame heading / velocity along each candidate's line,
+    ``cafe_ad.model.line_frame``). Logits of padded lines are ``PADDED_LINE_LOGIT``. A batch without lines gets one padded line
     (``at_least_one_line``). ``forward`` = ``decode(line_queries(lines), ...)``; two passes over
     one batch can share ``line_queries``.
     """
@@ -116,9 +124,13 @@ class PlanningDecoder(nn.Module):
         dropout: float,
         points_hidden: tuple[int, int],
         n_frequencies: int,
+        trajectory_frame: str,
     ) -> None:
         super().__init__()
+        if trajectory_frame not in TRAJECTORY_FRAMES:
+            raise ValueError(f"trajectory_frame {trajectory_frame!r}: expected one of {TRAJECTORY_FRAMES}")
         self.future_steps = future_steps
+        self.trajectory_frame = trajectory_frame
         self.line_points = PointsEncoder(REF_POINT_CHANNELS, points_hidden, dim)
         self.line_pose = FourierEmbedding(POSE_DIM, dim, n_frequencies)
         self.mode_embedding = nn.Embedding(num_modes, dim)
@@ -151,7 +163,7 @@ class PlanningDecoder(nn.Module):
         q = self.query(
             torch.cat([r_emb.unsqueeze(2).expand(b, r, m, d), self.mode_embedding.weight.expand(b, r, m, d)], dim=-1)
         )
-        return LineQueries(q, ~lines.valid_mask.any(dim=-1))
+        return LineQueries(q, ~lines.valid_mask.any(dim=-1), lines.position, lines.valid_mask)
 
     def decode(
         self, queries: LineQueries, memory: torch.Tensor, memory_padding: torch.Tensor
@@ -163,7 +175,11 @@ class PlanningDecoder(nn.Module):
             q = layer(q, line_padding, self.m_pos, memory, memory_padding)
         q = self.cat_x(torch.cat([q, memory[:, 0, None, None].expand(b, r, m, d)], dim=-1))
         steps = (b, r, m, self.future_steps, STATE_CHANNELS)
-        trajectory = torch.cat([self.loc(q).view(steps), self.yaw(q).view(steps), self.vel(q).view(steps)], dim=-1)
+        loc, yaw, vel = self.loc(q).view(steps), self.yaw(q).view(steps), self.vel(q).view(steps)
+        if self.trajectory_frame == "reference_line":
+            trajectory = to_ego_frame(loc, yaw, vel, queries.line_position, queries.line_valid)
+        else:
+            trajectory = torch.cat([loc, yaw, vel], dim=-1)
         logits = self.pi(q).squeeze(-1).masked_fill(line_padding.unsqueeze(-1), PADDED_LINE_LOGIT)
         return trajectory, logits
 

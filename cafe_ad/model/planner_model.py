@@ -75,7 +75,7 @@ class CafeModel(nn.Module):
         self.encoder = SceneEncoder(cfg, qkv_bias=not variant.apt)
         self.decoder = PlanningDecoder(
             d, cfg.num_heads, cfg.decoder_depth, cfg.num_modes, t, cfg.mlp_ratio,
-            cfg.decoder_dropout, cfg.points_hidden, cfg.fourier_frequencies,
+            cfg.decoder_dropout, cfg.points_hidden, cfg.fourier_frequencies, cfg.trajectory_frame,
         )  # fmt: skip
         self.predictor = AgentPredictor(d, t)
         self.ref_free = RefFreeHead(d, t)
