@@ -133,3 +133,20 @@ def test_a_profile_naming_an_unknown_planner_is_refused(tmp_path):
         ParamsError, match=r"study.yaml: unknown planner\(s\) \['plutoo'\] in evaluate.planner_observations"
     ):
         check_profile_planners(bad)
+
+
+def test_the_study_overlays_apply_over_the_study_profile(tmp_path):
+    from cafe_ad.model.config import load_model_config
+    from cafe_ad.training.config import load_train_config
+
+    overlays = sorted((REPO / "benchmarks" / "overlays").glob("*.yaml"))
+    assert overlays  # the published study points are reproducible from these files
+    for overlay in overlays:
+        params = tmp_path / "params.yaml"
+        params.write_text((REPO / "params.yaml").read_text())
+        apply_profile(params, "study", REPO / "profiles")
+        (tmp_path / "profiles").mkdir(exist_ok=True)
+        (tmp_path / "profiles" / overlay.name).write_text(overlay.read_text())
+        apply_profile(params, overlay.stem, tmp_path / "profiles")  # unknown keys raise
+        assert load_train_config(params).limit_train_batches == 1000
+        load_model_config(params)  # validated

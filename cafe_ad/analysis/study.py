@@ -172,7 +172,9 @@ def study_markdown(inp: StudyInputs) -> str:
         f"N = {mine_rep['pool_per_type']}; absent types: {mine_rep['absent_types']}, types short of K: "
         f"{mine_rep['short_types_hard']}).",
         f"- Training: pluto and cafe, {steps} optimiser steps of {train['batch_size']} anchors each "
-        f"(seeds {', '.join(str(s) for s in sorted(inp.seed_roots))}); every seed on the same world, split and sets.",
+        f"(seeds {', '.join(str(s) for s in sorted(inp.seed_roots))}), trajectories regressed in the "
+        f"`{params['model']['trajectory_frame']}` frame (`model.trajectory_frame`); every seed on the same "
+        "world, split and sets.",
         "",
         "## Time of every step (this machine, 2 cores)",
         "",
