@@ -73,8 +73,10 @@ def export_model(
         "variant": variant,
         "type_names": list(type_names),
     }
-    with atomic_path(Path(path)) as tmp:
-        torch.save(payload, tmp)
+    # through a file handle: torch names the archive's folder after a path it is given (here
+    # the temporary name), and the same weights would give other bytes (another dvc.lock hash)
+    with atomic_path(Path(path)) as tmp, open(tmp, "wb") as fh:
+        torch.save(payload, fh)
 
 
 def read_payload(path: Path) -> dict:

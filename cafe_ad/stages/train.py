@@ -145,6 +145,9 @@ def train_variant(variant: str, params: Path, split_root: Path, resume: str, acc
     start = time.perf_counter()
     # our checkpoints hold RNG states (numpy arrays): not loadable with weights_only
     trainer.fit(module, datamodule=data, ckpt_path=str(ckpt) if ckpt else None, weights_only=False)
+    if not module.val_metrics and cfg.val_splits and cfg.limit_val_batches != 0:
+        # resumed after the last epoch: fit ran no validation, and the report would have none
+        trainer.validate(module, datamodule=data, verbose=False)
     wall = time.perf_counter() - start
     result = {
         "variant": variant,

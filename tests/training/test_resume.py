@@ -8,6 +8,7 @@ final parameters, both optimisers' states and the pi_o counter must be identical
 from __future__ import annotations
 
 import csv
+import json
 import shutil
 
 import torch
@@ -63,3 +64,19 @@ def test_resume_gives_the_same_next_steps(tmp_path):
     assert ca["lr_schedulers"] == cb["lr_schedulers"]
     assert ca["cafe_ad"]["relevance_step"] == cb["cafe_ad"]["relevance_step"] == 4
     assert torch.equal(ca["cafe_ad"]["csfi_generator"], cb["cafe_ad"]["csfi_generator"])
+
+
+def test_a_rerun_after_the_last_epoch_reports_the_same_validation_and_bytes(tmp_path):
+    # dvc repro after a crash between fit and the report (or a forced rerun): fit resumes past
+    # its last epoch and validates nothing; the report must still hold the validation
+    params = stage_setup(tmp_path)
+    args = ["train", "--variant", "pluto", "--params", str(params), "--split-root", str(tmp_path)]
+    report, model = tmp_path / "reports" / "train" / "pluto.json", tmp_path / "data" / "train" / "pluto" / "model.pt"
+    assert main(args) == 0
+    first, first_bytes = json.loads(report.read_text()), model.read_bytes()
+    assert main(args) == 0
+    again = json.loads(report.read_text())
+    assert again["resumed_from"] and first["resumed_from"] is None
+    assert first["val"]["samples"] > 0
+    assert again["val"] == first["val"] and again["val_modes"] == first["val_modes"]
+    assert model.read_bytes() == first_bytes  # the same weights give the same file
