@@ -39,10 +39,11 @@ USERS_CACHE_GB = 380.0  # what users report for a PlanTF cache of 1M samples
 CHALLENGE_TYPES = 14  # Test14's challenge types (mine.types)
 
 
-def _run_stage(repo: Path, args: list[str], env: dict) -> dict:
-    """Run ``python pipeline/<stage>.py ...`` in ``repo``; wall, CPU and peak RSS of its tree."""
+def _run_stage(repo: Path, args: list[str], env: dict, log_name: str | None = None) -> dict:
+    """Run ``python pipeline/<stage>.py ...`` in ``repo``; wall, CPU and peak RSS of its tree
+    (its output in ``logs/<log_name or stage>.log``)."""
     t0 = time.perf_counter()
-    log = (repo / "logs").joinpath(f"{args[0]}.log")
+    log = (repo / "logs").joinpath(f"{log_name or args[0]}.log")
     log.parent.mkdir(exist_ok=True)
     with log.open("a") as fh:
         proc = subprocess.Popen(

@@ -9,7 +9,8 @@ every Table I planner (the profile's runs: CLS-NR), analyze and report. Every fu
 pluto and cafe again (``train.seed`` and ``model.csfi_seed`` set to the seed, into
 ``data/train_seed<S>``) on the same data and evaluates them on Test14-random (CLS-NR) under
 ``<workdir>/repo/seeds/<S>/``. Figures go to <workdir>/study_figures.json as each step ends, so a
-rerun resumes after the last finished step (--redo starts over).
+rerun resumes after the last finished step (--redo starts over). With ``--jobs 2`` the trainings
+(every seed's, right after the cache) run two at a time: one keeps about one core busy.
 
 It then writes ``reports/study/`` in this checkout: README.md (sizes, the time of every step,
 CLS-NR with intervals over scenarios, CAFE-AD - PLUTO per seed and over the seeds, the stationary
@@ -23,6 +24,8 @@ import argparse
 import json
 import shutil
 import sys
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import yaml
@@ -87,17 +90,18 @@ def _seed_root(repo: Path, seed: int) -> Path:
 
 
 def _steps(repo: Path, seeds: list[int]) -> list[tuple[str, list[str]]]:
-    """Every step, in order: (key, stage script arguments)."""
+    """Every step, in order: (key, stage script arguments). Every seed's trainings follow the cache,
+    next to each other, so that ``--jobs`` can run them side by side."""
     steps = [(s, [s]) for s in ("synth", "extract", "split", "cache")]
     steps += [(f"train@{v}", ["train", "--variant", v]) for v in LEARNED]
+    for seed in seeds[1:]:
+        params = f"params_seed{seed}.yaml"
+        steps += [(f"train@{v}/seed{seed}", ["train", "--variant", v, "--params", params]) for v in LEARNED]
     steps.append(("mine", ["mine"]))
     steps += [(f"evaluate@{p}", ["evaluate", "--planner", p, "--no-progress"]) for p in _planners(repo)]
     steps += [("analyze", ["analyze"]), ("report", ["report"])]
-    for seed in seeds:
-        if seed == seeds[0]:
-            continue
+    for seed in seeds[1:]:
         params = f"params_seed{seed}.yaml"
-        steps += [(f"train@{v}/seed{seed}", ["train", "--variant", v, "--params", params]) for v in LEARNED]
         steps += [
             (
                 f"evaluate@{v}/seed{seed}",
@@ -107,6 +111,18 @@ def _steps(repo: Path, seeds: list[int]) -> list[tuple[str, list[str]]]:
             for v in LEARNED
         ]
     return steps
+
+
+def _batches(steps: list[tuple[str, list[str]]], jobs: int) -> list[list[tuple[str, list[str]]]]:
+    """The steps in runs of at most ``jobs`` consecutive trainings (one training keeps about one
+    core busy, so two run side by side on 2 cores); every other step alone."""
+    out: list[list[tuple[str, list[str]]]] = []
+    for step in steps:
+        if step[1][0] == "train" and out and out[-1][-1][1][0] == "train" and len(out[-1]) < jobs:
+            out[-1].append(step)
+        else:
+            out.append([step])
+    return out
 
 
 def _prepare(workdir: Path, seeds: list[int], extra: str | None) -> Path:
@@ -150,6 +166,7 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds (the first: the full run)")
     ap.add_argument("--overlay", default=None, help="a YAML file merged over the study profile (a quick try)")
     ap.add_argument("--publish", type=Path, default=REPO / "reports" / "study", help="where the report goes")
+    ap.add_argument("--jobs", type=int, default=1, help="trainings run side by side (2 on 2 cores)")
     ap.add_argument("--redo", action="store_true", help="start over (drop the work folder's repo and figures)")
     args = ap.parse_args()
     fig_path, fig = open_workdir(args.workdir, "study_figures.json", args.redo)
@@ -157,16 +174,27 @@ def main() -> int:
     env = stage_env(repo)
     for seed in args.seeds[1:]:
         _seed_params(repo, seed)
-    for key, stage_args in _steps(repo, args.seeds):
-        if key in fig:
-            continue
+    lock = threading.Lock()
+
+    def run(key: str, stage_args: list[str], batch: str | None) -> None:
         if "/seed" in key and stage_args[0] == "evaluate":
             _seed_root(repo, int(key.rsplit("seed", 1)[1]))
         print(f"study: {key} ...", flush=True)
         stage = stage_args[0]
-        fig[key] = {**_run_stage(repo, stage_args, env), **(_figures_of(repo, stage) if stage != "train" else {})}
-        fig_path.write_text(json.dumps(fig, indent=1))
-        print(f"study: {key}: {fig[key]['wall_s']} s", flush=True)
+        figures = _run_stage(repo, stage_args, env, log_name=key.replace("/", "_").replace("@", "_"))
+        figures.update(_figures_of(repo, stage) if stage != "train" else {})
+        if batch is not None:  # it shared the cores with the other steps of its batch
+            figures["batch"] = batch
+        with lock:
+            fig[key] = figures
+            fig_path.write_text(json.dumps(fig, indent=1))
+        print(f"study: {key}: {figures['wall_s']} s", flush=True)
+
+    for batch in _batches([s for s in _steps(repo, args.seeds) if s[0] not in fig], args.jobs):
+        with ThreadPoolExecutor(len(batch)) as pool:
+            name = batch[0][0] if len(batch) > 1 else None
+            for done in [pool.submit(run, key, stage_args, name) for key, stage_args in batch]:
+                done.result()
     _publish(repo, fig, args.seeds, args.publish)
     print(f"study: report in {args.publish}")
     return 0

@@ -23,7 +23,7 @@ def test_plan_runs_the_pipeline_once_and_each_further_seed_its_own_models(tmp_pa
     study = _driver()
     (tmp_path / "params.yaml").write_text((REPO / "params.yaml").read_text())
     steps = dict(study._steps(tmp_path, [0, 1, 2]))
-    assert [k for k in steps if k.startswith("train@")] == [
+    assert list(steps)[4:10] == [
         "train@pluto",
         "train@cafe",
         "train@pluto/seed1",
@@ -61,3 +61,18 @@ def test_the_work_folder_gets_the_code_and_params_but_no_data_or_reports_of_the_
     copied = {p.relative_to(tmp_path / "repo").as_posix() for p in (tmp_path / "repo").rglob("*") if p.is_file()}
     assert {"params.yaml", "dvc.yaml", "profiles/study.yaml", "cafe_ad/stages/train.py"} <= copied
     assert not any(c.startswith(("reports/", "data/")) for c in copied)
+
+
+def test_jobs_batch_consecutive_trainings_only(tmp_path):
+    study = _driver()
+    (tmp_path / "params.yaml").write_text((REPO / "params.yaml").read_text())
+    steps = study._steps(tmp_path, [0, 1, 2])
+    batches = study._batches(steps, 2)
+    assert [[k for k, _ in b] for b in batches[4:7]] == [
+        ["train@pluto", "train@cafe"],
+        ["train@pluto/seed1", "train@cafe/seed1"],
+        ["train@pluto/seed2", "train@cafe/seed2"],
+    ]
+    assert all(len(b) == 1 for b in batches[:4] + batches[7:])
+    assert [s for b in batches for s in b] == steps  # nothing lost or reordered
+    assert all(len(b) == 1 for b in study._batches(steps, 1))

@@ -59,13 +59,24 @@ def _ci(est: float, low: float, high: float) -> str:
     return "n/a" if np.isnan(est) else f"{est:.1f} [{low:.1f}, {high:.1f}]"
 
 
+def study_wall_s(figures: Mapping[str, Mapping]) -> float:
+    """Elapsed seconds of the whole study: steps that ran side by side (the same ``batch``,
+    benchmarks/study.py --jobs) count once, by the longest of them."""
+    longest: dict[str, float] = {}
+    for key, f in figures.items():
+        batch = f.get("batch", key)
+        longest[batch] = max(longest.get(batch, 0.0), f["wall_s"])
+    return sum(longest.values())
+
+
 def _steps_table(figures: Mapping[str, Mapping]) -> list[str]:
     lines = ["| step | wall s | CPU s | peak RSS MiB |", "|---|---:|---:|---:|"]
     for key, f in figures.items():
-        lines.append(f"| {key} | {f['wall_s']:,.1f} | {f['cpu_s']:,.1f} | {f['peak_rss_mib']:,.0f} |")
-    wall = sum(f["wall_s"] for f in figures.values())
+        beside = f" (beside the other steps of batch {f['batch']})" if "batch" in f else ""
+        lines.append(f"| {key}{beside} | {f['wall_s']:,.1f} | {f['cpu_s']:,.1f} | {f['peak_rss_mib']:,.0f} |")
+    wall = study_wall_s(figures)
     cpu = sum(f["cpu_s"] for f in figures.values())
-    lines.append(f"| **all** | **{wall:,.0f}** ({wall / 60:.1f} min) | {cpu:,.0f} | |")
+    lines.append(f"| **all** (elapsed) | **{wall:,.0f}** ({wall / 60:.1f} min) | {cpu:,.0f} | |")
     return lines
 
 
@@ -261,7 +272,7 @@ def _targets(
     inp: StudyInputs, iv: pd.DataFrame, planners: list[tuple[str, str]], tables: Mapping[str, pd.DataFrame], seeds: int
 ) -> list[str]:
     """One line per target, met or not, with the figure it is judged on."""
-    wall_min = sum(f["wall_s"] for f in inp.figures.values()) / 60
+    wall_min = study_wall_s(inp.figures) / 60
 
     def met(ok: bool) -> str:
         return "met" if ok else "**not met**"

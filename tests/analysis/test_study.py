@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cafe_ad.analysis.study import StudyInputs, study_markdown
+from cafe_ad.analysis.study import StudyInputs, study_markdown, study_wall_s
 from cafe_ad.config import apply_profile
 from cafe_ad.outputs import STATIONARY
 from tests.analysis.builders import eval_table, token
@@ -123,3 +123,13 @@ def test_the_open_loop_table_reads_every_training_report_and_says_what_is_missin
     assert "| 0 | pluto | 512 | 5.44 | 1.83 | 0.49 | 1.34 | 1.66 |" in text
     assert "| 0 | cafe | 512 | 5.44 | 1.83 | 0.49 | 1.34 | not recorded |" in text
     assert "| 1 | pluto | not run |" in text and "| 1 | cafe | not run |" in text
+
+
+def test_study_wall_counts_side_by_side_steps_once():
+    figures = {
+        "cache": {"wall_s": 10.0},
+        "train@pluto": {"wall_s": 100.0, "batch": "train@pluto"},
+        "train@cafe": {"wall_s": 120.0, "batch": "train@pluto"},
+        "mine": {"wall_s": 5.0},
+    }
+    assert study_wall_s(figures) == 135.0
