@@ -14,8 +14,9 @@ rerun resumes after the last finished step (--redo starts over). With ``--jobs 2
 
 It then writes ``reports/study/`` in this checkout: README.md (sizes, the time of every step,
 CLS-NR with intervals over scenarios, CAFE-AD - PLUTO per seed and over the seeds, the stationary
-set), study_figures.json, and ``pipeline/``: the seed-0 report the report stage wrote (its README,
-figures, metrics JSONs). The data stays in the work folder.
+set), study_figures.json, scenario_scores.csv (every run's score per scenario, so that two studies
+on the same world pair: benchmarks/compare_studies.py), and ``pipeline/``: the seed-0 report the
+report stage wrote (its README, figures, metrics JSONs). The data stays in the work folder.
 """
 
 from __future__ import annotations
@@ -36,11 +37,13 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 
 from scale_dry_run import _copy_project, _figures_of, _run_stage, open_workdir, stage_env  # noqa: E402
 
+from cafe_ad.analysis.scenario_scores import scenario_scores  # noqa: E402
 from cafe_ad.analysis.study import LEARNED_PLANNERS as LEARNED  # noqa: E402  (the variants every seed trains)
 from cafe_ad.analysis.study import StudyInputs, write_study_readme  # noqa: E402
 from cafe_ad.config import apply_profile  # noqa: E402
 from cafe_ad.stages.params import check_profile_planners  # noqa: E402
 
+SCENARIO_SCORES = "scenario_scores.csv"  # every run's score per scenario (benchmarks/compare_studies.py)
 SEED_SPLIT = "random"  # the split the further seeds are evaluated on (the goal's Test14-random)
 REPORT_COPY = (
     "README.md",
@@ -156,6 +159,7 @@ def _publish(repo: Path, fig: dict, seeds: list[int], dest: Path) -> None:
     reports = {seeds[0]: repo / params["train"]["reports_dir"], **{s: repo / _seed_reports_dir(s) for s in seeds[1:]}}
     inputs = StudyInputs(repo=repo, seed_roots=roots, seed_split=SEED_SPLIT, figures=fig, train_reports=reports)
     write_study_readme(inputs, tmp / "README.md")
+    scenario_scores(roots).to_csv(tmp / SCENARIO_SCORES, index=False)
     shutil.rmtree(dest, ignore_errors=True)
     tmp.replace(dest)
 

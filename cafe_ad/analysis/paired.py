@@ -39,7 +39,7 @@ DIFF_COLUMNS = [
 OUTSIDE, INSIDE = "interval excludes 0", "interval holds 0"
 
 
-def _scores(table: pd.DataFrame, failed_as_zero: bool) -> pd.Series:
+def keyed_scores(table: pd.DataFrame, failed_as_zero: bool) -> pd.Series:
     """Scores keyed by scenario: a token is in a mined split once per challenge type it is tagged
     with (``mine.all_tags``), so the token alone does not pair two planners' rows."""
     return counted_scores(table, failed_as_zero).set_index(list(SCENARIO_KEY))[SCORE]
@@ -63,7 +63,9 @@ def score_intervals(
                 table = tables.get(run_stem(planner, obs, split))
                 if table is None:
                     continue
-                iv = mean_ci(_scores(table, failed_as_zero).to_numpy(np.float64), cfg.resamples, cfg.confidence, rng)
+                iv = mean_ci(
+                    keyed_scores(table, failed_as_zero).to_numpy(np.float64), cfg.resamples, cfg.confidence, rng
+                )
                 rows.append([label, split, obs, *(PERCENT * v for v in (iv.estimate, iv.low, iv.high)), iv.n])
     return pd.DataFrame(rows, columns=SCORE_COLUMNS)
 
@@ -87,8 +89,10 @@ def paired_differences(
                 a, b = tables.get(run_stem(base, obs, split)), tables.get(run_stem(comp, obs, split))
                 if a is None or b is None:
                     continue
-                both = pd.concat([_scores(a, failed_as_zero), _scores(b, failed_as_zero)], axis=1, join="inner")
-                rows.append([base, comp, split, obs, *_paired_row(both.iloc[:, 0], both.iloc[:, 1], cfg, rng)])
+                both = pd.concat(
+                    [keyed_scores(a, failed_as_zero), keyed_scores(b, failed_as_zero)], axis=1, join="inner"
+                )
+                rows.append([base, comp, split, obs, *paired_row(both.iloc[:, 0], both.iloc[:, 1], cfg, rng)])
     return pd.DataFrame(rows, columns=DIFF_COLUMNS)
 
 
@@ -112,18 +116,19 @@ def seed_differences(
     rng = np.random.default_rng(cfg.seed)
     rows, base_cols, comp_cols = [], [], []
     for seed, (a, b) in sorted(runs.items()):
-        both = pd.concat([_scores(a, failed_as_zero), _scores(b, failed_as_zero)], axis=1, join="inner")
+        both = pd.concat([keyed_scores(a, failed_as_zero), keyed_scores(b, failed_as_zero)], axis=1, join="inner")
         base_cols.append(both.iloc[:, 0].rename(seed))
         comp_cols.append(both.iloc[:, 1].rename(seed))
-        rows.append([seed, *_paired_row(both.iloc[:, 0], both.iloc[:, 1], cfg, rng)])
+        rows.append([seed, *paired_row(both.iloc[:, 0], both.iloc[:, 1], cfg, rng)])
     if rows:
         base = pd.concat(base_cols, axis=1, join="inner").mean(axis=1)
         comp = pd.concat(comp_cols, axis=1, join="inner").mean(axis=1)
-        rows.append([SEED_MEAN, *_paired_row(base, comp.reindex(base.index), cfg, rng)])
+        rows.append([SEED_MEAN, *paired_row(base, comp.reindex(base.index), cfg, rng)])
     return pd.DataFrame(rows, columns=SEED_COLUMNS)
 
 
-def _paired_row(base: pd.Series, comp: pd.Series, cfg: BootstrapConfig, rng: np.random.Generator) -> list:
+def paired_row(base: pd.Series, comp: pd.Series, cfg: BootstrapConfig, rng: np.random.Generator) -> list:
+    """[base x100, comp x100, comp - base x100, low, high, n, reading] over aligned scenarios."""
     sa, sb = base.to_numpy(np.float64), comp.to_numpy(np.float64)
     d = diff_ci(sa, sb, cfg.resamples, cfg.confidence, rng, paired=True)
     outside = d.n > 0 and (d.low > 0.0 or d.high < 0.0)

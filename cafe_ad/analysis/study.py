@@ -20,6 +20,7 @@ from scipy import stats
 
 from cafe_ad.analysis.config import AnalyzeConfig
 from cafe_ad.analysis.paired import OUTSIDE, SEED_MEAN, paired_differences, score_intervals, seed_differences
+from cafe_ad.analysis.scenario_scores import eval_tables
 from cafe_ad.analysis.tables import PERCENT, run_stem
 from cafe_ad.config import load_section
 from cafe_ad.outputs import STATIONARY
@@ -49,10 +50,6 @@ class StudyInputs:
     seed_split: str
     figures: Mapping[str, Mapping]
     train_reports: Mapping[int, Path]
-
-
-def _tables(root: Path) -> dict[str, pd.DataFrame]:
-    return {p.stem: pd.read_parquet(p) for p in sorted((root / "data" / "eval").glob("*.parquet"))}
 
 
 def _ci(est: float, low: float, high: float) -> str:
@@ -164,7 +161,7 @@ def study_markdown(inp: StudyInputs) -> str:
     mine_rep = json.loads((inp.repo / "reports" / "mine.json").read_text())
     planners = [(label, p) for label, p in params["report"]["table1"]]
     first = min(inp.seed_roots)
-    tables = _tables(inp.seed_roots[first])
+    tables = eval_tables(inp.seed_roots[first])
     train = params["train"]
     steps = train["optim"]["epochs"] * (train["limit_train_batches"] or 0)
     out = [
@@ -215,7 +212,7 @@ def study_markdown(inp: StudyInputs) -> str:
         )
     runs = {}
     for seed, root in inp.seed_roots.items():
-        t = tables if seed == first else _tables(root)
+        t = tables if seed == first else eval_tables(root)
         a, b = t.get(run_stem("pluto", NR, inp.seed_split)), t.get(run_stem("cafe", NR, inp.seed_split))
         if a is not None and b is not None:
             runs[seed] = (a, b)
