@@ -6,7 +6,8 @@
 #   make bench   print the benchmark figures
 #   make bench-seeds  seed-to-seed spread of the headline numbers (after make repro)
 #   make bench-curve  learning curve: val ADE and CLS-NR vs training steps (after dvc repro cache)
-#   make study   the study: profiles/study.yaml start to finish with 3 training seeds (~2 h on 2 cores),
+#   make study   the study: profiles/study.yaml start to finish with 3 training seeds (~2 h on 2 cores,
+#                the trainings two at a time),
 #                its report written to reports/study/ (benchmarks/study.py; STUDY_DIR holds the data)
 #   make bench-scale  the paper-scale dry run on synthetic data (profiles/scale.yaml; hours on 2 cores)
 #   make train-gpu  train the variants on a CUDA GPU with the current params.yaml and record them
@@ -64,7 +65,7 @@ bench-curve: setup
 # the study (benchmarks/study.py: resumes after its last finished step; STUDY_ARGS="--redo" starts over)
 STUDY_DIR ?= /tmp/cafe-ad-study
 study: setup
-	$(PY) benchmarks/study.py --workdir $(STUDY_DIR) --seeds 0 1 2 $(STUDY_ARGS)
+	$(PY) benchmarks/study.py --workdir $(STUDY_DIR) --seeds 0 1 2 --jobs 2 $(STUDY_ARGS)
 
 # the paper-scale dry run (benchmarks/scale_dry_run.py; SCALE_ARGS shrinks it: docs/scale.md gives the arguments of its run)
 SCALE_DIR ?= /tmp/cafe-ad-scale

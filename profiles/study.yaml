@@ -2,8 +2,12 @@
 # A synthetic world of >= 20,000 training tokens, Test14-hard and -random with K = 10 per type
 # where the test logs hold them, a stationary set of up to 20 per static type, pluto and cafe trained with
 # 3 seeds (the seeds: benchmarks/study.py --seeds), closed-loop CLS-NR without and with
-# post-processing. Sized for 2 CPU cores in at most 150 minutes: that is what fixes the training
-# budget (500 optimiser steps of 4 anchors a model), not what the learning curve asks for.
+# post-processing. Sized for 2 CPU cores in at most 150 minutes with the trainings two at a time
+# (make study: --jobs 2): that is what fixes the training budget (2,000 optimiser steps of 4
+# anchors a model), not what the learning curve asks for. The planning heads regress along the
+# reference line (model.trajectory_frame; PLUTO's own ego frame is the overlay
+# benchmarks/overlays/study_2000_steps.yaml): at this budget the ego-frame heads turn about a
+# third as far as the expert and the planners leave the road in closed loop.
 # What it leaves out to fit: CLS-R and the open-loop score (CLS-NR is the study's measure), the
 # APT and CSFI ablation arms (Table II), the hybrids on Test14-hard.
 synth:
@@ -19,7 +23,9 @@ train:
   optim:
     warmup_epochs: 1      # the CSFI-free phase: the first half
     epochs: 2
-  limit_train_batches: 250  # 2 x 250 = 500 optimiser steps of 4 anchors (2,000 of ~22,000 train tokens)
+  limit_train_batches: 1000  # 2 x 1000 = 2,000 optimiser steps of 4 anchors (8,000 anchors, ~35% of one pass)
+model:
+  trajectory_frame: reference_line  # arc length and offset along each candidate's line (cafe_ad/model/line_frame.py)
 mine:
   pool_per_type: 15       # N = 15 simulated with PDM-Closed per type, the K = 10 worst kept
   keep_per_type: 10       # Test14-random: 10 random per type
