@@ -86,7 +86,7 @@ def test_study_readme_reads_every_number_from_the_outputs(tmp_path):
     stationary = next(line for line in lines if line.startswith("| PLUTO w/o post. | 3 |"))
     assert "| 0.00 |" in stationary  # it never moved off
     assert "**660** (11.0 min)" in text
-    assert "trajectories regressed in the `ego` frame" in text  # the default params' frame
+    assert "trajectories regressed in the `reference_line` frame" in text  # the study profile's frame
     assert "cafe - pluto, Test14-hard: 0.0 [0.0, 0.0] over 6: interval holds 0." in text
 
 
