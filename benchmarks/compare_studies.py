@@ -19,11 +19,10 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from cafe_ad.analysis.config import AnalyzeConfig  # noqa: E402
-from cafe_ad.analysis.scenario_scores import RUN_KEY, STATUS, paired_across, read_scenario_scores  # noqa: E402
+from cafe_ad.analysis.scenario_scores import SCENARIO_SCORES_FILE as SCORES  # noqa: E402
+from cafe_ad.analysis.scenario_scores import paired_across, read_scenario_scores  # noqa: E402
 from cafe_ad.config import load_section  # noqa: E402
 from cafe_ad.sim.metrics.config import failed_as_zero  # noqa: E402
-
-SCORES = "scenario_scores.csv"
 
 
 def main() -> int:
@@ -37,14 +36,11 @@ def main() -> int:
             raise SystemExit(f"{folder}: no {SCORES} (published before the study kept its scenario scores)")
     a, b = (read_scenario_scores(folder / SCORES) for folder in (args.baseline, args.compared))
     boot = load_section(AnalyzeConfig, "analyze", args.params).bootstrap
-    zero = failed_as_zero(args.params)
-    table = paired_across(a, b, zero, boot)
-    sizes = [(g if zero else g[g[STATUS] == "ok"]).groupby(list(RUN_KEY)).size() for g in (a, b)]
+    table = paired_across(a, b, failed_as_zero(args.params), boot)
     print(f"B - A, CLS x100, {boot.confidence:.0%} paired bootstrap over shared scenarios")
     print(f"  A = {args.baseline}\n  B = {args.compared}")
     for row in table.itertuples(index=False):
-        key = tuple(getattr(row, k) for k in RUN_KEY)
-        full = min(int(s.get(key, 0)) for s in sizes)
+        full = min(row.n_baseline, row.n_compared)
         note = "" if row.n >= full else f"  (only {row.n} of {full} scenarios shared)"
         print(
             f"  seed {row.seed} {row.planner:<14} {row.observation:<11} {row.split:<10} "

@@ -37,13 +37,12 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 
 from scale_dry_run import _copy_project, _figures_of, _run_stage, open_workdir, stage_env  # noqa: E402
 
-from cafe_ad.analysis.scenario_scores import scenario_scores  # noqa: E402
+from cafe_ad.analysis.scenario_scores import SCENARIO_SCORES_FILE, scenario_scores  # noqa: E402
 from cafe_ad.analysis.study import LEARNED_PLANNERS as LEARNED  # noqa: E402  (the variants every seed trains)
 from cafe_ad.analysis.study import StudyInputs, write_study_readme  # noqa: E402
 from cafe_ad.config import apply_profile  # noqa: E402
 from cafe_ad.stages.params import check_profile_planners  # noqa: E402
 
-SCENARIO_SCORES = "scenario_scores.csv"  # every run's score per scenario (benchmarks/compare_studies.py)
 SEED_SPLIT = "random"  # the split the further seeds are evaluated on (the goal's Test14-random)
 REPORT_COPY = (
     "README.md",
@@ -159,7 +158,7 @@ def _publish(repo: Path, fig: dict, seeds: list[int], dest: Path) -> None:
     reports = {seeds[0]: repo / params["train"]["reports_dir"], **{s: repo / _seed_reports_dir(s) for s in seeds[1:]}}
     inputs = StudyInputs(repo=repo, seed_roots=roots, seed_split=SEED_SPLIT, figures=fig, train_reports=reports)
     write_study_readme(inputs, tmp / "README.md")
-    scenario_scores(roots).to_csv(tmp / SCENARIO_SCORES, index=False)
+    scenario_scores(roots).to_csv(tmp / SCENARIO_SCORES_FILE, index=False)
     shutil.rmtree(dest, ignore_errors=True)
     tmp.replace(dest)
 

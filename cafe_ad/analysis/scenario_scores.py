@@ -23,7 +23,9 @@ from cafe_ad.sim.metrics.aggregate import SCORE
 SEED, PLANNER, OBSERVATION, SPLIT, STATUS = "seed", "planner", "observation", "split", "status"
 RUN_KEY = (SEED, PLANNER, OBSERVATION, SPLIT)  # one evaluation run of one trained seed
 SCORE_TABLE_COLUMNS = (*RUN_KEY, *SCENARIO_KEY, STATUS, SCORE)
-ACROSS_COLUMNS = [*RUN_KEY, *DIFF_COLUMNS[4:]]  # the run, then DIFF_COLUMNS' scores onwards
+N_BASELINE, N_COMPARED = "n_baseline", "n_compared"  # each run's counted scenarios, shared or not
+ACROSS_COLUMNS = [*RUN_KEY, *DIFF_COLUMNS[4:], N_BASELINE, N_COMPARED]  # DIFF_COLUMNS' scores onwards
+SCENARIO_SCORES_FILE = "scenario_scores.csv"  # SCORE_TABLE_COLUMNS, beside a published study's README
 
 
 def eval_tables(root: Path) -> dict[str, pd.DataFrame]:
@@ -64,14 +66,15 @@ def paired_across(
 ) -> pd.DataFrame:
     """compared - baseline (x100) for every run (RUN_KEY) both tables hold, paired over the
     scenarios both ran (ACROSS_COLUMNS; ``reading`` says whether the interval excludes 0). Runs
-    of one table only are left out; ``n`` tells how many scenarios paired."""
+    of one table only are left out; ``n`` tells how many scenarios paired, ``n_baseline`` and
+    ``n_compared`` how many each run counted (fewer paired: the worlds or mined sets differ)."""
     rng = np.random.default_rng(cfg.seed)
     runs = compared.groupby(list(RUN_KEY), sort=True)
     rows = []
     for key, base in baseline.groupby(list(RUN_KEY), sort=True):
         if key not in runs.groups:
             continue
-        comp = runs.get_group(key)
-        both = pd.concat([keyed_scores(base, failed_as_zero), keyed_scores(comp, failed_as_zero)], axis=1, join="inner")
-        rows.append([*key, *paired_row(both.iloc[:, 0], both.iloc[:, 1], cfg, rng)])
+        a, b = keyed_scores(base, failed_as_zero), keyed_scores(runs.get_group(key), failed_as_zero)
+        both = pd.concat([a, b], axis=1, join="inner")
+        rows.append([*key, *paired_row(both.iloc[:, 0], both.iloc[:, 1], cfg, rng), len(a), len(b)])
     return pd.DataFrame(rows, columns=ACROSS_COLUMNS)

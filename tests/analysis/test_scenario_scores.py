@@ -79,5 +79,6 @@ def test_pairs_only_the_scenarios_both_ran(tmp_path):
     part = {token(0): 1.0, token(1): 1.0}  # B ran two of A's six
     d = paired_across(_scores(tmp_path, "a", BASE), _scores(tmp_path, "b", part), True, CFG).iloc[0]
     assert d["n"] == 2
+    assert (d["n_baseline"], d["n_compared"]) == (6, 2)  # each run's own count: a partial pairing shows
     assert d["baseline_score"] == pytest.approx(100 * (0.2 + 0.9) / 2)
     assert d["difference"] == pytest.approx(100 * ((1.0 - 0.2) + (1.0 - 0.9)) / 2)
