@@ -9,6 +9,8 @@
 #   make study   the study: profiles/study.yaml start to finish with 3 training seeds (~2 h on 2 cores,
 #                the trainings two at a time),
 #                its report written to reports/study/ (benchmarks/study.py; STUDY_DIR holds the data)
+#   make curation-study  the curation strategies on the study's world: pluto and cafe trained on each
+#                strategy's split and evaluated (~1.5 h on 2 cores; reports/curation-study/)
 #   make bench-scale  the paper-scale dry run on synthetic data (profiles/scale.yaml; hours on 2 cores)
 #   make train-gpu  train the variants on a CUDA GPU with the current params.yaml and record them
 #                in dvc.lock; copy data/train/, reports/train/ and dvc.lock back and `dvc repro`
@@ -20,7 +22,7 @@ STAMP  := $(VENV)/.installed-stamp
 # dvc stages call `python`: it must be the venv's, whatever the caller's PATH holds
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup browser lint repro test bench bench-seeds bench-curve bench-scale study train-gpu clean
+.PHONY: setup browser lint repro test bench bench-seeds bench-curve bench-scale study curation-study train-gpu clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -66,6 +68,12 @@ bench-curve: setup
 STUDY_DIR ?= /tmp/cafe-ad-study
 study: setup
 	$(PY) benchmarks/study.py --workdir $(STUDY_DIR) --seeds 0 1 2 --jobs 2 $(STUDY_ARGS)
+
+# the curation comparison on the study's world and budget (benchmarks/curation_study.py: resumes
+# likewise; its report goes to reports/curation-study/)
+CURATION_DIR ?= /tmp/cafe-ad-curation
+curation-study: setup
+	$(PY) benchmarks/curation_study.py --workdir $(CURATION_DIR) --jobs 2 $(CURATION_ARGS)
 
 # the paper-scale dry run (benchmarks/scale_dry_run.py; SCALE_ARGS shrinks it: docs/scale.md gives the arguments of its run)
 SCALE_DIR ?= /tmp/cafe-ad-scale

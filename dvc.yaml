@@ -133,6 +133,33 @@ stages:
           cache: false
           x: step
 
+  train_curated:
+    # The planners trained on each curated split (curate.runs: strategies x variants): the train
+    # stage's steps and seed on the strategy's training tokens, CSFI with the split's own dominant
+    # mask, into <curate.runs.root>/<strategy>/ (cafe_ad/curation/runs.py).
+    matrix:
+      strategy: ${curate.runs.strategies}
+      variant: ${curate.runs.variants}
+    cmd: python pipeline/train.py --variant ${item.variant} --curated ${item.strategy}
+    deps:
+      - pipeline/train.py
+      - cafe_ad/stages/train.py
+      - cafe_ad/curation/runs.py
+      - cafe_ad/outputs.py
+      - cafe_ad/training
+      - cafe_ad/model
+      - cafe_ad/features
+      - data/cache
+      - data/split/scenario_types.json
+      - data/curate/${item.strategy}
+    params: [model, train, cache, curate.runs, curate.out_dir]
+    outs:
+      - data/curated_runs/${item.strategy}/train/${item.variant}:
+          persist: true
+    metrics:
+      - data/curated_runs/${item.strategy}/reports/${item.variant}.json:
+          cache: false
+
   mine:
     # Test14-hard / Test14-random on any data: challenge-type scenarios of the test split, N per
     # type simulated with PDM-Closed and the K worst kept; K random per type. Absent or short
@@ -315,6 +342,32 @@ stages:
       - reports/eval/${item.planner}_open_loop_random.json:
           cache: false
 
+  evaluate_curated:
+    # The curated planners in closed loop (curate.runs: strategies x planners, on its splits and
+    # observation models), each under <curate.runs.root>/<strategy>/eval/<planner>/ in the
+    # evaluate stage's layout.
+    matrix:
+      strategy: ${curate.runs.strategies}
+      planner: ${curate.runs.planners}
+    cmd: python pipeline/evaluate.py --planner ${item.planner} --curated ${item.strategy} --no-progress
+    deps:
+      - pipeline/evaluate.py
+      - cafe_ad/sim
+      - cafe_ad/idm.py
+      - cafe_ad/stages/evaluate.py
+      - cafe_ad/curation/runs.py
+      - cafe_ad/outputs.py
+      - cafe_ad/model
+      - cafe_ad/features
+      - data/mine/test14_hard.parquet
+      - data/mine/test14_random.parquet
+      - data/mine/stationary_moving.parquet
+      - data/nuplan
+      - data/curated_runs/${item.strategy}/train
+    params: [evaluate, metrics, sim, planners, scenario, data, history, curate.runs]
+    outs:
+      - data/curated_runs/${item.strategy}/eval/${item.planner}
+
   analyze:
     # Relevance quantiles, pruning statistics, progress on stationary scenarios, long tail vs score.
     cmd: python pipeline/analyze.py
@@ -368,6 +421,7 @@ stages:
       - reports/scenario_stats.json
       - data/cache
       - data/curate
+      - data/curated_runs
     params:
       - report
       - data
@@ -382,11 +436,14 @@ stages:
       - cache.out_dir  # the cache summary's sample count
       - curate.out_dir  # reports/curation.md
       - curate.strategies
+      - curate.runs  # the curated planners' closed-loop section of reports/curation.md
       - notebooks
     outs:
       - reports/README.md:
           cache: false
       - reports/curation.md:
+          cache: false
+      - reports/curation:  # its figures
           cache: false
       - reports/notebooks:  # the notebooks executed on this run, rendered with their figures
           cache: false

@@ -424,6 +424,14 @@ curate:
     weight: 4.0           # its sampling weight (the others, scored or not, weigh 1)
     workers: 2            # simulation processes of the proxy
   out_dir: data/curate    # <out_dir>/<strategy>/
+  runs:                   # planners trained on a curated split and evaluated (train_curated / evaluate_curated matrices)
+    strategies: [uniform, dedup]  # trained strategies (uniform is required: the report pairs each with it); the
+                          #   study overlay trains them all (benchmarks/overlays/curation_study.yaml)
+    variants: [pluto]     # trained with train's steps and seed on each strategy's split, its own dominant mask
+    planners: [pluto]     # evaluated (a variant or its _hybrid), CLS-NR ...
+    splits: [random]      # ... on Test14-random
+    observations: [nonreactive]
+    root: data/curated_runs  # <root>/<strategy>/train/<variant>/, reports/<variant>.json, eval/<planner>/
 
 # --- cache: PLUTO-style features in Parquet shards (cafe_ad/features) ---
 # A trained model.pt stores the section it was trained on; the closed-loop planners build their

@@ -53,6 +53,7 @@ TOKEN_LIST_FILE = "token_list.txt"  # CAFE-AD's format: one training token a lin
 SCENARIO_FILTER_FILE = "scenario_filter.yaml"  # a devkit scenario_filter with scenario_tokens
 CURATION_COLUMNS = ("strategy", TOKEN, LOG_NAME, SCENARIO_TYPE, "in_split", "proxy_score")
 CURATION_REPORT = Path("reports/curation.md")  # the report stage's comparison of the strategies
+CURATION_FIGURES_DIR = Path("reports/curation")  # ... and its figures (the curated planners)
 
 # --- cache (under cache.out_dir) ---
 CACHE_SUMMARY_FILE = "summary.json"
@@ -156,6 +157,11 @@ def synthetic_root(params: Path = DEFAULT_PARAMS) -> Path:
 
 def curate_dir(params: Path = DEFAULT_PARAMS) -> Path:
     return _dir(params, "curate.out_dir")
+
+
+def curated_runs_root(params: Path = DEFAULT_PARAMS) -> Path:
+    """``curate.runs.root``: the planners trained on curated splits (cafe_ad/curation/runs.py)."""
+    return _dir(params, "curate.runs.root")
 
 
 def cache_dir(params: Path = DEFAULT_PARAMS) -> Path:
@@ -354,7 +360,7 @@ def read_json(path: Path) -> dict | None:
 
 def stage_outputs(stage: str, params: Path = DEFAULT_PARAMS, **item: str) -> set[Path]:
     """The outputs of one dvc.yaml stage (``variant=`` for train, ``strategy=`` for curate,
-    ``planner=`` for the evaluate stages); KeyError for a stage this module does not know."""
+    ``planner=`` for the evaluate stages, both for the curated runs); KeyError for a stage this module does not know."""
     if stage == "synth":
         return {synthetic_root(params)}
     if stage == "extract":
@@ -369,6 +375,11 @@ def stage_outputs(stage: str, params: Path = DEFAULT_PARAMS, **item: str) -> set
         out_dir, reports = train_dirs(params)
         v = item["variant"]
         return {out_dir / v, reports / f"{v}.json", reports / v / "plots" / "metrics"}
+    if stage == "train_curated":
+        root = curated_runs_root(params) / item["strategy"]
+        return {root / "train" / item["variant"], root / "reports" / f"{item['variant']}.json"}
+    if stage == "evaluate_curated":
+        return {curated_runs_root(params) / item["strategy"] / "eval" / item["planner"]}
     if stage == "mine":
         return {mined_split_path(s) for s in MINED_SPLITS} | {POOL_RESULTS, MINE_REPORT}
     if stage in EVALUATE_STAGES:
@@ -382,7 +393,7 @@ def stage_outputs(stage: str, params: Path = DEFAULT_PARAMS, **item: str) -> set
     if stage == "analyze":
         return {ANALYSIS_DIR, ANALYSIS_FIGURES_DIR, ANALYSIS_SUMMARY}
     if stage == "report":
-        return {README, CURATION_REPORT, notebooks_dir(params)}
+        return {README, CURATION_REPORT, CURATION_FIGURES_DIR, notebooks_dir(params)}
     if stage == "browse":
         return {browser_dir(params)}
     raise KeyError(f"no outputs declared for stage {stage!r}")

@@ -40,6 +40,12 @@ mine:
 curate:
   strategies: [uniform, type_cap, balanced, dedup, hard]
   type_cap: 4000
+  runs:                   # every strategy, both methods, with and without post-processing, CLS-NR and CLS-R
+    strategies: [uniform, type_cap, balanced, dedup, hard]
+    variants: [pluto, cafe]
+    planners: [pluto, cafe, pluto_hybrid, cafe_hybrid]
+    splits: [hard, random]
+    observations: [nonreactive, reactive]
   hard:
     proxy_pool: 2000
     workers: 8

@@ -173,3 +173,28 @@ def test_curation_writes_every_strategy_and_its_report(tiny_repo):
     assert manifests["hard"].proxy.scored >= 1  # the proxy simulated on the tiny world
     text = (tiny_repo / outputs.CURATION_REPORT).read_text()
     assert all(f"| {s} | {manifests[s].size} |" in text for s in cfg.strategies)
+
+
+def test_the_curated_planners_train_on_their_splits_and_reach_the_report(tiny_repo):
+    """curate.runs (uniform and dedup, pluto, Test14-random): each trained on its split's tokens
+    into its own root, evaluated there, and reports/curation.md pairs dedup with uniform."""
+    from cafe_ad import outputs
+    from cafe_ad.config import load_section
+    from cafe_ad.curation.config import CurateConfig
+    from cafe_ad.curation.report import NOT_YET, read_manifests
+
+    cfg = load_section(CurateConfig, "curate", tiny_repo / "params.yaml")
+    manifests = read_manifests(tiny_repo / cfg.out_dir, cfg.runs.strategies)
+    for s in cfg.runs.strategies:
+        root = tiny_repo / cfg.runs.root / s
+        for v in cfg.runs.variants:
+            report = json.loads((root / "reports" / f"{v}.json").read_text())
+            assert report["curated"] == s and report["train_samples"] == manifests[s].size
+        for p in cfg.runs.planners:
+            for split in cfg.runs.splits:
+                for obs in cfg.runs.observations:
+                    assert (root / "eval" / p / outputs.eval_table_path(p, obs, split)).exists()
+    text = (tiny_repo / outputs.CURATION_REPORT).read_text()
+    assert NOT_YET not in text and "## Closed loop: the planners trained on each split" in text
+    assert "| dedup | pluto, nonreactive, Test14-random | all |" in text  # the paired difference
+    assert len(list((tiny_repo / outputs.CURATION_FIGURES_DIR).glob("*.png"))) == 2

@@ -6,6 +6,7 @@ code knows."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import re
 from pathlib import Path
@@ -47,9 +48,9 @@ def _instances() -> list[tuple[str, dict[str, str], set[str]]]:
         if "matrix" not in stage:
             out.append((name, {}, declared))
             continue
-        ((key, values),) = stage["matrix"].items()
-        for v in _matrix_values(values):
-            item = {key: v}
+        keys = list(stage["matrix"])
+        for combo in itertools.product(*(_matrix_values(v) for v in stage["matrix"].values())):
+            item = dict(zip(keys, combo))
             out.append((name, item, {ITEM.sub(lambda m, item=item: item[m.group(1)], p) for p in declared}))
     return out
 
@@ -57,7 +58,7 @@ def _instances() -> list[tuple[str, dict[str, str], set[str]]]:
 @pytest.mark.parametrize(
     ("stage", "item", "declared"),
     _instances(),
-    ids=[f"{s}@{next(iter(i.values()))}" if i else s for s, i, _ in _instances()],
+    ids=[f"{s}@{'-'.join(i.values())}" if i else s for s, i, _ in _instances()],
 )
 def test_declared_outputs_match_dvc_yaml(stage, item, declared):
     resolved = {str(p) for p in outputs.stage_outputs(stage, PARAMS, **item)}
@@ -171,3 +172,16 @@ def test_a_summary_with_a_missing_key_names_its_file(tmp_path):
     path.write_text('{"num_logs": 3}')
     with pytest.raises(ValueError, match="split.json.*missing key"):
         outputs.SplitReport.read(tmp_path)
+
+
+def test_the_curated_runs_matrices_read_curate_runs():
+    assert DVC["train_curated"]["matrix"] == {
+        "strategy": "${curate.runs.strategies}",
+        "variant": "${curate.runs.variants}",
+    }
+    assert DVC["evaluate_curated"]["matrix"] == {
+        "strategy": "${curate.runs.strategies}",
+        "planner": "${curate.runs.planners}",
+    }
+    runs = yaml.safe_load(PARAMS.read_text())["curate"]["runs"]
+    assert {EVAL_PLANNERS[p].variant for p in runs["planners"]} <= set(runs["variants"]) <= set(VARIANTS)

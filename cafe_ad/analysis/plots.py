@@ -76,7 +76,7 @@ def jaccard_heatmap(jaccard: pd.DataFrame, quantile: float, path: Path, title: s
     return save(fig, path)
 
 
-def long_tail_scatter(table: pd.DataFrame, path: Path) -> Path:
+def long_tail_scatter(table: pd.DataFrame, path: Path, title: str = "Long tail vs score (red: dominant types)") -> Path:
     """Per-type score (x100) against training count (log), one marker per variant."""
     fig, ax = plt.subplots(figsize=(WIDTH_IN, HEIGHT_IN))
     for i, (variant, g) in enumerate(table.groupby("variant", sort=True)):
@@ -94,9 +94,28 @@ def long_tail_scatter(table: pd.DataFrame, path: Path) -> Path:
     ax.set_xscale("log")
     ax.set_xlabel("training scenarios of the type (log; 0 drawn at 1)")
     ax.set_ylabel("closed-loop score of the type (x100)")
-    ax.set_title("Long tail vs score (red: dominant types)", fontsize=9)
+    ax.set_title(title, fontsize=9)
     if len(table):
         ax.legend(fontsize=7)
+    return save(fig, path)
+
+
+def score_heatmap(scores: pd.DataFrame, dominant: Sequence[bool], path: Path, title: str) -> Path:
+    """Types (rows, * = dominant) x columns (e.g. strategies): a score x100 per cell, NaN blank."""
+    k, m = scores.shape
+    fig, ax = plt.subplots(figsize=(max(MIN_SIDE_IN, 1.1 * m + 3.5), max(MIN_SIDE_IN, INCH_PER_ROW * k + 1.5)))
+    im = ax.imshow(
+        scores.to_numpy(np.float64), aspect="auto", cmap="viridis", vmin=0, vmax=100, interpolation="nearest"
+    )
+    for (i, j), v in np.ndenumerate(scores.to_numpy(np.float64)):
+        if np.isfinite(v):
+            ax.text(j, i, f"{v:.0f}", ha="center", va="center", fontsize=6, color="white" if v < 60 else "black")
+    fig.colorbar(im, ax=ax, label="score (x100)")
+    ax.set_yticks(range(k))
+    ax.set_yticklabels(_type_labels(list(scores.index), dominant), fontsize=6)
+    ax.set_xticks(range(m))
+    ax.set_xticklabels(list(scores.columns), fontsize=7, rotation=30, ha="right")
+    ax.set_title(title, fontsize=9)
     return save(fig, path)
 
 

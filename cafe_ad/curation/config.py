@@ -69,6 +69,41 @@ class HardConfig:
 
 
 @dataclass(frozen=True)
+class CurateRunsConfig:
+    """The planners trained on each curated split and evaluated in closed loop (the
+    ``train_curated`` and ``evaluate_curated`` matrix stages read these lists).
+
+    Attributes:
+        strategies: the strategies trained (a subset of ``curate.strategies``; the paired
+            differences of the report are taken against ``uniform``, so it must be among them).
+        variants: the model variants trained on each (``train``'s optimiser steps and seed).
+        planners: the planners evaluated (a variant, or its ``_hybrid`` with post-processing),
+            each of a trained variant.
+        splits: the mined splits they are evaluated on; observations: the observation models.
+        root: ``<root>/<strategy>/``: ``train/<variant>/`` (the model), ``reports/<variant>.json``,
+            ``eval/<planner>/`` (the evaluate stage's layout under its own root).
+    """
+
+    strategies: tuple[str, ...]
+    variants: tuple[str, ...]
+    planners: tuple[str, ...]
+    splits: tuple[str, ...]
+    observations: tuple[str, ...]
+    root: str
+
+    def validate(self) -> None:
+        if self.strategies and "uniform" not in self.strategies:
+            raise ValueError("runs.strategies must hold 'uniform' (the report pairs every strategy with it)")
+        for name in ("strategies", "variants", "planners", "splits", "observations"):
+            values = getattr(self, name)
+            if len(set(values)) != len(values):
+                raise ValueError(f"runs.{name} must not repeat")
+        bad = sorted(set(self.observations) - set(OBSERVATIONS))
+        if bad:
+            raise ValueError(f"runs.observations: unknown {bad} (known: {list(OBSERVATIONS)})")
+
+
+@dataclass(frozen=True)
 class CurateConfig:
     """``curate`` section.
 
@@ -82,6 +117,7 @@ class CurateConfig:
             count(type) ** (1 - alpha) (0 = uniform, 1 = equal per type).
         dedup, hard: those strategies' knobs.
         out_dir: folder of the curated splits and their manifests.
+        runs: the planners trained and evaluated on the splits (``CurateRunsConfig``).
     """
 
     strategies: tuple[str, ...]
@@ -92,6 +128,7 @@ class CurateConfig:
     dedup: DedupConfig
     hard: HardConfig
     out_dir: str
+    runs: CurateRunsConfig
 
     def validate(self) -> None:
         unknown = sorted(set(self.strategies) - set(STRATEGIES))
@@ -105,5 +142,9 @@ class CurateConfig:
             raise ValueError("type_cap must be >= 1")
         self.dedup.validate()
         self.hard.validate()
+        self.runs.validate()
+        bad = sorted(set(self.runs.strategies) - set(self.strategies))
+        if bad:
+            raise ValueError(f"runs.strategies {bad} are not in strategies {list(self.strategies)}")
         if not 0.0 <= self.balanced_alpha <= 1.0:
             raise ValueError("balanced_alpha must be in [0, 1]")

@@ -3,8 +3,9 @@
 Per strategy: the training count, the candidates and logs it drew from, its own dominant-type
 mask (count above the mean count per type), the static share (split label and any tag), what
 choosing the split cost and, for ``hard``, what its proxy cost; then the counts per type, a
-table of type x strategy. Closed-loop training and evaluation per strategy is not in it yet,
-and the report says so.
+table of type x strategy. Then, when the curated planners were trained and evaluated
+(``curate.runs``), their closed-loop section (``cafe_ad/curation/closed_loop.py``); without
+them the report says that it describes the splits only.
 """
 
 from __future__ import annotations
@@ -19,10 +20,9 @@ from cafe_ad.outputs import CURATION_MANIFEST_FILE, read_json
 log = logging.getLogger(__name__)
 
 NOT_YET = (
-    "**Not in this report yet:** training the planners on each curated split and evaluating them "
-    "in closed loop (CLS-NR / CLS-R per strategy, per type, with intervals; issue 13, section 2). "
-    "The tables below describe the training splits only; they say nothing yet about what a "
-    "strategy does to the closed-loop score."
+    "**No curated planner was trained and evaluated in this run** (curate.runs lists no strategy, "
+    "or its stages did not run): the tables below describe the training splits only and say "
+    "nothing about what a strategy does to the closed-loop score."
 )
 
 
@@ -42,9 +42,10 @@ def _fmt(x: float | None, digits: int = 2) -> str:
     return "n/a" if x is None else f"{x:.{digits}f}"
 
 
-def render(manifests: dict[str, Manifest], missing: Sequence[str] = ()) -> str:
-    """The Markdown page (``missing``: strategies listed in params.yaml without a manifest)."""
-    lines = ["# Curated training splits", "", NOT_YET, ""]
+def render(manifests: dict[str, Manifest], missing: Sequence[str] = (), closed_loop: Sequence[str] = ()) -> str:
+    """The Markdown page (``missing``: strategies listed in params.yaml without a manifest;
+    ``closed_loop``: the lines of ``closed_loop.closed_loop_section``, after the splits)."""
+    lines = ["# Curated training splits", ""] + ([] if closed_loop else [NOT_YET, ""])
     if missing:
         lines += [f"Strategies without outputs (not run): {', '.join(missing)}.", ""]
     if not manifests:
@@ -103,4 +104,4 @@ def render(manifests: dict[str, Manifest], missing: Sequence[str] = ()) -> str:
         cells = [f"{m.counts.get(t, 0)}{'*' if t in m.dominant_types else ''}" for m in manifests.values()]
         lines.append(f"| {t} | " + " | ".join(cells) + " |")
     lines.append("| **total** | " + " | ".join(str(m.size) for m in manifests.values()) + " |")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + ["", *closed_loop]).rstrip("\n") + "\n"

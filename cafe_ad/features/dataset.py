@@ -15,6 +15,9 @@ of every rank, so the ranks must have as many batches), ``n // W`` each, the las
 left out of that epoch. Each DataLoader worker takes a contiguous sub-slice of its rank's, so
 every row group is read whole (``ParquetFile.read_row_group``) at most once per worker and epoch.
 One process (W = 1) reads the epoch order as it is and skips the other splits' rows as it goes.
+``tokens`` keeps only the listed samples of those splits (a curated training split,
+``cafe_ad/curation``): the order is the same global sequence with the other rows left out, and
+row groups holding none of them are not read.
 """
 
 from __future__ import annotations
@@ -77,6 +80,7 @@ class ShardedFeatureDataset(IterableDataset):
         equal_ranks: every rank gets the same number of samples (see the module docstring).
         window_groups: row groups whose rows are shuffled together (``train.shuffle_window_groups``);
             a reader holds that many decoded groups at a time.
+        tokens: keep only these scenario tokens (of ``splits``); None: every sample of them.
     Call ``set_epoch(e)`` before each epoch for a fresh order.
     """
 
@@ -90,6 +94,7 @@ class ShardedFeatureDataset(IterableDataset):
         splits: Optional[Sequence[str]] = None,
         equal_ranks: bool = False,
         window_groups: int = 1,
+        tokens: Optional[frozenset[str]] = None,
     ):
         if not 0 <= rank < world_size:
             raise ValueError(f"rank {rank} is not in [0, {world_size})")
@@ -99,19 +104,15 @@ class ShardedFeatureDataset(IterableDataset):
             raise ValueError(f"window_groups must be >= 1, got {window_groups}")
         self.window_groups = window_groups
         self.splits = None if splits is None else frozenset(splits)
+        self.tokens = None if tokens is None else frozenset(tokens)
         self.refs: list[RowGroupRef] = store.row_groups()
         sizes = np.array([r.num_rows for r in self.refs], dtype=np.int64)
         self._offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
-        # several ranks split the wanted samples themselves, so they need every row's split:
-        # (total rows,) bool, row ``row`` of group ``g`` at ``_offsets[g] + row``
+        # several ranks split the wanted samples themselves, and a token list picks rows, so both
+        # need every row's verdict: (total rows,) bool, row ``row`` of group ``g`` at ``_offsets[g] + row``
         self._row_wanted: Optional[np.ndarray] = None
-        if world_size > 1:
-            per_group = [
-                np.isin(store.row_splits(r), list(self.splits))
-                if self.splits is not None
-                else np.ones(r.num_rows, bool)
-                for r in self.refs
-            ]
+        if world_size > 1 or self.tokens is not None:
+            per_group = [self._rows_wanted(r) for r in self.refs]
             self._row_wanted = np.concatenate(per_group) if per_group else np.zeros(0, bool)
             self.wanted = np.array([w.any() for w in per_group], dtype=bool)
         else:
@@ -123,6 +124,15 @@ class ShardedFeatureDataset(IterableDataset):
                 dtype=bool,
             )
         self.epoch = 0
+
+    def _rows_wanted(self, ref: RowGroupRef) -> np.ndarray:
+        """(num_rows,) bool: the rows of one group in ``splits`` and ``tokens``."""
+        keep = np.ones(ref.num_rows, bool)
+        if self.splits is not None:
+            keep &= np.isin(self.store.row_splits(ref), list(self.splits))
+        if self.tokens is not None:
+            keep &= np.isin(self.store.row_column(ref, "token"), list(self.tokens))
+        return keep
 
     def set_epoch(self, epoch: int) -> None:
         self.epoch = int(epoch)
@@ -157,7 +167,9 @@ class ShardedFeatureDataset(IterableDataset):
                     del cached[next(iter(cached))]
                 cached[g] = self.store.read_row_group(self.refs[g])
             sample = cached[g][row]
-            if self.splits is None or sample.meta.split in self.splits:
+            if (self.splits is None or sample.meta.split in self.splits) and (
+                self.tokens is None or sample.meta.token in self.tokens
+            ):
                 yield sample
 
 

@@ -188,7 +188,11 @@ class FeatureStore:
 
     def row_splits(self, ref: RowGroupRef) -> np.ndarray:
         """(num_rows,) object: the ``split`` of every row of one row group (that column only is read)."""
-        col = pq.ParquetFile(ref.shard).read_row_group(ref.row_group, columns=["split"]).column("split")
+        return self.row_column(ref, "split")
+
+    def row_column(self, ref: RowGroupRef, name: str) -> np.ndarray:
+        """(num_rows,) object: one metadata column (``META_COLUMNS``) of one row group, read alone."""
+        col = pq.ParquetFile(ref.shard).read_row_group(ref.row_group, columns=[name]).column(name)
         return np.asarray(col.to_pylist(), dtype=object)
 
     def read_shard(self, path: Path) -> list[FeatureSample]:
@@ -216,6 +220,13 @@ class FeatureStore:
         with atomic_path(path) as tmp:
             pq.write_table(self.read_meta(), tmp, compression=COMPRESSION)
         return path
+
+
+def cached_tokens(root: Path, splits: Sequence[str]) -> frozenset[str]:
+    """The scenario tokens the store under ``root`` holds as one of ``splits`` (metadata only)."""
+    meta = FeatureStore(root).read_meta()
+    keep = np.isin(np.asarray(meta.column("split").to_pylist(), dtype=object), list(splits))
+    return frozenset(np.asarray(meta.column("token").to_pylist(), dtype=object)[keep].tolist())
 
 
 def iter_samples(store: FeatureStore) -> Iterable[FeatureSample]:

@@ -60,8 +60,9 @@ class CheckpointMissing(FileNotFoundError):
     """A learned planner's checkpoint is not on disk."""
 
 
-def build_planner_factory(name: str, params: Path, out_root: Path = Path(".")):
-    """The runner's ``SimScenario -> Planner`` factory of evaluated planner ``name``.
+def build_planner_factory(name: str, params: Path, out_root: Path = Path("."), model_dir: Optional[Path] = None):
+    """The runner's ``SimScenario -> Planner`` factory of evaluated planner ``name``; a learned
+    planner loads ``<model_dir>/<variant>/model.pt`` when ``model_dir`` is given (a curated run).
 
     Raises ValueError for an unknown name and CheckpointMissing when a learned planner's
     checkpoint does not exist.
@@ -74,7 +75,11 @@ def build_planner_factory(name: str, params: Path, out_root: Path = Path(".")):
     spec = EVAL_PLANNERS[name]
     pcfg = load_planner_config(params)
     if spec.variant is not None:
-        ckpt = outputs.model_path(spec.variant, params, out_root)
+        ckpt = (
+            outputs.model_path(spec.variant, params, out_root)
+            if model_dir is None
+            else Path(model_dir) / spec.variant / outputs.MODEL_FILE
+        )
         if not ckpt.is_file():
             raise CheckpointMissing(
                 f"planner {name!r}: checkpoint {ckpt} not found (run `cafe-ad train --variant {spec.variant}` first)"
@@ -106,17 +111,18 @@ def simulate_table(
     out_root: Path = Path("."),
     keep_histories: bool = False,
     ledger: Optional[Path] = None,
+    model_dir: Optional[Path] = None,
 ) -> pd.DataFrame:
     """Simulate and score every (token, log_name, scenario_type) row on params.yaml's executor;
     the results table (``cafe_ad.sim.results.results_table``, one row per input row, failures
     included). ``keep_histories``: also write each compact history (``cafe_ad.sim.history_store``).
-    ``ledger``: where the failure ledger goes. Raises cafe_ad.execution.TaskFailuresError when more
+    ``ledger``: where the failure ledger goes. ``model_dir``: see ``build_planner_factory``. Raises cafe_ad.execution.TaskFailuresError when more
     scenario tasks failed (after their retries) than ``executor.max_failure_share`` allows."""
     from cafe_ad.execution import load_executor_config
     from cafe_ad.sim.history_store import HistoryRecorder, load_history_config
     from cafe_ad.sim.runner import ScenarioRef, run_scenarios
 
-    factory = build_planner_factory(planner, params, out_root)
+    factory = build_planner_factory(planner, params, out_root, model_dir)
     data_cfg = load_section(DataConfig, "data", params)
     data = resolve_roots(data_cfg)
     dbs = {p.stem: p for p in data.db_files}

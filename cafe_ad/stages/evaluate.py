@@ -26,6 +26,7 @@ import pandas as pd
 
 from cafe_ad import outputs
 from cafe_ad.config import DEFAULT_PARAMS, load_section
+from cafe_ad.curation.runs import TRAIN_DIR, eval_root, load_runs_config, runs_root
 from cafe_ad.execution import TaskFailuresError
 from cafe_ad.io import write_json, write_parquet
 from cafe_ad.outputs import MINED_SPLITS, OBSERVATIONS, SCENARIO_KEY, SCENARIO_TYPE, STATIONARY
@@ -62,6 +63,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--params", type=Path, default=DEFAULT_PARAMS)
     p.add_argument("--out-root", type=Path, default=Path("."), help="folder the inputs/outputs live under")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.add_argument(
+        "--curated",
+        default=None,
+        metavar="STRATEGY",
+        help="evaluate the model trained on this strategy's curated split (train --curated); the "
+        "outputs go under <curate.runs.root>/<strategy>/eval/<planner>/",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -72,6 +80,10 @@ def run(args: argparse.Namespace) -> int:
     cannot start."""
     ecfg = load_section(EvaluateConfig, "evaluate", args.params)
     planned = outputs.eval_runs(ecfg, args.planner)
+    if args.curated is not None:  # a curated planner runs what curate.runs lists
+        runs_cfg = load_runs_config(args.params)
+        args.split = args.split or list(runs_cfg.splits)
+        args.observation = args.observation or list(runs_cfg.observations)
     splits = args.split or [s for s in MINED_SPLITS if any(s == r[1] for r in planned)]
     observations = args.observation or [o for o in OBSERVATIONS if any(o == r[0] for r in planned)]
     tables = {}
@@ -82,6 +94,14 @@ def run(args: argparse.Namespace) -> int:
             print(f"cafe-ad evaluate: {err}", file=sys.stderr)
             return 1
     workers = ecfg.workers if args.workers is None else args.workers
+    dest, model_dir = args.out_root, None
+    if args.curated is not None:
+        try:
+            dest = args.out_root / eval_root(args.curated, args.planner, args.params)
+            model_dir = args.out_root / runs_root(args.curated, args.params) / TRAIN_DIR
+        except ValueError as err:
+            print(f"cafe-ad evaluate: {err}", file=sys.stderr)
+            return 1
     for observation in observations:
         runs = {
             s: t
@@ -101,26 +121,30 @@ def run(args: argparse.Namespace) -> int:
                 workers,
                 args.params,
                 not args.no_progress,
-                args.out_root,
+                dest,
                 keep_histories=True,
-                ledger=args.out_root / outputs.EVAL_DIR / f"{args.planner}_{observation}_{outputs.TASK_LEDGER_FILE}",
+                ledger=dest / outputs.EVAL_DIR / f"{args.planner}_{observation}_{outputs.TASK_LEDGER_FILE}",
+                model_dir=model_dir,
             )
         except (CheckpointMissing, FileNotFoundError, TaskFailuresError) as err:
             print(f"cafe-ad evaluate: {err}", file=sys.stderr)
             return 1
         for split, table in runs.items():
             keep = full.merge(table.drop_duplicates(KEY), on=KEY, how="inner")
-            _write_run(args, ecfg, keep.assign(split=split)[full.columns].reset_index(drop=True), observation, split)
+            out = keep.assign(split=split)[full.columns].reset_index(drop=True)
+            _write_run(args, ecfg, dest, out, observation, split)
     return 0
 
 
-def _write_run(args: argparse.Namespace, ecfg: EvaluateConfig, out: pd.DataFrame, observation: str, split: str) -> None:
-    """Write one (observation, split) run: its results table and its metrics document."""
+def _write_run(
+    args: argparse.Namespace, ecfg: EvaluateConfig, dest: Path, out: pd.DataFrame, observation: str, split: str
+) -> None:
+    """Write one (observation, split) run under ``dest``: its results table and its metrics document."""
     name = outputs.run_name(args.planner, observation, split)
-    write_parquet(args.out_root / outputs.eval_table_path(args.planner, observation, split), out)
+    write_parquet(dest / outputs.eval_table_path(args.planner, observation, split), out)
     doc = json_safe(metrics_document(out, load_section(MetricsConfig, "metrics", args.params), ecfg.failed_as_zero))
     doc.update(planner=args.planner, observation=observation, split=split, benchmark=BENCHMARK[observation])
-    write_json(args.out_root / outputs.eval_report_path(args.planner, observation, split), doc)
+    write_json(dest / outputs.eval_report_path(args.planner, observation, split), doc)
     for row in out.loc[out["status"] != "ok", ["token", SCENARIO_TYPE, "traceback"]].itertuples():
         print(
             f"evaluate: {row.token} ({row.scenario_type}) failed, scored "

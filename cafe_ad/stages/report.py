@@ -1,5 +1,6 @@
 """``cafe-ad report``: write ``reports/README.md`` from the evaluation and analysis outputs,
-``reports/curation.md`` from the curated splits' manifests (cafe_ad/curation/report.py), and
+``reports/curation.md`` from the curated splits' manifests (cafe_ad/curation/report.py) and the
+curated planners' evaluations (cafe_ad/curation/closed_loop.py, figures in reports/curation/), and
 execute the analysis notebooks on the run's outputs, rendered to ``reports/notebooks/<name>.html``.
 
 Table I (per mine split) and Table II (the ablation) come from ``data/eval/*.parquet`` through
@@ -25,7 +26,10 @@ from cafe_ad.analysis.readme import (
     figures_relative_to,
 )
 from cafe_ad.config import DEFAULT_PARAMS, load_section, load_value
+from cafe_ad.curation.closed_loop import closed_loop_section
 from cafe_ad.curation.report import read_manifests, render
+from cafe_ad.curation.results import read_curated_evals
+from cafe_ad.curation.runs import load_runs_config
 from cafe_ad.io import write_text
 from cafe_ad.nuplan.roots import DataConfig, real_root
 from cafe_ad.outputs import CacheSummary, SplitReport, read_json
@@ -76,6 +80,26 @@ def collect_inputs(root: Path, params: Path) -> ReportInputs:
     )
 
 
+def write_curation_page(root: Path, params: Path) -> Path:
+    """``reports/curation.md`` under ``root``: the curated splits, and the curated planners'
+    closed-loop section with its figures when they were evaluated (benchmarks/curation_study.py
+    writes the same page)."""
+    strategies = tuple(load_value(params, "curate.strategies", tuple[str, ...]))
+    manifests = read_manifests(root / outputs.curate_dir(params), strategies)
+    runs = load_runs_config(params)
+    evals = read_curated_evals(root / runs.root, runs.strategies, runs.planners, root)
+    closed = closed_loop_section(
+        evals, manifests, runs.planners, runs.splits, runs.observations, failed_as_zero(params),
+        load_section(AnalyzeConfig, "analyze", params).bootstrap, root,
+    ) if evals.tables else []  # fmt: skip
+    write_text(root / outputs.CURATION_REPORT, render(manifests, [s for s in strategies if s not in manifests], closed))
+    print(
+        f"report: wrote {outputs.CURATION_REPORT} ({len(manifests)} of {len(strategies)} strategies, "
+        f"{len(evals.tables)} with curated planners)"
+    )
+    return root / outputs.CURATION_REPORT
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params file")
     p.add_argument("--out-root", type=Path, default=Path("."), help="folder the inputs and outputs live under")
@@ -86,12 +110,7 @@ def run(args: argparse.Namespace) -> int:
     text = build_readme(cfg, collect_inputs(args.out_root, args.params))
     write_text(args.out_root / outputs.README, text)
     print(f"report: wrote {outputs.README} ({len(text.splitlines())} lines)")
-    strategies = tuple(load_value(args.params, "curate.strategies", tuple[str, ...]))
-    manifests = read_manifests(args.out_root / outputs.curate_dir(args.params), strategies)
-    write_text(
-        args.out_root / outputs.CURATION_REPORT, render(manifests, [s for s in strategies if s not in manifests])
-    )
-    print(f"report: wrote {outputs.CURATION_REPORT} ({len(manifests)} of {len(strategies)} strategies)")
+    write_curation_page(args.out_root, args.params)
     for nb in render_notebooks(args.out_root, load_notebooks_config(args.params)):
         print(f"report: executed and rendered {nb.path} ({nb.bytes / 1e3:.0f} kB, {nb.seconds:.1f} s)")
     return 0

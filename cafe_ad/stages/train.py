@@ -17,6 +17,7 @@ import dataclasses
 import hashlib
 import json
 import logging
+import sys
 import time
 from pathlib import Path
 
@@ -25,8 +26,9 @@ import torch
 
 from cafe_ad import outputs
 from cafe_ad.config import DEFAULT_PARAMS, load_section
+from cafe_ad.curation.runs import REPORTS_DIR, TRAIN_DIR, curated_training, runs_root
 from cafe_ad.features.config import FeatureConfig
-from cafe_ad.features.store import INDEX_FILE
+from cafe_ad.features.store import INDEX_FILE, cached_tokens
 from cafe_ad.io import prepare_resumable_dir, source_digest, write_json
 from cafe_ad.model.config import load_model_config
 from cafe_ad.model.export import export_model
@@ -101,11 +103,20 @@ def build_trainer(
     )  # fmt: skip
 
 
-def train_variant(variant: str, params: Path, split_root: Path, resume: str, accelerator: str | None = None) -> dict:
+def train_variant(
+    variant: str,
+    params: Path,
+    split_root: Path,
+    resume: str,
+    accelerator: str | None = None,
+    curated: str | None = None,
+) -> dict:
     """The whole stage for one variant; returns the metrics json's content.
 
     ``accelerator`` overrides ``train.accelerator`` for this run (``make train-gpu``: the same
-    params on a CUDA machine); the model and its outputs do not depend on it."""
+    params on a CUDA machine); the model and its outputs do not depend on it. ``curated``: train
+    on that strategy's curated split instead (its training tokens and its own dominant mask),
+    into ``<curate.runs.root>/<strategy>/`` (``cafe_ad/curation/runs.py``)."""
     model_cfg, cfg = load_model_config(params), load_train_config(params)
     if accelerator is not None:
         cfg = dataclasses.replace(cfg, accelerator=accelerator)
@@ -113,7 +124,18 @@ def train_variant(variant: str, params: Path, split_root: Path, resume: str, acc
         torch.set_num_threads(cfg.torch_threads)
     feat = load_section(FeatureConfig, "cache", params)
     type_names, dominant = read_types(split_root)
-    run_dir, reports = Path(cfg.out_dir) / variant, Path(cfg.reports_dir)
+    run_dir, reports, tokens = Path(cfg.out_dir) / variant, Path(cfg.reports_dir), None
+    if curated is not None:
+        tokens, dominant = curated_training(curated, type_names, params, split_root)
+        missing = len(tokens - cached_tokens(Path(feat.out_dir), cfg.train_splits))
+        if missing:
+            raise ValueError(
+                f"{Path(feat.out_dir)}: {missing} of the {len(tokens)} training tokens of curated split "
+                f"{curated!r} are not cached as {list(cfg.train_splits)} (the cache holds the split "
+                "stage's training sample: make split.train_size at least the curated pool)"
+            )
+        root = split_root / runs_root(curated, params)
+        run_dir, reports = root / TRAIN_DIR / variant, root / REPORTS_DIR
     fingerprint = {
         "variant": variant,
         "model": dataclasses.asdict(model_cfg),
@@ -122,6 +144,7 @@ def train_variant(variant: str, params: Path, split_root: Path, resume: str, acc
         "dominant": dominant.tolist(),
         "code": source_digest("cafe_ad.training", "cafe_ad.model"),
         "cache_index_md5": file_md5(Path(feat.out_dir) / INDEX_FILE),
+        "curated": None if tokens is None else [curated, hashlib.md5("\n".join(sorted(tokens)).encode()).hexdigest()],
     }
     reusable = prepare_resumable_dir(run_dir, fingerprint)
     ckpt = None
@@ -137,7 +160,7 @@ def train_variant(variant: str, params: Path, split_root: Path, resume: str, acc
     )
     data = FeatureDataModule(
         Path(feat.out_dir), cfg.seed, cfg.batch_size, cfg.num_workers, cfg.train_splits, cfg.val_splits, generator,
-        cfg.shuffle_window_groups,
+        cfg.shuffle_window_groups, tokens,
     )  # fmt: skip
     module = PlannerModule(model_cfg, cfg, variant, type_names, dominant, res, dt)
     ranks = RankConsistency()
@@ -151,6 +174,8 @@ def train_variant(variant: str, params: Path, split_root: Path, resume: str, acc
     wall = time.perf_counter() - start
     result = {
         "variant": variant,
+        "curated": curated,
+        "train_samples": None if tokens is None else len(tokens),
         "epochs": trainer.current_epoch,
         "steps": module.planner_steps(),
         "resumed_from": str(ckpt) if ckpt else None,
@@ -165,7 +190,9 @@ def train_variant(variant: str, params: Path, split_root: Path, resume: str, acc
         "val_modes": module.val_modes,
         # the classification targets' distribution (mode bins vs the data's speeds)
         "target_modes": {
-            split: target_mode_histogram(data.store, (split,), model_cfg, cfg.batch_size).as_json()
+            split: target_mode_histogram(
+                data.store, (split,), model_cfg, cfg.batch_size, tokens if split in cfg.train_splits else None
+            ).as_json()
             for split in (*cfg.train_splits, *cfg.val_splits)
         },
     }
@@ -188,7 +215,13 @@ def per_type(metrics: dict[str, float]) -> dict[str, dict[str, float]]:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--variant", required=True, choices=sorted(VARIANTS), help="planner variant to train")
     p.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params file")
-    p.add_argument("--split-root", type=Path, default=Path("."), help="folder holding data/split/")
+    p.add_argument("--split-root", type=Path, default=Path("."), help="folder holding data/split/ (and data/curate/)")
+    p.add_argument(
+        "--curated",
+        default=None,
+        metavar="STRATEGY",
+        help="train on this curate.runs strategy's curated split, into <curate.runs.root>/<strategy>/",
+    )
     p.add_argument(
         "--resume",
         default="auto",
@@ -205,7 +238,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(message)s")
-    result = train_variant(args.variant, args.params, args.split_root, args.resume, args.accelerator)
+    try:
+        result = train_variant(args.variant, args.params, args.split_root, args.resume, args.accelerator, args.curated)
+    except (FileNotFoundError, ValueError) as err:
+        if args.curated is None:
+            raise
+        print(f"cafe-ad train: {err}", file=sys.stderr)
+        return 1
     val = result["val"]
     shown = ", ".join(f"{k} {val[k]:.3f}" for k in ("ade_8s", "fde_8s", "min_ade") if k in val)
     print(

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import Any, Iterator, Optional, Sequence
 
 import lightning as L
 import torch
@@ -84,6 +84,7 @@ class FeatureDataModule(L.LightningDataModule):
         num_workers: loader workers. train_splits / val_splits: ``split`` values.
         generator: the contrastive generator, None for plain batches.
         window_groups: row groups shuffled together in the training order (``epoch_order``).
+        train_tokens: train on these tokens of ``train_splits`` only (a curated split); None: all.
     """
 
     def __init__(
@@ -96,9 +97,10 @@ class FeatureDataModule(L.LightningDataModule):
         val_splits: Sequence[str],
         generator: ContrastiveGenerator | None,
         window_groups: int,
+        train_tokens: Optional[frozenset[str]] = None,
     ) -> None:
         super().__init__()
-        self.window_groups = window_groups
+        self.window_groups, self.train_tokens = window_groups, train_tokens
         self.store = FeatureStore(Path(store_root))
         self.seed, self.batch_size, self.num_workers = seed, batch_size, num_workers
         self.train_splits, self.val_splits, self.generator = tuple(train_splits), tuple(val_splits), generator
@@ -132,6 +134,7 @@ class FeatureDataModule(L.LightningDataModule):
             self.train_splits,
             equal_ranks=True,
             window_groups=self.window_groups,
+            tokens=self.train_tokens,
         )
         base.set_epoch(self._epoch())
         if self.generator is None:

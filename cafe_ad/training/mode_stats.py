@@ -10,6 +10,7 @@ learns a standing-still prior, so the training report states the histogram.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 import torch
@@ -71,13 +72,18 @@ def target_modes(batch: FeatureBatch, cfg: ModelConfig) -> tuple[torch.Tensor, t
 
 
 def target_mode_histogram(
-    store: FeatureStore, splits: tuple[str, ...], cfg: ModelConfig, batch_size: int
+    store: FeatureStore,
+    splits: tuple[str, ...],
+    cfg: ModelConfig,
+    batch_size: int,
+    tokens: Optional[frozenset[str]] = None,
 ) -> ModeHistogram:
-    """The histogram over every sample of ``splits`` (read in store order, ``batch_size`` at a time)."""
+    """The histogram over every sample of ``splits`` (of ``tokens`` only, when given; read in store
+    order, ``batch_size`` at a time)."""
     counts = np.zeros(cfg.num_modes, dtype=np.int64)
     without = 0
     chunk = []
-    samples = iter(ShardedFeatureDataset(store, 0, False, splits=splits))
+    samples = iter(ShardedFeatureDataset(store, 0, False, splits=splits, tokens=tokens))
     while True:
         sample = next(samples, None)
         if sample is not None:

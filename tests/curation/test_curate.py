@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from cafe_ad.curation.config import CurateConfig, DedupConfig, HardConfig
+from cafe_ad.curation.config import CurateConfig, CurateRunsConfig, DedupConfig, HardConfig
 from cafe_ad.curation.curate import choose, curated_table, proxy_pool, train_pool
 from cafe_ad.curation.manifest import manifest
 from cafe_ad.scenarios.split import SPLIT_COLUMNS, make_split
@@ -23,6 +23,7 @@ CUR = CurateConfig(
     dedup=DedupConfig(5.0, 1.0, 0.5, 1),
     hard=HardConfig(0.5, 4.0, 50, "pdm_closed", "nonreactive", 1),
     out_dir="data/curate",
+    runs=CurateRunsConfig(("uniform",), ("pluto",), ("pluto",), ("random",), ("nonreactive",), "data/curated_runs"),
 )
 
 

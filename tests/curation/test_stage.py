@@ -4,6 +4,7 @@ reads back, the ``curation`` DuckDB view and reports/curation.md."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pandas as pd
@@ -144,11 +145,51 @@ def test_exports_round_trip_through_split_token_list(root, tmp_path, export):
 def test_a_strategy_not_listed_in_params_is_refused(root, tmp_path, capsys):
     r, p = root
     doc = yaml.safe_load(p.read_text())
-    doc["curate"]["strategies"] = ["uniform"]
+    doc["curate"]["strategies"] = doc["curate"]["runs"]["strategies"] = ["uniform"]
     few = tmp_path / "params.yaml"
     few.write_text(yaml.safe_dump(doc))
     assert _cli("curate", "--strategy", "dedup", "--params", str(few), "--out-root", str(r)) == 1
     assert "not in curate.strategies" in capsys.readouterr().err
+
+
+def test_a_curated_training_reads_the_splits_tokens_and_its_own_dominant_mask(root, tmp_path):
+    from cafe_ad.curation.runs import curated_training, runs_root
+
+    r, p = root
+    names = sorted(json.loads((r / outputs.SCENARIO_TYPES).read_text()))
+    tokens, dominant = curated_training("dedup", names, p, r)
+    table = pd.read_parquet(_folder(r, "dedup") / outputs.CURATED_SPLIT_FILE)
+    assert tokens == frozenset(table.loc[table["split"] == "train", "token"])
+    assert [n for n, d in zip(names, dominant.tolist()) if d] == sorted(_manifest(r, "dedup").dominant_types)
+    assert runs_root("dedup", p) == Path("data/curated_runs/dedup")
+    with pytest.raises(ValueError, match="not in curate.runs.strategies"):
+        runs_root("balanced", p)
+    with pytest.raises(ValueError, match=r"manifest.json: dominant types \['[a-z_]+'\] are not in the split's types"):
+        curated_training("dedup", [n for n in names if n not in _manifest(r, "dedup").dominant_types[:1]], p, r)
+    with pytest.raises(FileNotFoundError, match=r"data/curate/uniform/split.parquet: not found"):
+        curated_training("uniform", names, p, tmp_path)
+
+
+@pytest.mark.parametrize(
+    ("runs", "message"),
+    [
+        ({"strategies": ["dedup"]}, "must hold 'uniform'"),
+        ({"strategies": ["uniform", "hard"]}, r"runs.strategies \['hard'\] are not in strategies"),
+        ({"observations": ["sideways"]}, "runs.observations: unknown"),
+    ],
+)
+def test_curate_runs_are_validated(root, tmp_path, runs, message):
+    from cafe_ad.config import ParamsError, load_section
+    from cafe_ad.curation.config import CurateConfig
+
+    _, p = root
+    doc = yaml.safe_load(p.read_text())
+    doc["curate"]["strategies"] = ["uniform", "dedup"]
+    doc["curate"]["runs"].update(runs)
+    bad = tmp_path / "params.yaml"
+    bad.write_text(yaml.safe_dump(doc))
+    with pytest.raises((ValueError, ParamsError), match=message):
+        load_section(CurateConfig, "curate", bad)
 
 
 def test_curation_view(root):

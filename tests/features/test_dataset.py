@@ -192,3 +192,41 @@ def test_ddp_training_ranks_get_equal_shares_of_the_wanted_split(tmp_path, make_
             assert len(set(seen)) == len(seen) == world * (n // world)
             val = [len(list(ShardedFeatureDataset(store, 5, False, r, world, splits))) for r in range(world)]
             assert sum(val) == n and max(val) - min(val) <= 1 and min(val) >= 1
+
+
+@pytest.mark.parametrize("window", [1, 3])
+def test_a_token_list_keeps_its_samples_in_the_epoch_order_and_skips_groups_without_them(tmp_path, make_sample, window):
+    """A curated split: the wanted samples are the listed tokens of the split, in the order of the
+    whole epoch with the others left out; DDP ranks cover them disjointly; a group holding none of
+    them is not read."""
+    import dataclasses
+
+    from cafe_ad.features.store import cached_tokens
+
+    store = FeatureStore(tmp_path)
+    split_of = ["train"] * 16 + ["val"] * 4 + ["train"] * 4
+    samples = [make_sample(i, 2, 3, 1, 1, 1, seed=i) for i in range(len(split_of))]
+    samples = [dataclasses.replace(s, meta=dataclasses.replace(s.meta, split=sp)) for s, sp in zip(samples, split_of)]
+    write_shard(store.shards_dir / "a-0000.parquet", samples, [], 4)
+    tokens = [s.meta.token for s in samples]
+    keep = frozenset(tokens[i] for i in (0, 2, 3, 9, 13, 17, 21))  # 17 is a val row: not a training sample
+    keep_train = [t for i, t in enumerate(tokens) if t in keep and split_of[i] == "train"]
+    assert cached_tokens(tmp_path, ("train",)) == frozenset(t for t, sp in zip(tokens, split_of) if sp == "train")
+    reads = []
+    original = store.read_row_group
+    store.read_row_group = lambda ref: reads.append(ref.row_group) or original(ref)
+    every = ShardedFeatureDataset(store, seed=3, shuffle=True, window_groups=window)
+    every.set_epoch(2)
+    expected = [s.meta.token for s in every if s.meta.token in keep and s.meta.split == "train"]
+    assert sorted(expected) == sorted(keep_train)
+    reads.clear()
+    one = ShardedFeatureDataset(store, 3, True, splits=("train",), window_groups=window, tokens=keep)
+    one.set_epoch(2)
+    assert [s.meta.token for s in one] == expected and len(one) == len(expected)
+    assert set(reads) == {0, 2, 3, 5}  # groups 1 (rows 4-7) and 4 (the val rows) hold no kept training token
+    seen = []
+    for rank in range(2):
+        ds = ShardedFeatureDataset(store, 3, True, rank, 2, ("train",), window_groups=window, tokens=keep)
+        ds.set_epoch(2)
+        seen += [s.meta.token for s in ds]
+    assert seen == expected  # two contiguous halves of the same sequence

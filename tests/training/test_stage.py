@@ -104,3 +104,63 @@ def test_accelerator_override_trains_into_the_same_layout_and_plans_on_cpu(tmp_p
     assert all(p.device.type == "cpu" for p in model.parameters())
     batch = collate_samples(list(iter_samples(FeatureStore(tmp_path / "cache")))[:2])
     assert torch.isfinite(model.plan(batch)[0]).all()
+
+
+def _curated_split(tmp, tokens: list[str], dominant: list[str]) -> None:
+    """data/curate/uniform/ as the curate stage writes it: the split table and the manifest."""
+    import pandas as pd
+
+    from cafe_ad import outputs
+    from cafe_ad.curation.manifest import Manifest
+
+    folder = tmp / "data" / "curate" / "uniform"
+    folder.mkdir(parents=True)
+    pd.DataFrame({"token": tokens, "split": "train"}).to_parquet(folder / outputs.CURATED_SPLIT_FILE)
+    doc = Manifest("uniform", len(tokens), 12, {"type_2": len(tokens)}, tuple(dominant), 1.0, 0.0, 0.0, 1, 0.0, None)
+    (folder / outputs.CURATION_MANIFEST_FILE).write_text(json.dumps(doc.to_json()))
+
+
+def test_a_curated_training_trains_on_its_tokens_into_its_own_root(tmp_path):
+    from cafe_ad.features.store import cached_tokens
+
+    params = stage_setup(tmp_path)
+    train_tokens = sorted(cached_tokens(tmp_path / "cache", ("train",)))
+    _curated_split(tmp_path, train_tokens[:5], ["type_2"])
+    args = [
+        "train",
+        "--variant",
+        "cafe",
+        "--params",
+        str(params),
+        "--split-root",
+        str(tmp_path),
+        "--curated",
+        "uniform",
+    ]
+    assert main(args) == 0
+    root = tmp_path / "data" / "curated_runs" / "uniform"
+    assert (root / "train" / "cafe" / "model.pt").exists()
+    assert not (tmp_path / "data" / "train" / "cafe").exists()  # the uncurated run is not touched
+    report = json.loads((root / "reports" / "cafe.json").read_text())
+    assert report["curated"] == "uniform" and report["train_samples"] == 5
+    hist = report["target_modes"]["train"]
+    assert sum(hist["counts"]) + hist["without_line"] == 5  # the histogram counts the curated samples only
+    assert report["steps"] == 4  # 2 epochs x limit 2 batches, as the uncurated run
+
+
+def test_a_curated_token_missing_from_the_cache_is_refused(tmp_path, capsys):
+    params = stage_setup(tmp_path)
+    _curated_split(tmp_path, ["ffffffffffffffff"], [])
+    args = [
+        "train",
+        "--variant",
+        "pluto",
+        "--params",
+        str(params),
+        "--split-root",
+        str(tmp_path),
+        "--curated",
+        "uniform",
+    ]
+    assert main(args) == 1
+    assert "1 of the 1 training tokens of curated split 'uniform' are not cached" in capsys.readouterr().err

@@ -1,0 +1,163 @@
+"""The curation comparison on the study profile: one training split per strategy, pluto and cafe
+trained on each, evaluated in closed loop, timed by stage.
+
+    make curation-study   (= .venv/bin/python benchmarks/curation_study.py --workdir /tmp/cafe-ad-curation --jobs 2)
+
+In a copy of the checkout (<workdir>/repo) with ``cafe-ad params --profile study`` and
+benchmarks/overlays/curation_study.yaml applied, it runs the pipeline's own stage scripts, each in
+a fresh process (wall, CPU and peak RSS as in benchmarks/scale_dry_run.py): synth, extract,
+split, cache, mine (the study's world and test sets), curate for every strategy, then the
+``train_curated`` and ``evaluate_curated`` items of ``curate.runs`` (``--jobs 2``: two trainings
+side by side). Figures go to <workdir>/curation_figures.json as each step ends, so a rerun
+resumes after the last finished step. Before each run the copy's code and params.yaml are
+refreshed from the checkout (the commit is recorded with every step), so a step that ran
+before a code change is not rerun by it: the figures say which commit ran what.
+
+It then writes ``reports/curation-study/``: curation.md (the report stage's page: the splits,
+the closed-loop section with its figures), curation_figures.json and scenario_scores.csv
+(strategy, planner, observation, split, scenario key, status, score: every curated run's score
+per scenario). The data stays in the work folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+from scale_dry_run import _copy_project, _figures_of, _run_stage, open_workdir, stage_env  # noqa: E402
+from study import _batches  # noqa: E402
+
+from cafe_ad import outputs  # noqa: E402
+from cafe_ad.config import apply_profile, load_section  # noqa: E402
+from cafe_ad.curation.config import CurateConfig  # noqa: E402
+
+OVERLAY = REPO / "benchmarks" / "overlays" / "curation_study.yaml"
+FIGURES = "curation_figures.json"
+CODE = ("cafe_ad", "pipeline", "notebooks")  # refreshed from the checkout before every run
+
+
+def _commit() -> str:
+    out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True)
+    dirty = subprocess.run(["git", "status", "--porcelain", "--", *CODE], cwd=REPO, capture_output=True, text=True)
+    return out.stdout.strip() + ("+changes" if dirty.stdout.strip() else "")
+
+
+def _prepare(workdir: Path) -> Path:
+    """The copy (made once), its code and params.yaml the checkout's with the profile and overlay."""
+    repo = workdir / "repo"
+    if not (repo / "params.yaml").exists():
+        _copy_project(repo)
+    for name in CODE:
+        shutil.rmtree(repo / name, ignore_errors=True)
+        shutil.copytree(REPO / name, repo / name, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy2(REPO / "params.yaml", repo / "params.yaml")
+    for name in ("study.yaml",):
+        shutil.copy2(REPO / "profiles" / name, repo / "profiles" / name)
+    apply_profile(repo / "params.yaml", "study", repo / "profiles")
+    (repo / "profiles" / "_curation_study.yaml").write_text(OVERLAY.read_text())
+    apply_profile(repo / "params.yaml", "_curation_study", repo / "profiles")
+    return repo
+
+
+def _steps(cfg: CurateConfig) -> list[tuple[str, list[str]]]:
+    """Every step, in order: the study's data and test sets, the splits, the trainings (next to
+    each other, so that ``--jobs`` runs them side by side), the evaluations."""
+    steps = [(s, [s]) for s in ("synth", "extract", "split", "cache", "mine")]
+    steps += [(f"curate@{s}", ["curate", "--strategy", s]) for s in cfg.strategies]
+    runs = cfg.runs
+    steps += [
+        (f"train_curated@{s}-{v}", ["train", "--variant", v, "--curated", s])
+        for s in runs.strategies
+        for v in runs.variants
+    ]
+    steps += [
+        (f"evaluate_curated@{s}-{p}", ["evaluate", "--planner", p, "--curated", s, "--no-progress"])
+        for s in runs.strategies
+        for p in runs.planners
+    ]
+    return steps
+
+
+def _publish(repo: Path, fig: dict, dest: Path) -> None:
+    """reports/curation-study/: the report stage's curation page and figures, the step figures, the
+    scenario scores of every curated run."""
+    import pandas as pd
+
+    from cafe_ad.analysis.scenario_scores import SCENARIO_SCORES_FILE, eval_tables
+    from cafe_ad.curation.runs import EVAL_DIR
+    from cafe_ad.stages.report import write_curation_page
+
+    write_curation_page(repo, repo / "params.yaml")  # the report stage's page (its README needs Table I's runs)
+    tmp = dest.with_name(dest.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    shutil.copy2(repo / outputs.CURATION_REPORT, tmp / "curation.md")
+    shutil.copytree(repo / outputs.CURATION_FIGURES_DIR, tmp / outputs.CURATION_FIGURES_DIR.name)
+    (tmp / FIGURES).write_text(json.dumps(fig, indent=1) + "\n")
+    cfg = load_section(CurateConfig, "curate", repo / "params.yaml")
+    parts = []
+    for s in cfg.runs.strategies:
+        for p in cfg.runs.planners:
+            for table in eval_tables(repo / cfg.runs.root / s / EVAL_DIR / p).values():
+                parts.append(table.assign(strategy=s))
+    if parts:
+        cols = ["strategy", "planner", "observation", "split", *outputs.SCENARIO_KEY, "status", "score"]
+        table = pd.concat(parts, ignore_index=True)[cols]
+        table.sort_values(cols[:7], kind="stable").to_csv(tmp / SCENARIO_SCORES_FILE, index=False)
+    shutil.rmtree(dest, ignore_errors=True)
+    tmp.replace(dest)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--workdir", type=Path, required=True)
+    ap.add_argument("--publish", type=Path, default=REPO / "reports" / "curation-study", help="where the report goes")
+    ap.add_argument("--jobs", type=int, default=1, help="trainings run side by side (2 on 2 cores)")
+    ap.add_argument("--until", default=None, help="stop after this step (e.g. mine: the data only)")
+    ap.add_argument("--redo", action="store_true", help="start over (drop the work folder's repo and figures)")
+    args = ap.parse_args()
+    fig_path, fig = open_workdir(args.workdir, FIGURES, args.redo)
+    repo = _prepare(args.workdir)
+    env = stage_env(repo)
+    cfg = load_section(CurateConfig, "curate", repo / "params.yaml")
+    commit, lock = _commit(), threading.Lock()
+
+    def run(key: str, stage_args: list[str], batch: str | None) -> None:
+        print(f"curation-study: {key} ...", flush=True)
+        figures = _run_stage(repo, stage_args, env, log_name=key.replace("/", "_").replace("@", "_"))
+        stage = stage_args[0]
+        figures.update(_figures_of(repo, stage) if stage in ("synth", "extract", "split", "cache", "mine") else {})
+        figures["commit"] = commit
+        if batch is not None:  # it shared the cores with the other steps of its batch
+            figures["batch"] = batch
+        with lock:
+            fig[key] = figures
+            fig_path.write_text(json.dumps(fig, indent=1))
+        print(f"curation-study: {key}: {figures['wall_s']} s", flush=True)
+
+    steps = _steps(cfg)
+    if args.until is not None:
+        steps = steps[: [k for k, _ in steps].index(args.until) + 1]
+    for batch in _batches([s for s in steps if s[0] not in fig], args.jobs):
+        with ThreadPoolExecutor(len(batch)) as pool:
+            name = batch[0][0] if len(batch) > 1 else None
+            for done in [pool.submit(run, key, stage_args, name) for key, stage_args in batch]:
+                done.result()
+    if args.until is None:
+        _publish(repo, fig, args.publish)
+        print(f"curation-study: report in {args.publish}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
