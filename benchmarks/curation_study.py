@@ -8,7 +8,10 @@ benchmarks/overlays/curation_study.yaml applied, it runs the pipeline's own stag
 a fresh process (wall, CPU and peak RSS as in benchmarks/scale_dry_run.py): synth, extract,
 split, cache, mine (the study's world and test sets), curate for every strategy, then the
 ``train_curated`` and ``evaluate_curated`` items of ``curate.runs`` (``--jobs 2``: two trainings
-side by side). Figures go to <workdir>/curation_figures.json as each step ends, so a rerun
+side by side). With ``--yardstick-seed S`` it also trains the ``uniform`` planners again with
+training seed S (``train.seed`` = ``model.csfi_seed`` = S, into ``<curate.runs.root>_seed<S>``)
+and evaluates them the same way: the paired difference between two seeds of one split is the
+yardstick a strategy's difference to ``uniform`` must pass. Figures go to <workdir>/curation_figures.json as each step ends, so a rerun
 resumes after the last finished step. Before each run the copy's code and params.yaml are
 refreshed from the checkout (the commit is recorded with every step), so a step that ran
 before a code change is not rerun by it: the figures say which commit ran what.
@@ -34,12 +37,14 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
+import yaml  # noqa: E402
 from scale_dry_run import _copy_project, _figures_of, _run_stage, open_workdir, stage_env  # noqa: E402
 from study import _batches  # noqa: E402
 
 from cafe_ad import outputs  # noqa: E402
 from cafe_ad.config import apply_profile, load_section  # noqa: E402
 from cafe_ad.curation.config import CurateConfig  # noqa: E402
+from cafe_ad.curation.results import BASELINE  # noqa: E402
 
 OVERLAY = REPO / "benchmarks" / "overlays" / "curation_study.yaml"
 FIGURES = "curation_figures.json"
@@ -69,9 +74,21 @@ def _prepare(workdir: Path) -> Path:
     return repo
 
 
-def _steps(cfg: CurateConfig) -> list[tuple[str, list[str]]]:
+def _yardstick_params(repo: Path, seed: int) -> str:
+    """params_seed<S>.yaml: the training seeds S, uniform alone, its own runs root; its file name."""
+    params = yaml.safe_load((repo / "params.yaml").read_text())
+    params["train"]["seed"] = params["model"]["csfi_seed"] = seed
+    runs = params["curate"]["runs"]
+    runs["root"], runs["strategies"] = f"{runs['root']}_seed{seed}", [BASELINE]
+    name = f"params_seed{seed}.yaml"
+    (repo / name).write_text(yaml.safe_dump(params, sort_keys=False))
+    return name
+
+
+def _steps(cfg: CurateConfig, yardstick: str | None = None) -> list[tuple[str, list[str]]]:
     """Every step, in order: the study's data and test sets, the splits, the trainings (next to
-    each other, so that ``--jobs`` runs them side by side), the evaluations."""
+    each other, so that ``--jobs`` runs them side by side), the evaluations; then, with the
+    ``yardstick`` params file, uniform's trainings and evaluations with the other seed."""
     steps = [(s, [s]) for s in ("synth", "extract", "split", "cache", "mine")]
     steps += [(f"curate@{s}", ["curate", "--strategy", s]) for s in cfg.strategies]
     runs = cfg.runs
@@ -85,10 +102,79 @@ def _steps(cfg: CurateConfig) -> list[tuple[str, list[str]]]:
         for s in runs.strategies
         for p in runs.planners
     ]
+    if yardstick is not None:
+        seed = yardstick.removeprefix("params_seed").removesuffix(".yaml")
+        extra = ["--curated", BASELINE, "--params", yardstick]
+        steps += [
+            (f"train_curated@{BASELINE}-{v}/seed{seed}", ["train", "--variant", v, *extra]) for v in runs.variants
+        ]
+        steps += [
+            (f"evaluate_curated@{BASELINE}-{p}/seed{seed}", ["evaluate", "--planner", p, *extra, "--no-progress"])
+            for p in runs.planners
+        ]
     return steps
 
 
-def _publish(repo: Path, fig: dict, dest: Path) -> None:
+def _yardstick_lines(repo: Path, cfg: CurateConfig, seed: int) -> list[str]:
+    """The seed-to-seed difference of uniform's planners (Markdown), paired over the scenarios."""
+    from cafe_ad.analysis.config import AnalyzeConfig
+    from cafe_ad.curation.results import CuratedEvals, read_curated_evals, versus_uniform
+    from cafe_ad.sim.metrics.config import failed_as_zero
+
+    r = cfg.runs
+    first = read_curated_evals(repo / r.root, [BASELINE], r.planners, repo)
+    other = read_curated_evals(repo / f"{r.root}_seed{seed}", [BASELINE], r.planners, repo)
+    if BASELINE not in first.tables or BASELINE not in other.tables:
+        return []
+    label = f"uniform, seed {seed}"
+    both = CuratedEvals({BASELINE: first.tables[BASELINE], label: other.tables[BASELINE]}, first.dominant_types)
+    p = repo / "params.yaml"
+    boot = load_section(AnalyzeConfig, "analyze", p).bootstrap
+    versus = versus_uniform(both, r.planners, r.splits, r.observations, failed_as_zero(p), boot)
+    lines = [
+        f"## The yardstick: uniform trained with seed {seed} minus seed {_first_seed(repo)}",
+        "",
+        "The same training split, another training seed (train.seed = model.csfi_seed), paired over "
+        "the same scenarios: a strategy's difference to uniform smaller than this one is not "
+        "distinguishable from the seed.",
+        "",
+        f"| planner | group | seed {_first_seed(repo)} | seed {seed} | difference [interval] | n | reading |",
+        "|---|---|---:|---:|---|---:|---|",
+    ]
+    for row in versus.itertuples():
+        lines.append(
+            f"| {row.planner} | {row.group} | {row.baseline_score:.1f} | {row.compared_score:.1f} | "
+            f"{row.difference:+.1f} [{row.low:+.1f}, {row.high:+.1f}] | {row.n} | {row.reading} |"
+        )
+    return lines + [""]
+
+
+def _first_seed(repo: Path) -> int:
+    """The training seed of the strategies' runs (the copy's params.yaml)."""
+    return int(yaml.safe_load((repo / "params.yaml").read_text())["train"]["seed"])
+
+
+def _readme(fig: dict, yardstick: list[str]) -> str:
+    """README.md of the published folder: what ran, how long each step took, the yardstick."""
+    lines = [
+        "# The curation comparison on the study world",
+        "",
+        "Written by `benchmarks/curation_study.py` (`make curation-study`): the study profile with "
+        "`benchmarks/overlays/curation_study.yaml`. The splits and the closed-loop results are in "
+        "[curation.md](curation.md); every curated run's score per scenario in scenario_scores.csv.",
+        "",
+        "| step | wall s | CPU s | peak RSS MiB | ran beside | commit |",
+        "|---|---:|---:|---:|---|---|",
+    ]
+    for key, f in fig.items():
+        lines.append(
+            f"| {key} | {f['wall_s']} | {f['cpu_s']} | {f['peak_rss_mib']} | {f.get('batch', '-')} | "
+            f"{f.get('commit') or 'before the curated runs (code of those stages unchanged)'} |"
+        )
+    return "\n".join(lines + ["", *yardstick]) + "\n"
+
+
+def _publish(repo: Path, fig: dict, dest: Path, yardstick_seed: int | None = None) -> None:
     """reports/curation-study/: the report stage's curation page and figures, the step figures, the
     scenario scores of every curated run."""
     import pandas as pd
@@ -105,6 +191,8 @@ def _publish(repo: Path, fig: dict, dest: Path) -> None:
     shutil.copytree(repo / outputs.CURATION_FIGURES_DIR, tmp / outputs.CURATION_FIGURES_DIR.name)
     (tmp / FIGURES).write_text(json.dumps(fig, indent=1) + "\n")
     cfg = load_section(CurateConfig, "curate", repo / "params.yaml")
+    yard = [] if yardstick_seed is None else _yardstick_lines(repo, cfg, yardstick_seed)
+    (tmp / "README.md").write_text(_readme(fig, yard))
     parts = []
     for s in cfg.runs.strategies:
         for p in cfg.runs.planners:
@@ -123,6 +211,7 @@ def main() -> int:
     ap.add_argument("--workdir", type=Path, required=True)
     ap.add_argument("--publish", type=Path, default=REPO / "reports" / "curation-study", help="where the report goes")
     ap.add_argument("--jobs", type=int, default=1, help="trainings run side by side (2 on 2 cores)")
+    ap.add_argument("--yardstick-seed", type=int, default=None, help="train and evaluate uniform again with this seed")
     ap.add_argument("--until", default=None, help="stop after this step (e.g. mine: the data only)")
     ap.add_argument("--redo", action="store_true", help="start over (drop the work folder's repo and figures)")
     args = ap.parse_args()
@@ -130,6 +219,7 @@ def main() -> int:
     repo = _prepare(args.workdir)
     env = stage_env(repo)
     cfg = load_section(CurateConfig, "curate", repo / "params.yaml")
+    yardstick = None if args.yardstick_seed is None else _yardstick_params(repo, args.yardstick_seed)
     commit, lock = _commit(), threading.Lock()
 
     def run(key: str, stage_args: list[str], batch: str | None) -> None:
@@ -145,7 +235,7 @@ def main() -> int:
             fig_path.write_text(json.dumps(fig, indent=1))
         print(f"curation-study: {key}: {figures['wall_s']} s", flush=True)
 
-    steps = _steps(cfg)
+    steps = _steps(cfg, yardstick)
     if args.until is not None:
         steps = steps[: [k for k, _ in steps].index(args.until) + 1]
     for batch in _batches([s for s in steps if s[0] not in fig], args.jobs):
@@ -154,7 +244,7 @@ def main() -> int:
             for done in [pool.submit(run, key, stage_args, name) for key, stage_args in batch]:
                 done.result()
     if args.until is None:
-        _publish(repo, fig, args.publish)
+        _publish(repo, fig, args.publish, args.yardstick_seed)
         print(f"curation-study: report in {args.publish}")
     return 0
 

@@ -76,3 +76,56 @@ def test_jobs_batch_consecutive_trainings_only(tmp_path):
     assert all(len(b) == 1 for b in batches[:4] + batches[7:])
     assert [s for b in batches for s in b] == steps  # nothing lost or reordered
     assert all(len(b) == 1 for b in study._batches(steps, 1))
+
+
+def _curation_driver():
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    spec = importlib.util.spec_from_file_location("curation_driver", REPO / "benchmarks" / "curation_study.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_curation_study_trains_and_evaluates_every_run_of_its_overlay(tmp_path):
+    """benchmarks/curation_study.py on the study profile with its overlay: the study's data steps,
+    every strategy's split, then curate.runs' trainings (side by side with --jobs 2) and evaluations."""
+    from cafe_ad.config import load_section
+    from cafe_ad.curation.config import CurateConfig
+
+    cur = _curation_driver()
+    repo = cur._prepare(tmp_path)
+    cfg = load_section(CurateConfig, "curate", repo / "params.yaml")
+    overlay = yaml.safe_load(cur.OVERLAY.read_text())["curate"]
+    assert list(cfg.strategies) == overlay["strategies"] and cfg.size == overlay["size"]
+    assert yaml.safe_load((repo / "params.yaml").read_text())["model"]["trajectory_frame"] == "reference_line"
+    steps = cur._steps(cfg)
+    keys = [k for k, _ in steps]
+    assert keys[:5] == ["synth", "extract", "split", "cache", "mine"]
+    trains = [k for k in keys if k.startswith("train_curated@")]
+    evals = [k for k in keys if k.startswith("evaluate_curated@")]
+    runs = overlay["runs"]
+    assert len(trains) == len(runs["strategies"]) * len(runs["variants"]) and len(evals) == len(trains)
+    assert dict(steps)["train_curated@dedup-cafe"] == ["train", "--variant", "cafe", "--curated", "dedup"]
+    batches = cur._batches(steps, 2)
+    assert all(len(b) == 2 for b in batches if b[0][0].startswith("train_curated@"))
+    (tmp_path / "repo" / "cafe_ad" / "stale.py").write_text("")
+    cur._prepare(tmp_path)  # a rerun refreshes the copy's code from the checkout
+    assert not (tmp_path / "repo" / "cafe_ad" / "stale.py").exists()
+
+
+def test_the_yardstick_trains_uniform_again_with_another_seed_into_its_own_root(tmp_path):
+    cur = _curation_driver()
+    repo = cur._prepare(tmp_path)
+    name = cur._yardstick_params(repo, 1)
+    doc = yaml.safe_load((repo / name).read_text())
+    assert doc["train"]["seed"] == doc["model"]["csfi_seed"] == 1
+    assert doc["curate"]["runs"]["strategies"] == ["uniform"]
+    assert doc["curate"]["runs"]["root"] == "data/curated_runs_seed1"
+    from cafe_ad.config import load_section
+    from cafe_ad.curation.config import CurateConfig
+
+    steps = dict(cur._steps(load_section(CurateConfig, "curate", repo / name), name))
+    assert steps["train_curated@uniform-cafe/seed1"] == [
+        "train", "--variant", "cafe", "--curated", "uniform", "--params", name,
+    ]  # fmt: skip
+    assert "evaluate_curated@uniform-pluto/seed1" in steps

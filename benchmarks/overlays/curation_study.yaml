@@ -3,9 +3,9 @@
 # logs hold (the study's 2,000 steps of 4 anchors draw 8,000 samples, two epochs of 4,000 from
 # fresh permutations: about one pass of a split); pluto and cafe are trained on each with the study's steps and seed 0 and evaluated on
 # its Test14-random (CLS-NR, without post-processing). type_cap's split is written and described
-# but not trained (its cap leaves fewer scenarios than the others: a size effect, and ~30 min of
-# the 2 cores); not `hard`: its proxy would simulate a pool of training scenarios with PDM-Closed
-# (~11 CPU s each here) on top of the trainings.
+# but not trained (time: its two trainings and evaluations are ~35 min of the 2 cores); not
+# `hard`: its proxy would simulate a pool of training scenarios with PDM-Closed (~11 CPU s each
+# here) on top of the trainings.
 curate:
   strategies: [uniform, dedup, balanced, type_cap]
   size: 8000
