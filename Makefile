@@ -73,7 +73,7 @@ study: setup
 # likewise; its report goes to reports/curation-study/)
 CURATION_DIR ?= /tmp/cafe-ad-curation
 curation-study: setup
-	$(PY) benchmarks/curation_study.py --workdir $(CURATION_DIR) --jobs 2 --yardstick-seed 1 $(CURATION_ARGS)
+	$(PY) benchmarks/curation_study.py --workdir $(CURATION_DIR) --jobs 2 --yardstick-seed 1 --yardstick-variants pluto $(CURATION_ARGS)
 
 # the paper-scale dry run (benchmarks/scale_dry_run.py; SCALE_ARGS shrinks it: docs/scale.md gives the arguments of its run)
 SCALE_DIR ?= /tmp/cafe-ad-scale

@@ -45,6 +45,7 @@ from cafe_ad import outputs  # noqa: E402
 from cafe_ad.config import apply_profile, load_section  # noqa: E402
 from cafe_ad.curation.config import CurateConfig  # noqa: E402
 from cafe_ad.curation.results import BASELINE  # noqa: E402
+from cafe_ad.sim.evaluation import EVAL_PLANNERS  # noqa: E402
 
 OVERLAY = REPO / "benchmarks" / "overlays" / "curation_study.yaml"
 FIGURES = "curation_figures.json"
@@ -74,21 +75,28 @@ def _prepare(workdir: Path) -> Path:
     return repo
 
 
-def _yardstick_params(repo: Path, seed: int) -> str:
-    """params_seed<S>.yaml: the training seeds S, uniform alone, its own runs root; its file name."""
+def _yardstick_params(repo: Path, seed: int, variants: list[str] | None = None) -> str:
+    """params_seed<S>.yaml: the training seeds S, uniform alone, its own runs root, ``variants``
+    (None: every one of curate.runs) and their planners; its file name."""
     params = yaml.safe_load((repo / "params.yaml").read_text())
     params["train"]["seed"] = params["model"]["csfi_seed"] = seed
     runs = params["curate"]["runs"]
     runs["root"], runs["strategies"] = f"{runs['root']}_seed{seed}", [BASELINE]
+    if variants is not None:
+        runs["variants"] = list(variants)
+        runs["planners"] = [p for p in runs["planners"] if EVAL_PLANNERS[p].variant in variants]
     name = f"params_seed{seed}.yaml"
     (repo / name).write_text(yaml.safe_dump(params, sort_keys=False))
     return name
 
 
-def _steps(cfg: CurateConfig, yardstick: str | None = None) -> list[tuple[str, list[str]]]:
+def _steps(
+    cfg: CurateConfig, yardstick: str | None = None, yard_cfg: CurateConfig | None = None
+) -> list[tuple[str, list[str]]]:
     """Every step, in order: the study's data and test sets, the splits, the trainings (next to
     each other, so that ``--jobs`` runs them side by side), the evaluations; then, with the
-    ``yardstick`` params file, uniform's trainings and evaluations with the other seed."""
+    ``yardstick`` params file (its ``curate`` section ``yard_cfg``), uniform's trainings and
+    evaluations with the other seed."""
     steps = [(s, [s]) for s in ("synth", "extract", "split", "cache", "mine")]
     steps += [(f"curate@{s}", ["curate", "--strategy", s]) for s in cfg.strategies]
     runs = cfg.runs
@@ -105,12 +113,13 @@ def _steps(cfg: CurateConfig, yardstick: str | None = None) -> list[tuple[str, l
     if yardstick is not None:
         seed = yardstick.removeprefix("params_seed").removesuffix(".yaml")
         extra = ["--curated", BASELINE, "--params", yardstick]
+        yard = (yard_cfg or cfg).runs
         steps += [
-            (f"train_curated@{BASELINE}-{v}/seed{seed}", ["train", "--variant", v, *extra]) for v in runs.variants
+            (f"train_curated@{BASELINE}-{v}/seed{seed}", ["train", "--variant", v, *extra]) for v in yard.variants
         ]
         steps += [
             (f"evaluate_curated@{BASELINE}-{p}/seed{seed}", ["evaluate", "--planner", p, *extra, "--no-progress"])
-            for p in runs.planners
+            for p in yard.planners
         ]
     return steps
 
@@ -212,6 +221,7 @@ def main() -> int:
     ap.add_argument("--publish", type=Path, default=REPO / "reports" / "curation-study", help="where the report goes")
     ap.add_argument("--jobs", type=int, default=1, help="trainings run side by side (2 on 2 cores)")
     ap.add_argument("--yardstick-seed", type=int, default=None, help="train and evaluate uniform again with this seed")
+    ap.add_argument("--yardstick-variants", nargs="+", default=None, help="... these variants only (default: all)")
     ap.add_argument("--until", default=None, help="stop after this step (e.g. mine: the data only)")
     ap.add_argument("--redo", action="store_true", help="start over (drop the work folder's repo and figures)")
     args = ap.parse_args()
@@ -219,7 +229,10 @@ def main() -> int:
     repo = _prepare(args.workdir)
     env = stage_env(repo)
     cfg = load_section(CurateConfig, "curate", repo / "params.yaml")
-    yardstick = None if args.yardstick_seed is None else _yardstick_params(repo, args.yardstick_seed)
+    yardstick = yard_cfg = None
+    if args.yardstick_seed is not None:
+        yardstick = _yardstick_params(repo, args.yardstick_seed, args.yardstick_variants)
+        yard_cfg = load_section(CurateConfig, "curate", repo / yardstick)
     commit, lock = _commit(), threading.Lock()
 
     def run(key: str, stage_args: list[str], batch: str | None) -> None:
@@ -235,7 +248,7 @@ def main() -> int:
             fig_path.write_text(json.dumps(fig, indent=1))
         print(f"curation-study: {key}: {figures['wall_s']} s", flush=True)
 
-    steps = _steps(cfg, yardstick)
+    steps = _steps(cfg, yardstick, yard_cfg)
     if args.until is not None:
         steps = steps[: [k for k, _ in steps].index(args.until) + 1]
     for batch in _batches([s for s in steps if s[0] not in fig], args.jobs):

@@ -124,8 +124,15 @@ def test_the_yardstick_trains_uniform_again_with_another_seed_into_its_own_root(
     from cafe_ad.config import load_section
     from cafe_ad.curation.config import CurateConfig
 
-    steps = dict(cur._steps(load_section(CurateConfig, "curate", repo / name), name))
+    main_cfg = load_section(CurateConfig, "curate", repo / "params.yaml")
+    steps = dict(cur._steps(main_cfg, name, load_section(CurateConfig, "curate", repo / name)))
     assert steps["train_curated@uniform-cafe/seed1"] == [
         "train", "--variant", "cafe", "--curated", "uniform", "--params", name,
     ]  # fmt: skip
     assert "evaluate_curated@uniform-pluto/seed1" in steps
+    few = cur._yardstick_params(repo, 2, ["pluto"])  # one variant: its planners only
+    steps = [k for k, _ in cur._steps(main_cfg, few, load_section(CurateConfig, "curate", repo / few))]
+    assert [k for k in steps if k.endswith("/seed2")] == [
+        "train_curated@uniform-pluto/seed2",
+        "evaluate_curated@uniform-pluto/seed2",
+    ]
