@@ -136,3 +136,30 @@ def test_the_yardstick_trains_uniform_again_with_another_seed_into_its_own_root(
         "train_curated@uniform-pluto/seed2",
         "evaluate_curated@uniform-pluto/seed2",
     ]
+
+
+def test_the_yardstick_table_pairs_the_two_seeds_of_uniform(tmp_path):
+    import json
+
+    from cafe_ad import outputs
+    from cafe_ad.config import load_section
+    from cafe_ad.curation.config import CurateConfig
+    from tests.analysis.builders import eval_table, token
+
+    cur = _curation_driver()
+    repo = cur._prepare(tmp_path)
+    cfg = load_section(CurateConfig, "curate", repo / "params.yaml")
+    assert cur._yardstick_lines(repo, cfg, 1) == []  # nothing evaluated yet
+    (repo / outputs.DOMINANT_TYPES).parent.mkdir(parents=True)
+    (repo / outputs.DOMINANT_TYPES).write_text(json.dumps({"dominant_types": ["stationary"]}))
+    scores = {token(i): 0.1 * (i % 7) for i in range(20)}
+    for root, shift in ((cfg.runs.root, 0.0), (f"{cfg.runs.root}_seed1", 0.05)):
+        folder = repo / root / "uniform" / "eval" / "pluto" / "data" / "eval"
+        folder.mkdir(parents=True)
+        table = eval_table("pluto", {t: s + shift for t, s in scores.items()}, split="random")
+        table.to_parquet(folder / "pluto_nonreactive_random.parquet")
+    text = "\n".join(cur._yardstick_lines(repo, cfg, 1))
+    assert "## The yardstick: uniform trained with seed 1 minus seed 0" in text
+    assert (
+        "| pluto | all | 28.5 | 33.5 | +5.0 [+5.0, +5.0] | 20 | interval excludes 0 |" in text
+    )  # mean of 0.1 * (i % 7)
