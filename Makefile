@@ -10,7 +10,7 @@
 #                the trainings two at a time),
 #                its report written to reports/study/ (benchmarks/study.py; STUDY_DIR holds the data)
 #   make curation-study  the curation strategies on the study's world: pluto and cafe trained on each
-#                strategy's split and evaluated (~1.5 h on 2 cores; reports/curation-study/)
+#                strategy's split and evaluated (~2.2 h on 2 cores; reports/curation-study/)
 #   make bench-scale  the paper-scale dry run on synthetic data (profiles/scale.yaml; hours on 2 cores)
 #   make train-gpu  train the variants on a CUDA GPU with the current params.yaml and record them
 #                in dvc.lock; copy data/train/, reports/train/ and dvc.lock back and `dvc repro`
@@ -70,10 +70,11 @@ study: setup
 	$(PY) benchmarks/study.py --workdir $(STUDY_DIR) --seeds 0 1 2 --jobs 2 $(STUDY_ARGS)
 
 # the curation comparison on the study's world and budget (benchmarks/curation_study.py: resumes
-# likewise; its report goes to reports/curation-study/)
+# likewise; its report goes to reports/curation-study/). CURATION_ARGS="--yardstick-seed 1
+# --yardstick-variants pluto" adds uniform trained with another seed (not yet run: ~20 min more)
 CURATION_DIR ?= /tmp/cafe-ad-curation
 curation-study: setup
-	$(PY) benchmarks/curation_study.py --workdir $(CURATION_DIR) --jobs 2 --yardstick-seed 1 --yardstick-variants pluto $(CURATION_ARGS)
+	$(PY) benchmarks/curation_study.py --workdir $(CURATION_DIR) --jobs 2 $(CURATION_ARGS)
 
 # the paper-scale dry run (benchmarks/scale_dry_run.py; SCALE_ARGS shrinks it: docs/scale.md gives the arguments of its run)
 SCALE_DIR ?= /tmp/cafe-ad-scale

@@ -42,9 +42,9 @@ from scale_dry_run import _copy_project, _figures_of, _run_stage, open_workdir, 
 from study import _batches  # noqa: E402
 
 from cafe_ad import outputs  # noqa: E402
+from cafe_ad.analysis.curation_results import BASELINE  # noqa: E402
 from cafe_ad.config import apply_profile, load_section  # noqa: E402
 from cafe_ad.curation.config import CurateConfig  # noqa: E402
-from cafe_ad.curation.results import BASELINE  # noqa: E402
 from cafe_ad.sim.evaluation import EVAL_PLANNERS  # noqa: E402
 
 OVERLAY = REPO / "benchmarks" / "overlays" / "curation_study.yaml"
@@ -127,7 +127,7 @@ def _steps(
 def _yardstick_lines(repo: Path, cfg: CurateConfig, seed: int) -> list[str]:
     """The seed-to-seed difference of uniform's planners (Markdown), paired over the scenarios."""
     from cafe_ad.analysis.config import AnalyzeConfig
-    from cafe_ad.curation.results import CuratedEvals, read_curated_evals, versus_uniform
+    from cafe_ad.analysis.curation_results import CuratedEvals, read_curated_evals, versus_uniform
     from cafe_ad.sim.metrics.config import failed_as_zero
 
     r = cfg.runs
@@ -172,7 +172,7 @@ def _readme(fig: dict, yardstick: list[str]) -> str:
         "`benchmarks/overlays/curation_study.yaml`. The splits and the closed-loop results are in "
         "[curation.md](curation.md); every curated run's score per scenario in scenario_scores.csv.",
         "",
-        "| step | wall s | CPU s | peak RSS MiB | ran beside | commit |",
+        "| step | wall s | CPU s | peak RSS MiB | batch (ran side by side) | commit |",
         "|---|---:|---:|---:|---|---|",
     ]
     for key, f in fig.items():
@@ -180,6 +180,12 @@ def _readme(fig: dict, yardstick: list[str]) -> str:
             f"| {key} | {f['wall_s']} | {f['cpu_s']} | {f['peak_rss_mib']} | {f.get('batch', '-')} | "
             f"{f.get('commit') or 'before the curated runs (code of those stages unchanged)'} |"
         )
+    batches: dict[str, float] = {}
+    for key, f in fig.items():  # a batch of side-by-side steps counts once, by its longest
+        b = f.get("batch", key)
+        batches[b] = max(batches.get(b, 0.0), float(f["wall_s"]))
+    elapsed = sum(batches.values())
+    lines += ["", f"Elapsed: {elapsed:,.0f} s ({elapsed / 60:.1f} min), each batch counted by its longest step."]
     return "\n".join(lines + ["", *yardstick]) + "\n"
 
 

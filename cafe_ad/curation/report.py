@@ -4,8 +4,8 @@ Per strategy: the training count, the candidates and logs it drew from, its own 
 mask (count above the mean count per type), the static share (split label and any tag), what
 choosing the split cost and, for ``hard``, what its proxy cost; then the counts per type, a
 table of type x strategy. Then, when the curated planners were trained and evaluated
-(``curate.runs``), their closed-loop section (``cafe_ad/curation/closed_loop.py``); without
-them the report says that it describes the splits only.
+(``curate.runs``), their closed-loop section (``cafe_ad/analysis/curation_closed_loop.py``);
+without them the report says that it describes the splits only.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ def _fmt(x: float | None, digits: int = 2) -> str:
 
 def render(manifests: dict[str, Manifest], missing: Sequence[str] = (), closed_loop: Sequence[str] = ()) -> str:
     """The Markdown page (``missing``: strategies listed in params.yaml without a manifest;
-    ``closed_loop``: the lines of ``closed_loop.closed_loop_section``, after the splits)."""
+    ``closed_loop``: the lines of ``analysis.curation_closed_loop.closed_loop_section``, after the splits)."""
     lines = ["# Curated training splits", ""] + ([] if closed_loop else [NOT_YET, ""])
     if missing:
         lines += [f"Strategies without outputs (not run): {', '.join(missing)}.", ""]

@@ -1,6 +1,6 @@
 """``cafe-ad report``: write ``reports/README.md`` from the evaluation and analysis outputs,
 ``reports/curation.md`` from the curated splits' manifests (cafe_ad/curation/report.py) and the
-curated planners' evaluations (cafe_ad/curation/closed_loop.py, figures in reports/curation/), and
+curated planners' evaluations (cafe_ad/analysis/curation_closed_loop.py, figures in reports/curation/), and
 execute the analysis notebooks on the run's outputs, rendered to ``reports/notebooks/<name>.html``.
 
 Table I (per mine split) and Table II (the ablation) come from ``data/eval/*.parquet`` through
@@ -18,6 +18,8 @@ import pandas as pd
 from cafe_ad import outputs
 from cafe_ad.analysis import outputs as analysis_outputs
 from cafe_ad.analysis.config import AnalyzeConfig, ReportConfig
+from cafe_ad.analysis.curation_closed_loop import closed_loop_section
+from cafe_ad.analysis.curation_results import read_curated_evals
 from cafe_ad.analysis.notebooks import load_notebooks_config, render_notebooks
 from cafe_ad.analysis.readme import (
     ReportInputs,
@@ -26,9 +28,7 @@ from cafe_ad.analysis.readme import (
     figures_relative_to,
 )
 from cafe_ad.config import DEFAULT_PARAMS, load_section, load_value
-from cafe_ad.curation.closed_loop import closed_loop_section
 from cafe_ad.curation.report import read_manifests, render
-from cafe_ad.curation.results import read_curated_evals
 from cafe_ad.curation.runs import load_runs_config
 from cafe_ad.io import write_text
 from cafe_ad.nuplan.roots import DataConfig, real_root

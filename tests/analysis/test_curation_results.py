@@ -11,10 +11,8 @@ import pytest
 
 from cafe_ad import outputs
 from cafe_ad.analysis.config import BootstrapConfig
-from cafe_ad.analysis.paired import INSIDE, OUTSIDE
-from cafe_ad.curation.closed_loop import closed_loop_section, figure_paths
-from cafe_ad.curation.manifest import Manifest
-from cafe_ad.curation.results import (
+from cafe_ad.analysis.curation_closed_loop import closed_loop_section, figure_paths
+from cafe_ad.analysis.curation_results import (
     DOMINANT,
     RARE,
     group_scores,
@@ -22,6 +20,8 @@ from cafe_ad.curation.results import (
     type_scores,
     versus_uniform,
 )
+from cafe_ad.analysis.paired import INSIDE, OUTSIDE
+from cafe_ad.curation.manifest import Manifest
 from cafe_ad.curation.runs import EVAL_DIR
 from tests.analysis.builders import DOMINANT as DOMINANT_TYPES
 from tests.analysis.builders import TYPES, eval_table, token

@@ -1,6 +1,6 @@
 """The closed-loop half of ``reports/curation.md``: tables and figures of the curated planners.
 
-``closed_loop_section`` turns ``cafe_ad/curation/results.py``'s tables into Markdown (every score
+``closed_loop_section`` turns ``cafe_ad/analysis/curation_results.py``'s tables into Markdown (every score
 with its interval over scenarios, every difference to ``uniform`` with its paired interval and a
 reading) and draws the two figures per run: the score per type (types x strategies heat map) and
 the training count of a type against its score, one marker per strategy.
@@ -14,17 +14,17 @@ from typing import Mapping, Sequence
 import pandas as pd
 
 from cafe_ad.analysis.config import BootstrapConfig
-from cafe_ad.analysis.paired import OUTSIDE
-from cafe_ad.analysis.plots import long_tail_scatter, score_heatmap
-from cafe_ad.analysis.tables import run_stem
-from cafe_ad.curation.manifest import Manifest
-from cafe_ad.curation.results import (
+from cafe_ad.analysis.curation_results import (
     GROUPS,
     CuratedEvals,
     group_scores,
     type_scores,
     versus_uniform,
 )
+from cafe_ad.analysis.paired import OUTSIDE
+from cafe_ad.analysis.plots import long_tail_scatter, score_heatmap
+from cafe_ad.analysis.tables import run_stem
+from cafe_ad.curation.manifest import Manifest
 from cafe_ad.outputs import CURATION_FIGURES_DIR as FIGURES_DIR
 from cafe_ad.outputs import SCENARIO_TYPE
 
