@@ -11,12 +11,17 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 
 
-def _driver():
+def _load(script: str):
+    """A benchmarks/ driver loaded as a module (benchmarks/ on the path for its own imports)."""
     sys.path.insert(0, str(REPO / "benchmarks"))
-    spec = importlib.util.spec_from_file_location("study_driver", REPO / "benchmarks" / "study.py")
+    spec = importlib.util.spec_from_file_location(f"driver_{script}", REPO / "benchmarks" / f"{script}.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
+
+
+def _driver():
+    return _load("study")
 
 
 def test_plan_runs_the_pipeline_once_and_each_further_seed_its_own_models(tmp_path):
@@ -79,11 +84,7 @@ def test_jobs_batch_consecutive_trainings_only(tmp_path):
 
 
 def _curation_driver():
-    sys.path.insert(0, str(REPO / "benchmarks"))
-    spec = importlib.util.spec_from_file_location("curation_driver", REPO / "benchmarks" / "curation_study.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return _load("curation_study")
 
 
 def test_the_curation_study_trains_and_evaluates_every_run_of_its_overlay(tmp_path):

@@ -105,6 +105,7 @@ class ShardedFeatureDataset(IterableDataset):
         self.window_groups = window_groups
         self.splits = None if splits is None else frozenset(splits)
         self.tokens = None if tokens is None else frozenset(tokens)
+        self._token_array = None if tokens is None else np.array(sorted(self.tokens), dtype=object)
         self.refs: list[RowGroupRef] = store.row_groups()
         sizes = np.array([r.num_rows for r in self.refs], dtype=np.int64)
         self._offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
@@ -131,7 +132,7 @@ class ShardedFeatureDataset(IterableDataset):
         if self.splits is not None:
             keep &= np.isin(self.store.row_splits(ref), list(self.splits))
         if self.tokens is not None:
-            keep &= np.isin(self.store.row_column(ref, "token"), list(self.tokens))
+            keep &= np.isin(self.store.row_column(ref, "token"), self._token_array)
         return keep
 
     def set_epoch(self, epoch: int) -> None:

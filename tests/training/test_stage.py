@@ -120,24 +120,18 @@ def _curated_split(tmp, tokens: list[str], dominant: list[str]) -> None:
     (folder / outputs.CURATION_MANIFEST_FILE).write_text(json.dumps(doc.to_json()))
 
 
+def _curated_train(variant: str, params, root) -> list[str]:
+    """``cafe-ad train`` of ``variant`` on the curated split ``uniform`` under ``root``."""
+    return ["train", "--variant", variant, "--params", str(params), "--split-root", str(root), "--curated", "uniform"]
+
+
 def test_a_curated_training_trains_on_its_tokens_into_its_own_root(tmp_path):
     from cafe_ad.features.store import cached_tokens
 
     params = stage_setup(tmp_path)
     train_tokens = sorted(cached_tokens(tmp_path / "cache", ("train",)))
     _curated_split(tmp_path, train_tokens[:5], ["type_2"])
-    args = [
-        "train",
-        "--variant",
-        "cafe",
-        "--params",
-        str(params),
-        "--split-root",
-        str(tmp_path),
-        "--curated",
-        "uniform",
-    ]
-    assert main(args) == 0
+    assert main(_curated_train("cafe", params, tmp_path)) == 0
     root = tmp_path / "data" / "curated_runs" / "uniform"
     assert (root / "train" / "cafe" / "model.pt").exists()
     assert not (tmp_path / "data" / "train" / "cafe").exists()  # the uncurated run is not touched
@@ -151,16 +145,5 @@ def test_a_curated_training_trains_on_its_tokens_into_its_own_root(tmp_path):
 def test_a_curated_token_missing_from_the_cache_is_refused(tmp_path, capsys):
     params = stage_setup(tmp_path)
     _curated_split(tmp_path, ["ffffffffffffffff"], [])
-    args = [
-        "train",
-        "--variant",
-        "pluto",
-        "--params",
-        str(params),
-        "--split-root",
-        str(tmp_path),
-        "--curated",
-        "uniform",
-    ]
-    assert main(args) == 1
+    assert main(_curated_train("pluto", params, tmp_path)) == 1
     assert "1 of the 1 training tokens of curated split 'uniform' are not cached" in capsys.readouterr().err
