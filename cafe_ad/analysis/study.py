@@ -159,6 +159,9 @@ def study_markdown(inp: StudyInputs) -> str:
     zero = failed_as_zero(params_path)
     split_rep = json.loads((inp.repo / "reports" / "split.json").read_text())
     mine_rep = json.loads((inp.repo / "reports" / "mine.json").read_text())
+    world = json.loads((inp.repo / "reports" / "scenario_stats.json").read_text()).get(
+        "scenarios_digest", "not recorded"
+    )
     planners = [(label, p) for label, p in params["report"]["table1"]]
     first = min(inp.seed_roots)
     tables = eval_tables(inp.seed_roots[first])
@@ -174,7 +177,8 @@ def study_markdown(inp: StudyInputs) -> str:
         "## What was run",
         "",
         f"- World: {split_rep['num_candidates']:,} tokens in {split_rep['num_logs']} logs; split "
-        f"{split_rep['num_train']:,} train / {split_rep['num_val']:,} val / {split_rep['num_test']:,} test tokens.",
+        f"{split_rep['num_train']:,} train / {split_rep['num_val']:,} val / {split_rep['num_test']:,} test tokens; "
+        f"scenarios digest `{world}` (extract's: equal digests, equal tagged scenarios).",
         f"- Test14-hard {mine_rep['num_hard']} scenarios, Test14-random {mine_rep['num_random']}, stationary set "
         f"{mine_rep['num_stationary']} (K = {mine_rep['keep_per_type']} per type from a pool of "
         f"N = {mine_rep['pool_per_type']}; absent types: {mine_rep['absent_types']}, types short of K: "

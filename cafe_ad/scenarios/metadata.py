@@ -10,6 +10,7 @@ of the token. All descriptors are computed for every tagged frame of the log at 
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -75,6 +76,7 @@ LOG_SCHEMA = pa.schema(
         ("num_tags", pa.int64()),
         ("num_tokens", pa.int64()),
         ("num_scenarios", pa.int64()),
+        ("scenarios_digest", pa.string()),  # scenario_digest of the log's rows: the same tags, the same digest
         ("map_available", pa.bool_()),
         ("error", pa.string()),
     ]
@@ -87,6 +89,7 @@ def map_loads(logs: pd.DataFrame) -> np.ndarray:
     return logs["map_available"].fillna(False).astype(bool).to_numpy()
 
 
+DIGEST_HEX = 16  # 64 bits: collisions between distinct scenario sets are not a concern at any log count
 _STATUS_NAMES = np.array([s.name.lower() for s in sorted(TrafficLightStatusType)], dtype=object)
 
 
@@ -100,6 +103,14 @@ class LogMetadata:
 
 def log_name_of(path: Path) -> str:
     return Path(path).name.removesuffix(".db")
+
+
+def scenario_digest(tokens: np.ndarray, types: np.ndarray) -> str:
+    """16 hex digits of SHA-256 over the sorted (token, type) rows: the identity of a set of
+    tagged scenarios, independent of row and log order, so two roots (or two runs of the
+    generator) can be compared log by log without their files."""
+    lines = sorted(f"{tok}\t{typ}\n" for tok, typ in zip(tokens.tolist(), types.tolist()))
+    return hashlib.sha256("".join(lines).encode()).hexdigest()[:DIGEST_HEX]
 
 
 def failed_log(path: Path, reason: str) -> LogMetadata:
@@ -230,6 +241,7 @@ def extract_log(path: Path, cfg: DescriptorConfig, route_map: Optional[RouteMap]
         "num_tags": len(tags.type),
         "num_tokens": len(tokens),
         "num_scenarios": len(rows),
+        "scenarios_digest": scenario_digest(columns["token"], columns[SCENARIO_TYPE]),
         "map_available": route_map is not None,
         "error": None,
     }

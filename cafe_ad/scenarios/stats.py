@@ -91,7 +91,13 @@ def static_share(tc: TypeCounts, static_types: Sequence[str]) -> float:
 
 
 def stats_report(
-    tc: TypeCounts, static_types: Sequence[str], *, num_tokens: int, logs_read: int, skipped: Sequence[tuple[str, str]]
+    tc: TypeCounts,
+    static_types: Sequence[str],
+    *,
+    num_tokens: int,
+    logs_read: int,
+    skipped: Sequence[tuple[str, str]],
+    scenarios_digest: str,
 ) -> dict:
     """The ``scenario_stats.json`` document (plain JSON types, stable key order when dumped sorted).
 
@@ -99,11 +105,14 @@ def stats_report(
         tc: counts over the scenario rows (one per token and type).
         num_tokens: distinct tagged tokens (a token with several types counts once here).
         skipped: (log file, reason) of every log that could not be read.
+        scenarios_digest: ``scenario_digest`` of every row: two roots with the same digest hold
+            the same tagged scenarios (logs.parquet has the digest of each log).
     """
     dom = tc.dominant
     return {
         "num_scenarios": tc.total,
         "num_tokens": int(num_tokens),
+        "scenarios_digest": scenarios_digest,
         "num_types": len(tc.types),
         "counts": dict(zip(tc.types, (int(c) for c in tc.counts))),
         "shares": dict(zip(tc.types, (round(float(s), 8) for s in tc.shares))),

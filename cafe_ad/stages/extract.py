@@ -37,6 +37,7 @@ from cafe_ad.scenarios.metadata import (
     LogMetadata,
     extract_log,
     failed_log,
+    scenario_digest,
 )
 from cafe_ad.scenarios.plots import long_tail_plot
 from cafe_ad.scenarios.stats import count_types, stats_report
@@ -108,6 +109,9 @@ def run_extract(cfg: ExtractConfig, data: DataConfig, out_root: Path, workers: i
         tc,
         cfg.static_types,
         num_tokens=len(pc.unique(all_tokens)),
+        scenarios_digest=scenario_digest(
+            all_tokens.to_numpy(zero_copy_only=False), all_types.to_numpy(zero_copy_only=False)
+        ),
         logs_read=len(log_rows) - len(skipped),
         skipped=skipped,
     )

@@ -40,6 +40,7 @@ def _study(tmp_path, seed1_compared=UP):
     mine = {"num_hard": 6, "num_random": 6, "num_stationary": 3, "keep_per_type": 10, "pool_per_type": 15}
     mine.update(absent_types=[], short_types_hard={})
     (repo / "reports" / "mine.json").write_text(json.dumps(mine))
+    (repo / "reports" / "scenario_stats.json").write_text(json.dumps({"scenarios_digest": "0123456789abcdef"}))
     still = {token(i): 0.0 for i in range(3)}
     _write(
         repo,
@@ -87,6 +88,7 @@ def test_study_readme_reads_every_number_from_the_outputs(tmp_path):
     assert "| 0.00 |" in stationary  # it never moved off
     assert "**660** (11.0 min)" in text
     assert "trajectories regressed in the `reference_line` frame" in text  # the study profile's frame
+    assert "scenarios digest `0123456789abcdef`" in text  # extract's, to tell two studies' worlds apart
     assert "cafe - pluto, Test14-hard: 0.0 [0.0, 0.0] over 6: interval holds 0." in text
 
 

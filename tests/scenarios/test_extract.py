@@ -11,6 +11,7 @@ import pytest
 
 from cafe_ad.cli import main
 from cafe_ad.scenarios.descriptors import EGO_LENGTH_M, EGO_REAR_AXLE_TO_CENTER_M
+from cafe_ad.scenarios.metadata import scenario_digest
 from tests.support.scenario_logs import Box, write_log, write_params
 
 # 6 scenes of 20 frames: the devkit keeps scenes 3 and 4 by name, i.e. frames 40..79.
@@ -70,6 +71,36 @@ def test_counts_equal_direct_sql(tmp_path: Path, logs_dir: Path) -> None:
     assert logs.loc["log-a", "num_tags"] == 6 and logs.loc["log-a", "num_scenarios"] == 4
     assert logs.loc["log-b", "map_name"] == "us-ma-boston" and logs["error"].isna().all()
     assert (tmp_path / "reports/long_tail.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_scenario_digests_identify_the_tagged_scenarios(tmp_path: Path, logs_dir: Path) -> None:
+    """Per log and over the root: the digest of the (token, type) rows, whatever their order; a
+    root with one tag moved differs in that log's digest and the root's, not in the others."""
+    _three_logs(logs_dir)
+    assert _run(tmp_path) == 0
+    table = pd.read_parquet(tmp_path / "data/scenarios/scenarios.parquet")
+    logs = pd.read_parquet(tmp_path / "data/scenarios/logs.parquet").set_index("log_name")
+    for name, rows in table.groupby("log_name"):
+        shuffled = rows.sample(frac=1.0, random_state=0)
+        assert logs.loc[name, "scenarios_digest"] == scenario_digest(
+            shuffled["token"].to_numpy(object), shuffled["scenario_type"].to_numpy(object)
+        )
+    stats = json.loads((tmp_path / "reports/scenario_stats.json").read_text())
+    assert stats["scenarios_digest"] == scenario_digest(
+        table["token"].to_numpy(object), table["scenario_type"].to_numpy(object)
+    )
+    assert len(set(logs["scenarios_digest"])) == 3
+
+    other = tmp_path / "other"
+    write_log(logs_dir / "log-c.db", tags={f: ["high_magnitude_speed"] for f in range(41, 70, 3)})
+    other.mkdir()
+    p = write_params(other / "params.yaml", tmp_path / "root", extract={"workers": 1})
+    assert main(["extract", "--params", str(p), "--out-root", str(other)]) == 0
+    moved = pd.read_parquet(other / "data/scenarios/logs.parquet").set_index("log_name")["scenarios_digest"]
+    assert (moved == logs["scenarios_digest"]).to_dict() == {"log-a": True, "log-b": True, "log-c": False}
+    assert (
+        json.loads((other / "reports/scenario_stats.json").read_text())["scenarios_digest"] != stats["scenarios_digest"]
+    )
 
 
 def test_corrupt_logs_are_skipped_and_counted(tmp_path: Path, logs_dir: Path, capsys) -> None:

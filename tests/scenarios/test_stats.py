@@ -41,9 +41,12 @@ def test_gini_and_entropy_bounds(counts: list[int]) -> None:
 
 def test_report_counts_shares_and_static_share() -> None:
     tc = count_types(["stationary"] * 3 + ["changing_lane"])
-    rep = stats_report(tc, ["stationary"], num_tokens=3, logs_read=2, skipped=[("x.db", "bad header")])
+    rep = stats_report(
+        tc, ["stationary"], num_tokens=3, logs_read=2, skipped=[("x.db", "bad header")], scenarios_digest="ab"
+    )
     assert rep["counts"] == {"stationary": 3, "changing_lane": 1}
     assert sum(rep["shares"].values()) == pytest.approx(1.0)
     assert rep["static_share"] == static_share(tc, ["stationary"]) == 0.75
     assert rep["dominant_types"] == ["stationary"]
     assert rep["logs_skipped"] == 1 and rep["skipped_logs"][0]["log"] == "x.db"
+    assert rep["scenarios_digest"] == "ab"
