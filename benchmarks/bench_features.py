@@ -1,5 +1,6 @@
 """Feature-cache figures: features built per second per core, bytes per sample on disk, and
-samples per second delivered by the DataLoader (2 workers, batch 32).
+samples per second delivered by the DataLoader (2 workers, batch 32), and the time a reader spends
+per kept sample when a curated split keeps one token in three (its reader decodes whole row groups).
 
 World: the synthetic road + logs of tests/support/feature_world.py (a real synthetic root works the
 same through the cache stage). Run: ``.venv/bin/python benchmarks/bench_features.py [--frames N]``.
@@ -69,6 +70,19 @@ def main() -> None:
                 f"loader epoch {epoch}: {n} samples in {dt:.2f} s = {n / dt:.0f} samples/s "
                 f"({n / dt / 32:.1f} batches/s of 32, 2 workers)"
             )
+        _curated_read(store)
+
+
+def _curated_read(store: FeatureStore, keep_every: int = 3) -> None:
+    """One process, no loader: an epoch of every sample, then of one token in ``keep_every``."""
+    every = ShardedFeatureDataset(store, seed=0, shuffle=True)
+    tokens = [s.meta.token for s in every]
+    kept = ShardedFeatureDataset(store, seed=0, shuffle=True, tokens=frozenset(tokens[::keep_every]))
+    for name, ds in (("every sample", every), (f"1 token in {keep_every}", kept)):
+        t0 = time.perf_counter()
+        n = sum(1 for _ in ds)
+        dt = time.perf_counter() - t0
+        print(f"read ({name}): {n} samples in {dt:.2f} s = {1e3 * dt / n:.2f} ms per kept sample, 1 process")
 
 
 if __name__ == "__main__":

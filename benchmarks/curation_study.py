@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
-import subprocess
 import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -38,7 +37,15 @@ sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
 import yaml  # noqa: E402
-from scale_dry_run import _copy_project, _figures_of, _run_stage, open_workdir, stage_env  # noqa: E402
+from scale_dry_run import (  # noqa: E402
+    _copy_project,
+    _figures_of,
+    _run_stage,
+    open_workdir,
+    refresh_code,
+    stage_env,
+    work_commit,
+)
 from study import _batches  # noqa: E402
 
 from cafe_ad import outputs  # noqa: E402
@@ -49,13 +56,6 @@ from cafe_ad.sim.evaluation import EVAL_PLANNERS  # noqa: E402
 
 OVERLAY = REPO / "benchmarks" / "overlays" / "curation_study.yaml"
 FIGURES = "curation_figures.json"
-CODE = ("cafe_ad", "pipeline", "notebooks")  # refreshed from the checkout before every run
-
-
-def _commit() -> str:
-    out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True)
-    dirty = subprocess.run(["git", "status", "--porcelain", "--", *CODE], cwd=REPO, capture_output=True, text=True)
-    return out.stdout.strip() + ("+changes" if dirty.stdout.strip() else "")
 
 
 def _prepare(workdir: Path) -> Path:
@@ -63,9 +63,7 @@ def _prepare(workdir: Path) -> Path:
     repo = workdir / "repo"
     if not (repo / "params.yaml").exists():
         _copy_project(repo)
-    for name in CODE:
-        shutil.rmtree(repo / name, ignore_errors=True)
-        shutil.copytree(REPO / name, repo / name, ignore=shutil.ignore_patterns("__pycache__"))
+    refresh_code(repo)
     shutil.copy2(REPO / "params.yaml", repo / "params.yaml")
     for name in ("study.yaml",):
         shutil.copy2(REPO / "profiles" / name, repo / "profiles" / name)
@@ -105,8 +103,12 @@ def _steps(
         for s in runs.strategies
         for v in runs.variants
     ]
+    # one step per test set, every planner's first set first: a set added to the overlay later
+    # is one more step per run, and the results of the others stay
+    evaluate = ["evaluate", "--no-progress"]
     steps += [
-        (f"evaluate_curated@{s}-{p}", ["evaluate", "--planner", p, "--curated", s, "--no-progress"])
+        (f"evaluate_curated@{s}-{p}/{split}", [*evaluate, "--planner", p, "--curated", s, "--split", split])
+        for split in runs.splits
         for s in runs.strategies
         for p in runs.planners
     ]
@@ -118,7 +120,11 @@ def _steps(
             (f"train_curated@{BASELINE}-{v}/seed{seed}", ["train", "--variant", v, *extra]) for v in yard.variants
         ]
         steps += [
-            (f"evaluate_curated@{BASELINE}-{p}/seed{seed}", ["evaluate", "--planner", p, *extra, "--no-progress"])
+            (
+                f"evaluate_curated@{BASELINE}-{p}/seed{seed}/{split}",
+                [*evaluate, "--planner", p, *extra, "--split", split],
+            )
+            for split in yard.splits
             for p in yard.planners
         ]
     return steps
@@ -163,7 +169,19 @@ def _first_seed(repo: Path) -> int:
     return int(yaml.safe_load((repo / "params.yaml").read_text())["train"]["seed"])
 
 
-def _readme(fig: dict, yardstick: list[str]) -> str:
+def _world_line(repo: Path) -> str:
+    """The world's size and its scenarios digest (recomputed from extract's table, so a world
+    extracted before the digest was recorded has one too): equal digests, equal tagged scenarios."""
+    import pandas as pd
+
+    from cafe_ad.scenarios.metadata import scenario_digest
+
+    t = pd.read_parquet(repo / outputs.SCENARIOS, columns=["token", "log_name", outputs.SCENARIO_TYPE])
+    digest = scenario_digest(t["token"].to_numpy(object), t[outputs.SCENARIO_TYPE].to_numpy(object))
+    return f"World: {t['token'].nunique():,} tokens in {t['log_name'].nunique()} logs, scenarios digest `{digest}`."
+
+
+def _readme(fig: dict, yardstick: list[str], world: str) -> str:
     """README.md of the published folder: what ran, how long each step took, the yardstick."""
     lines = [
         "# The curation comparison on the study world",
@@ -171,6 +189,8 @@ def _readme(fig: dict, yardstick: list[str]) -> str:
         "Written by `benchmarks/curation_study.py` (`make curation-study`): the study profile with "
         "`benchmarks/overlays/curation_study.yaml`. The splits and the closed-loop results are in "
         "[curation.md](curation.md); every curated run's score per scenario in scenario_scores.csv.",
+        "",
+        world,
         "",
         "| step | wall s | CPU s | peak RSS MiB | batch (ran side by side) | commit |",
         "|---|---:|---:|---:|---|---|",
@@ -207,7 +227,7 @@ def _publish(repo: Path, fig: dict, dest: Path, yardstick_seed: int | None = Non
     (tmp / FIGURES).write_text(json.dumps(fig, indent=1) + "\n")
     cfg = load_section(CurateConfig, "curate", repo / "params.yaml")
     yard = [] if yardstick_seed is None else _yardstick_lines(repo, cfg, yardstick_seed)
-    (tmp / "README.md").write_text(_readme(fig, yard))
+    (tmp / "README.md").write_text(_readme(fig, yard, _world_line(repo)))
     parts = []
     for s in cfg.runs.strategies:
         for p in cfg.runs.planners:
@@ -239,7 +259,7 @@ def main() -> int:
     if args.yardstick_seed is not None:
         yardstick = _yardstick_params(repo, args.yardstick_seed, args.yardstick_variants)
         yard_cfg = load_section(CurateConfig, "curate", repo / yardstick)
-    commit, lock = _commit(), threading.Lock()
+    commit, lock = work_commit(), threading.Lock()
 
     def run(key: str, stage_args: list[str], batch: str | None) -> None:
         print(f"curation-study: {key} ...", flush=True)

@@ -120,9 +120,31 @@ def _copy_project(dest: Path) -> None:
             shutil.copy2(REPO / rel, dest / rel)
 
 
+CODE = ("cafe_ad", "pipeline", "notebooks")  # what a copy runs, made the checkout's before every run
+
+
+def refresh_code(repo: Path) -> None:
+    """The copy's code made the checkout's working tree again. A driver resumes a copy made on an
+    earlier day; without this its remaining steps would run that day's code (a study world once
+    came out of a copy whose synthetic world differed from the commit's in one log)."""
+    for name in CODE:
+        shutil.rmtree(repo / name, ignore_errors=True)
+        shutil.copytree(REPO / name, repo / name, ignore=shutil.ignore_patterns("__pycache__"))
+
+
+def work_commit() -> str:
+    """The checkout's short commit, ``+changes`` when its code (CODE) differs from it: what the
+    refreshed copy runs, recorded with every step."""
+    out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True)
+    dirty = subprocess.run(["git", "status", "--porcelain", "--", *CODE], cwd=REPO, capture_output=True, text=True)
+    return out.stdout.strip() + ("+changes" if dirty.stdout.strip() else "")
+
+
 def _prepare(workdir: Path, args) -> Path:
     repo = workdir / "repo"
-    if not (repo / "params.yaml").exists():
+    if (repo / "params.yaml").exists():
+        refresh_code(repo)
+    else:
         _copy_project(repo)
         _overlay(repo, "scale", (REPO / "profiles" / "scale.yaml").read_text())
         extra = []
@@ -139,7 +161,12 @@ def _figures_of(repo: Path, stage: str) -> dict:
     """What each stage produced, read from its own outputs."""
     if stage == "extract":
         stats = json.loads((repo / "reports/scenario_stats.json").read_text())
-        return {"items": stats["num_scenarios"], "tokens": stats["num_tokens"], "logs": stats["logs_read"]}
+        return {
+            "items": stats["num_scenarios"],
+            "tokens": stats["num_tokens"],
+            "logs": stats["logs_read"],
+            "scenarios_digest": stats.get("scenarios_digest"),
+        }
     if stage == "split":
         rep = json.loads((repo / "reports/split.json").read_text())
         return {

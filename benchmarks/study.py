@@ -9,7 +9,8 @@ every Table I planner (the profile's runs: CLS-NR), analyze and report. Every fu
 pluto and cafe again (``train.seed`` and ``model.csfi_seed`` set to the seed, into
 ``data/train_seed<S>``) on the same data and evaluates them on Test14-random (CLS-NR) under
 ``<workdir>/repo/seeds/<S>/``. Figures go to <workdir>/study_figures.json as each step ends, so a
-rerun resumes after the last finished step (--redo starts over). With ``--jobs 2`` the trainings
+rerun resumes after the last finished step (--redo starts over); before each run the copy's code
+is refreshed from the checkout and each step records the commit it ran. With ``--jobs 2`` the trainings
 (every seed's, right after the cache) run two at a time: one keeps about one core busy.
 
 It then writes ``reports/study/`` in this checkout: README.md (sizes, the time of every step,
@@ -35,7 +36,15 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
-from scale_dry_run import _copy_project, _figures_of, _run_stage, open_workdir, stage_env  # noqa: E402
+from scale_dry_run import (  # noqa: E402
+    _copy_project,
+    _figures_of,
+    _run_stage,
+    open_workdir,
+    refresh_code,
+    stage_env,
+    work_commit,
+)
 
 from cafe_ad.analysis.scenario_scores import SCENARIO_SCORES_FILE, scenario_scores  # noqa: E402
 from cafe_ad.analysis.study import LEARNED_PLANNERS as LEARNED  # noqa: E402  (the variants every seed trains)
@@ -129,7 +138,9 @@ def _batches(steps: list[tuple[str, list[str]]], jobs: int) -> list[list[tuple[s
 
 def _prepare(workdir: Path, seeds: list[int], extra: str | None) -> Path:
     repo = workdir / "repo"
-    if not (repo / "params.yaml").exists():
+    if (repo / "params.yaml").exists():
+        refresh_code(repo)  # the profile stays the copy's: a changed profile is a new study (--redo)
+    else:
         _copy_project(repo)
         check_profile_planners(repo / "profiles" / "study.yaml")
         apply_profile(repo / "params.yaml", "study", repo / "profiles")
@@ -177,7 +188,7 @@ def main() -> int:
     env = stage_env(repo)
     for seed in args.seeds[1:]:
         _seed_params(repo, seed)
-    lock = threading.Lock()
+    commit, lock = work_commit(), threading.Lock()
 
     def run(key: str, stage_args: list[str], batch: str | None) -> None:
         if "/seed" in key and stage_args[0] == "evaluate":
@@ -186,6 +197,7 @@ def main() -> int:
         stage = stage_args[0]
         figures = _run_stage(repo, stage_args, env, log_name=key.replace("/", "_").replace("@", "_"))
         figures.update(_figures_of(repo, stage) if stage != "train" else {})
+        figures["commit"] = commit
         if batch is not None:  # it shared the cores with the other steps of its batch
             figures["batch"] = batch
         with lock:

@@ -68,6 +68,18 @@ def test_the_work_folder_gets_the_code_and_params_but_no_data_or_reports_of_the_
     assert not any(c.startswith(("reports/", "data/")) for c in copied)
 
 
+def test_a_resumed_study_runs_the_checkouts_code_and_keeps_its_profile(tmp_path):
+    study = _driver()
+    repo = study._prepare(tmp_path, [0, 1], None)
+    (repo / "cafe_ad" / "stale.py").write_text("")
+    params = (repo / "params.yaml").read_text()
+    (repo / "params.yaml").write_text(params + "# the copy's own\n")
+    study._prepare(tmp_path, [0, 1], None)
+    assert not (repo / "cafe_ad" / "stale.py").exists()
+    assert (repo / "params.yaml").read_text().endswith("# the copy's own\n")
+    assert study.work_commit().split("+")[0]  # the commit each step records
+
+
 def test_jobs_batch_consecutive_trainings_only(tmp_path):
     study = _driver()
     (tmp_path / "params.yaml").write_text((REPO / "params.yaml").read_text())
@@ -105,8 +117,14 @@ def test_the_curation_study_trains_and_evaluates_every_run_of_its_overlay(tmp_pa
     trains = [k for k in keys if k.startswith("train_curated@")]
     evals = [k for k in keys if k.startswith("evaluate_curated@")]
     runs = overlay["runs"]
-    assert len(trains) == len(runs["strategies"]) * len(runs["variants"]) and len(evals) == len(trains)
+    assert len(trains) == len(runs["strategies"]) * len(runs["variants"])
+    assert len(evals) == len(trains) * len(runs["splits"])  # one step per test set
     assert dict(steps)["train_curated@dedup-cafe"] == ["train", "--variant", "cafe", "--curated", "dedup"]
+    first, later = runs["splits"][0], runs["splits"][1:]
+    assert dict(steps)[f"evaluate_curated@dedup-cafe/{first}"][-4:] == ["--curated", "dedup", "--split", first]
+    ends = [k.rsplit("/", 1)[1] for k in evals]
+    assert ends == sorted(ends, key=runs["splits"].index)  # every run's first set before the others
+    assert later, "the overlay evaluates on more than one test set"
     batches = cur._batches(steps, 2)
     assert all(len(b) == 2 for b in batches if b[0][0].startswith("train_curated@"))
     (tmp_path / "repo" / "cafe_ad" / "stale.py").write_text("")
@@ -130,12 +148,13 @@ def test_the_yardstick_trains_uniform_again_with_another_seed_into_its_own_root(
     assert steps["train_curated@uniform-cafe/seed1"] == [
         "train", "--variant", "cafe", "--curated", "uniform", "--params", name,
     ]  # fmt: skip
-    assert "evaluate_curated@uniform-pluto/seed1" in steps
+    assert steps["evaluate_curated@uniform-pluto/seed1/random"][-2:] == ["--split", "random"]
     few = cur._yardstick_params(repo, 2, ["pluto"])  # one variant: its planners only
     steps = [k for k, _ in cur._steps(main_cfg, few, load_section(CurateConfig, "curate", repo / few))]
-    assert [k for k in steps if k.endswith("/seed2")] == [
+    splits = main_cfg.runs.splits
+    assert [k for k in steps if "/seed2" in k] == [
         "train_curated@uniform-pluto/seed2",
-        "evaluate_curated@uniform-pluto/seed2",
+        *(f"evaluate_curated@uniform-pluto/seed2/{split}" for split in splits),
     ]
 
 
