@@ -133,7 +133,7 @@ def _steps(
 def _yardstick_lines(repo: Path, cfg: CurateConfig, seed: int) -> list[str]:
     """The seed-to-seed difference of uniform's planners (Markdown), paired over the scenarios."""
     from cafe_ad.analysis.config import AnalyzeConfig
-    from cafe_ad.analysis.curation_results import CuratedEvals, read_curated_evals, versus_uniform
+    from cafe_ad.analysis.curation_results import CuratedEvals, RunGrid, read_curated_evals, versus_uniform
     from cafe_ad.sim.metrics.config import failed_as_zero
 
     r = cfg.runs
@@ -145,7 +145,7 @@ def _yardstick_lines(repo: Path, cfg: CurateConfig, seed: int) -> list[str]:
     both = CuratedEvals({BASELINE: first.tables[BASELINE], label: other.tables[BASELINE]}, first.dominant_types)
     p = repo / "params.yaml"
     boot = load_section(AnalyzeConfig, "analyze", p).bootstrap
-    versus = versus_uniform(both, r.planners, r.splits, r.observations, failed_as_zero(p), boot)
+    versus = versus_uniform(both, RunGrid.of(r), failed_as_zero(p), boot)
     lines = [
         f"## The yardstick: uniform trained with seed {seed} minus seed {_first_seed(repo)}",
         "",

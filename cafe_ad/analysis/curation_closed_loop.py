@@ -9,7 +9,7 @@ the training count of a type against its score, one marker per strategy.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Mapping
 
 import pandas as pd
 
@@ -17,6 +17,7 @@ from cafe_ad.analysis.config import BootstrapConfig
 from cafe_ad.analysis.curation_results import (
     GROUPS,
     CuratedEvals,
+    RunGrid,
     group_scores,
     type_scores,
     versus_uniform,
@@ -80,9 +81,7 @@ def draw_figures(
 def closed_loop_section(
     evals: CuratedEvals,
     manifests: Mapping[str, Manifest],
-    planners: Sequence[str],
-    splits: Sequence[str],
-    observations: Sequence[str],
+    grid: RunGrid,
     failed_as_zero: bool,
     cfg: BootstrapConfig,
     root: Path,
@@ -91,9 +90,9 @@ def closed_loop_section(
     lines = ["## Closed loop: the planners trained on each split", ""]
     if not evals.tables:
         return lines + ["No curated planner was evaluated (run train_curated and evaluate_curated).", ""]
-    groups = group_scores(evals, planners, splits, observations, failed_as_zero, cfg)
-    versus = versus_uniform(evals, planners, splits, observations, failed_as_zero, cfg)
-    types = type_scores(evals, planners, splits, observations, failed_as_zero)
+    groups = group_scores(evals, grid, failed_as_zero, cfg)
+    versus = versus_uniform(evals, grid, failed_as_zero, cfg)
+    types = type_scores(evals, grid, failed_as_zero)
     dom = ", ".join(sorted(evals.dominant_types)) or "none"
     lines += [
         f"Score x100 [{cfg.confidence:.0%} bootstrap interval over scenarios] (n scenarios). Dominant: "

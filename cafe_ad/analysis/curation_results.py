@@ -25,6 +25,7 @@ from cafe_ad.analysis.config import BootstrapConfig
 from cafe_ad.analysis.paired import DIFF_COLUMNS, keyed_scores, paired_row
 from cafe_ad.analysis.scenario_scores import eval_tables
 from cafe_ad.analysis.tables import PERCENT, run_stem
+from cafe_ad.curation.config import CurateRunsConfig
 from cafe_ad.curation.runs import EVAL_DIR
 from cafe_ad.outputs import SCENARIO_TYPE
 
@@ -35,6 +36,20 @@ RUN_COLUMNS = ["strategy", "planner", "split", "observation"]
 GROUP_COLUMNS = [*RUN_COLUMNS, "group", "estimate", "low", "high", "n"]
 VERSUS_COLUMNS = [*RUN_COLUMNS, "group", *DIFF_COLUMNS[4:]]  # baseline_score .. reading
 TYPE_COLUMNS = [*RUN_COLUMNS, SCENARIO_TYPE, "score", "n"]
+
+
+@dataclass(frozen=True)
+class RunGrid:
+    """The runs a table covers: every planner x test split x observation model that was evaluated
+    (``curate.runs``' planners, splits and observations; a run not evaluated is left out)."""
+
+    planners: tuple[str, ...]
+    splits: tuple[str, ...]
+    observations: tuple[str, ...]
+
+    @classmethod
+    def of(cls, runs: CurateRunsConfig) -> "RunGrid":
+        return cls(tuple(runs.planners), tuple(runs.splits), tuple(runs.observations))
 
 
 @dataclass(frozen=True)
@@ -74,12 +89,12 @@ def _groups(scores: pd.Series, dominant: frozenset[str]) -> dict[str, pd.Series]
     return {ALL: scores, DOMINANT: scores[is_dom], RARE: scores[~is_dom]}
 
 
-def _runs(evals: CuratedEvals, planners: Sequence[str], splits: Sequence[str], observations: Sequence[str]):
+def _runs(evals: CuratedEvals, grid: RunGrid):
     """(strategy, planner, split, observation, table) of every run present."""
     for strategy, tables in evals.tables.items():
-        for planner in planners:
-            for split in splits:
-                for obs in observations:
+        for planner in grid.planners:
+            for split in grid.splits:
+                for obs in grid.observations:
                     table = tables.get(run_stem(planner, obs, split))
                     if table is not None:
                         yield strategy, planner, split, obs, table
@@ -87,16 +102,14 @@ def _runs(evals: CuratedEvals, planners: Sequence[str], splits: Sequence[str], o
 
 def group_scores(
     evals: CuratedEvals,
-    planners: Sequence[str],
-    splits: Sequence[str],
-    observations: Sequence[str],
+    grid: RunGrid,
     failed_as_zero: bool,
     cfg: BootstrapConfig,
 ) -> pd.DataFrame:
     """GROUP_COLUMNS: each run's score x100 over all / dominant / rare scenarios, with its interval."""
     rng = np.random.default_rng(cfg.seed)
     rows = []
-    for strategy, planner, split, obs, table in _runs(evals, planners, splits, observations):
+    for strategy, planner, split, obs, table in _runs(evals, grid):
         for group, s in _groups(keyed_scores(table, failed_as_zero), evals.dominant_types).items():
             iv = mean_ci(s.to_numpy(np.float64), cfg.resamples, cfg.confidence, rng)
             est = [PERCENT * v if iv.n else np.nan for v in (iv.estimate, iv.low, iv.high)]
@@ -106,9 +119,7 @@ def group_scores(
 
 def versus_uniform(
     evals: CuratedEvals,
-    planners: Sequence[str],
-    splits: Sequence[str],
-    observations: Sequence[str],
+    grid: RunGrid,
     failed_as_zero: bool,
     cfg: BootstrapConfig,
 ) -> pd.DataFrame:
@@ -117,7 +128,7 @@ def versus_uniform(
     rng = np.random.default_rng(cfg.seed)
     base_tables = evals.tables.get(BASELINE, {})
     rows = []
-    for strategy, planner, split, obs, table in _runs(evals, planners, splits, observations):
+    for strategy, planner, split, obs, table in _runs(evals, grid):
         base = base_tables.get(run_stem(planner, obs, split))
         if strategy == BASELINE or base is None:
             continue
@@ -134,14 +145,12 @@ def versus_uniform(
 
 def type_scores(
     evals: CuratedEvals,
-    planners: Sequence[str],
-    splits: Sequence[str],
-    observations: Sequence[str],
+    grid: RunGrid,
     failed_as_zero: bool,
 ) -> pd.DataFrame:
     """TYPE_COLUMNS: each run's mean score x100 per scenario type (the heat map's cells)."""
     rows = []
-    for strategy, planner, split, obs, table in _runs(evals, planners, splits, observations):
+    for strategy, planner, split, obs, table in _runs(evals, grid):
         s = keyed_scores(table, failed_as_zero)
         for t, part in s.groupby(level=SCENARIO_TYPE, sort=True):
             rows.append([strategy, planner, split, obs, t, PERCENT * float(part.mean()), len(part)])

@@ -19,7 +19,7 @@ from cafe_ad import outputs
 from cafe_ad.analysis import outputs as analysis_outputs
 from cafe_ad.analysis.config import AnalyzeConfig, ReportConfig
 from cafe_ad.analysis.curation_closed_loop import closed_loop_section
-from cafe_ad.analysis.curation_results import read_curated_evals
+from cafe_ad.analysis.curation_results import RunGrid, read_curated_evals
 from cafe_ad.analysis.notebooks import load_notebooks_config, render_notebooks
 from cafe_ad.analysis.readme import (
     ReportInputs,
@@ -89,7 +89,7 @@ def write_curation_page(root: Path, params: Path) -> Path:
     runs = load_runs_config(params)
     evals = read_curated_evals(root / runs.root, runs.strategies, runs.planners, root)
     closed = closed_loop_section(
-        evals, manifests, runs.planners, runs.splits, runs.observations, failed_as_zero(params),
+        evals, manifests, RunGrid.of(runs), failed_as_zero(params),
         load_section(AnalyzeConfig, "analyze", params).bootstrap, root,
     ) if evals.tables else []  # fmt: skip
     write_text(root / outputs.CURATION_REPORT, render(manifests, [s for s in strategies if s not in manifests], closed))
