@@ -71,7 +71,8 @@ study: setup
 
 # the curation comparison on the study's world and budget (benchmarks/curation_study.py: resumes
 # likewise; its report goes to reports/curation-study/). CURATION_ARGS="--yardstick-seed 1
-# --yardstick-variants pluto" adds uniform trained with another seed (not yet run: ~20 min more)
+# --yardstick-strategies dedup balanced --yardstick-variants pluto" trains those splits' pluto
+# again with seed 1 (uniform always), as reports/curation-study/ did
 CURATION_DIR ?= /tmp/cafe-ad-curation
 curation-study: setup
 	$(PY) benchmarks/curation_study.py --workdir $(CURATION_DIR) --jobs 2 $(CURATION_ARGS)

@@ -11,7 +11,9 @@ split, cache, mine (the study's world and test sets), curate for every strategy,
 side by side). With ``--yardstick-seed S`` it also trains the ``uniform`` planners again with
 training seed S (``train.seed`` = ``model.csfi_seed`` = S, into ``<curate.runs.root>_seed<S>``)
 and evaluates them the same way: the paired difference between two seeds of one split is the
-yardstick a strategy's difference to ``uniform`` must pass. Figures go to <workdir>/curation_figures.json as each step ends, so a rerun
+yardstick a strategy's difference to ``uniform`` must pass; ``--yardstick-strategies`` trains
+other strategies with seed S too, and the README says whether each difference to uniform keeps
+its sign under both seeds. ``--publish-only`` publishes what the finished steps wrote. Figures go to <workdir>/curation_figures.json as each step ends, so a rerun
 resumes after the last finished step. Before each run the copy's code and params.yaml are
 refreshed from the checkout (the commit is recorded with every step), so a step that ran
 before a code change is not rerun by it: the figures say which commit ran what.
@@ -73,13 +75,20 @@ def _prepare(workdir: Path) -> Path:
     return repo
 
 
-def _yardstick_params(repo: Path, seed: int, variants: list[str] | None = None) -> str:
-    """params_seed<S>.yaml: the training seeds S, uniform alone, its own runs root, ``variants``
-    (None: every one of curate.runs) and their planners; its file name."""
+def _yardstick_params(
+    repo: Path, seed: int, variants: list[str] | None = None, strategies: list[str] | None = None
+) -> str:
+    """params_seed<S>.yaml: the training seeds S, ``strategies`` (None: uniform alone; uniform is
+    always among them), its own runs root, ``variants`` (None: every one of curate.runs) and their
+    planners; its file name."""
     params = yaml.safe_load((repo / "params.yaml").read_text())
     params["train"]["seed"] = params["model"]["csfi_seed"] = seed
     runs = params["curate"]["runs"]
-    runs["root"], runs["strategies"] = f"{runs['root']}_seed{seed}", [BASELINE]
+    chosen = [BASELINE, *(s for s in strategies or [] if s != BASELINE)]
+    unknown = sorted(set(chosen) - set(runs["strategies"]))
+    if unknown:
+        raise SystemExit(f"--yardstick-strategies {unknown}: not among curate.runs.strategies {runs['strategies']}")
+    runs["root"], runs["strategies"] = f"{runs['root']}_seed{seed}", chosen
     if variants is not None:
         runs["variants"] = list(variants)
         runs["planners"] = [p for p in runs["planners"] if EVAL_PLANNERS[p].variant in variants]
@@ -91,75 +100,98 @@ def _yardstick_params(repo: Path, seed: int, variants: list[str] | None = None) 
 def _steps(
     cfg: CurateConfig, yardstick: str | None = None, yard_cfg: CurateConfig | None = None
 ) -> list[tuple[str, list[str]]]:
-    """Every step, in order: the study's data and test sets, the splits, the trainings (next to
-    each other, so that ``--jobs`` runs them side by side), the evaluations; then, with the
-    ``yardstick`` params file (its ``curate`` section ``yard_cfg``), uniform's trainings and
-    evaluations with the other seed."""
+    """Every step, in order: the study's data and test sets, the splits, every training (next to
+    each other, so that ``--jobs`` runs them side by side; with the ``yardstick`` params file, its
+    ``curate`` section ``yard_cfg``, the other seed's after the first's), then the evaluations,
+    one step per run and test set, in curate.runs.splits order, every run of both seeds on a set
+    before the next set (a set added later is one more step per run, the others' results stay)."""
     steps = [(s, [s]) for s in ("synth", "extract", "split", "cache", "mine")]
     steps += [(f"curate@{s}", ["curate", "--strategy", s]) for s in cfg.strategies]
     runs = cfg.runs
-    steps += [
-        (f"train_curated@{s}-{v}", ["train", "--variant", v, "--curated", s])
-        for s in runs.strategies
-        for v in runs.variants
-    ]
-    # one step per test set, every planner's first set first: a set added to the overlay later
-    # is one more step per run, and the results of the others stay
-    evaluate = ["evaluate", "--no-progress"]
-    steps += [
-        (f"evaluate_curated@{s}-{p}/{split}", [*evaluate, "--planner", p, "--curated", s, "--split", split])
-        for split in runs.splits
-        for s in runs.strategies
-        for p in runs.planners
-    ]
+    # (key suffix, extra stage arguments, the runs): the first seed's, then the yardstick seed's
+    passes = [("", [], runs)]
     if yardstick is not None:
         seed = yardstick.removeprefix("params_seed").removesuffix(".yaml")
-        extra = ["--curated", BASELINE, "--params", yardstick]
-        yard = (yard_cfg or cfg).runs
+        passes.append((f"/seed{seed}", ["--params", yardstick], (yard_cfg or cfg).runs))
+    for suffix, extra, r in passes:
         steps += [
-            (f"train_curated@{BASELINE}-{v}/seed{seed}", ["train", "--variant", v, *extra]) for v in yard.variants
+            (f"train_curated@{s}-{v}{suffix}", ["train", "--variant", v, "--curated", s, *extra])
+            for s in r.strategies
+            for v in r.variants
         ]
-        steps += [
-            (
-                f"evaluate_curated@{BASELINE}-{p}/seed{seed}/{split}",
-                [*evaluate, "--planner", p, *extra, "--split", split],
-            )
-            for split in yard.splits
-            for p in yard.planners
-        ]
+    evaluate = ["evaluate", "--no-progress"]
+    for split in runs.splits:  # a test set for every run (both seeds) before the next set
+        for suffix, extra, r in passes:
+            steps += [
+                (
+                    f"evaluate_curated@{s}-{p}{suffix}/{split}",
+                    [*evaluate, "--planner", p, "--curated", s, *extra, "--split", split],
+                )
+                for s in r.strategies
+                for p in r.planners
+                if split in r.splits
+            ]
     return steps
 
 
 def _yardstick_lines(repo: Path, cfg: CurateConfig, seed: int) -> list[str]:
-    """The seed-to-seed difference of uniform's planners (Markdown), paired over the scenarios."""
+    """Markdown: the seed-to-seed difference of uniform's planners, paired over the scenarios; and
+    when the other seed trained more strategies, each one's difference to uniform under both seeds."""
     from cafe_ad.analysis.config import AnalyzeConfig
     from cafe_ad.analysis.curation_results import CuratedEvals, RunGrid, read_curated_evals, versus_uniform
     from cafe_ad.sim.metrics.config import failed_as_zero
 
     r = cfg.runs
-    first = read_curated_evals(repo / r.root, [BASELINE], r.planners, repo)
-    other = read_curated_evals(repo / f"{r.root}_seed{seed}", [BASELINE], r.planners, repo)
+    first = read_curated_evals(repo / r.root, r.strategies, r.planners, repo)
+    other = read_curated_evals(repo / f"{r.root}_seed{seed}", r.strategies, r.planners, repo)
     if BASELINE not in first.tables or BASELINE not in other.tables:
         return []
-    label = f"uniform, seed {seed}"
+    label, s0 = f"uniform, seed {seed}", _first_seed(repo)
     both = CuratedEvals({BASELINE: first.tables[BASELINE], label: other.tables[BASELINE]}, first.dominant_types)
     p = repo / "params.yaml"
     boot = load_section(AnalyzeConfig, "analyze", p).bootstrap
-    versus = versus_uniform(both, RunGrid.of(r), failed_as_zero(p), boot)
+    grid, zero = RunGrid.of(r), failed_as_zero(p)
+    versus = versus_uniform(both, grid, zero, boot)
     lines = [
-        f"## The yardstick: uniform trained with seed {seed} minus seed {_first_seed(repo)}",
+        f"## The yardstick: uniform trained with seed {seed} minus seed {s0}",
         "",
         "The same training split, another training seed (train.seed = model.csfi_seed), paired over "
         "the same scenarios: a strategy's difference to uniform smaller than this one is not "
         "distinguishable from the seed.",
         "",
-        f"| planner | group | seed {_first_seed(repo)} | seed {seed} | difference [interval] | n | reading |",
-        "|---|---|---:|---:|---|---:|---|",
+        f"| planner | test set | group | seed {s0} | seed {seed} | difference [interval] | n | reading |",
+        "|---|---|---|---:|---:|---|---:|---|",
     ]
     for row in versus.itertuples():
         lines.append(
-            f"| {row.planner} | {row.group} | {row.baseline_score:.1f} | {row.compared_score:.1f} | "
+            f"| {row.planner} | {row.split} | {row.group} | {row.baseline_score:.1f} | {row.compared_score:.1f} | "
             f"{row.difference:+.1f} [{row.low:+.1f}, {row.high:+.1f}] | {row.n} | {row.reading} |"
+        )
+    if len(other.strategies) < 2:
+        return lines + [""]
+    keys = ["strategy", "planner", "split", "observation", "group"]
+    per_seed = versus_uniform(first, grid, zero, boot).merge(
+        versus_uniform(other, grid, zero, boot), on=keys, suffixes=("_0", "_1")
+    )
+    lines += [
+        "",
+        f"## Each strategy minus uniform, under seed {s0} and seed {seed}",
+        "",
+        "Each seed's strategy paired with the same seed's uniform over the same scenarios. A "
+        "difference counts only where both seeds put it outside their intervals with the same sign; "
+        "two seeds cannot give the spread over seeds, only whether the sign survives a change of seed.",
+        "",
+        f"| strategy | planner | test set | group | seed {s0} [interval] | seed {seed} [interval] | reading |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row in per_seed.itertuples():
+        a, b = (row.difference_0, row.low_0, row.high_0), (row.difference_1, row.low_1, row.high_1)
+        outside = [lo > 0 or hi < 0 for _, lo, hi in (a, b)]
+        same = a[0] * b[0] > 0
+        reading = "same sign, both outside: survives the seed" if all(outside) and same else "not on both seeds"
+        lines.append(
+            f"| {row.strategy} | {row.planner} | {row.split} | {row.group} | {a[0]:+.1f} [{a[1]:+.1f}, {a[2]:+.1f}] | "
+            f"{b[0]:+.1f} [{b[1]:+.1f}, {b[2]:+.1f}] | {reading} |"
         )
     return lines + [""]
 
@@ -248,8 +280,12 @@ def main() -> int:
     ap.add_argument("--jobs", type=int, default=1, help="trainings run side by side (2 on 2 cores)")
     ap.add_argument("--yardstick-seed", type=int, default=None, help="train and evaluate uniform again with this seed")
     ap.add_argument("--yardstick-variants", nargs="+", default=None, help="... these variants only (default: all)")
+    ap.add_argument(
+        "--yardstick-strategies", nargs="+", default=None, help="... and these strategies with it (default: uniform)"
+    )
     ap.add_argument("--until", default=None, help="stop after this step (e.g. mine: the data only)")
     ap.add_argument("--redo", action="store_true", help="start over (drop the work folder's repo and figures)")
+    ap.add_argument("--publish-only", action="store_true", help="run no step: publish what the finished steps wrote")
     args = ap.parse_args()
     fig_path, fig = open_workdir(args.workdir, FIGURES, args.redo)
     repo = _prepare(args.workdir)
@@ -257,7 +293,7 @@ def main() -> int:
     cfg = load_section(CurateConfig, "curate", repo / "params.yaml")
     yardstick = yard_cfg = None
     if args.yardstick_seed is not None:
-        yardstick = _yardstick_params(repo, args.yardstick_seed, args.yardstick_variants)
+        yardstick = _yardstick_params(repo, args.yardstick_seed, args.yardstick_variants, args.yardstick_strategies)
         yard_cfg = load_section(CurateConfig, "curate", repo / yardstick)
     commit, lock = work_commit(), threading.Lock()
 
@@ -277,7 +313,8 @@ def main() -> int:
     steps = _steps(cfg, yardstick, yard_cfg)
     if args.until is not None:
         steps = steps[: [k for k, _ in steps].index(args.until) + 1]
-    for batch in _batches([s for s in steps if s[0] not in fig], args.jobs):
+    todo = [] if args.publish_only else [s for s in steps if s[0] not in fig]
+    for batch in _batches(todo, args.jobs):
         with ThreadPoolExecutor(len(batch)) as pool:
             name = batch[0][0] if len(batch) > 1 else None
             for done in [pool.submit(run, key, stage_args, name) for key, stage_args in batch]:

@@ -6,6 +6,7 @@ import importlib.util
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
 
 REPO = Path(__file__).resolve().parents[1]
@@ -149,9 +150,15 @@ def test_the_yardstick_trains_uniform_again_with_another_seed_into_its_own_root(
         "train", "--variant", "cafe", "--curated", "uniform", "--params", name,
     ]  # fmt: skip
     assert steps["evaluate_curated@uniform-pluto/seed1/random"][-2:] == ["--split", "random"]
+    more = cur._yardstick_params(repo, 3, ["pluto"], ["balanced"])  # uniform comes with any strategy
+    assert yaml.safe_load((repo / more).read_text())["curate"]["runs"]["strategies"] == ["uniform", "balanced"]
+    with pytest.raises(SystemExit, match="random_pick"):
+        cur._yardstick_params(repo, 3, None, ["random_pick"])
     few = cur._yardstick_params(repo, 2, ["pluto"])  # one variant: its planners only
     steps = [k for k, _ in cur._steps(main_cfg, few, load_section(CurateConfig, "curate", repo / few))]
     splits = main_cfg.runs.splits
+    kinds = [k.split("@")[0] for k in steps if "_curated@" in k]
+    assert kinds == sorted(kinds, key=["train_curated", "evaluate_curated"].index)  # every training first
     assert [k for k in steps if "/seed2" in k] == [
         "train_curated@uniform-pluto/seed2",
         *(f"evaluate_curated@uniform-pluto/seed2/{split}" for split in splits),
@@ -181,5 +188,16 @@ def test_the_yardstick_table_pairs_the_two_seeds_of_uniform(tmp_path):
     text = "\n".join(cur._yardstick_lines(repo, cfg, 1))
     assert "## The yardstick: uniform trained with seed 1 minus seed 0" in text
     assert (
-        "| pluto | all | 28.5 | 33.5 | +5.0 [+5.0, +5.0] | 20 | interval excludes 0 |" in text
+        "| pluto | random | all | 28.5 | 33.5 | +5.0 [+5.0, +5.0] | 20 | interval excludes 0 |" in text
     )  # mean of 0.1 * (i % 7)
+    assert "Each strategy minus uniform" not in text  # the other seed trained uniform alone
+
+    # dedup under both seeds: +10 under seed 0, +10 then -2 under seed 1 (its uniform is 5 higher)
+    for root, shift in ((cfg.runs.root, 0.1), (f"{cfg.runs.root}_seed1", 0.03)):
+        folder = repo / root / "dedup" / "eval" / "pluto" / "data" / "eval"
+        folder.mkdir(parents=True)
+        table = eval_table("pluto", {t: s + shift for t, s in scores.items()}, split="random")
+        table.to_parquet(folder / "pluto_nonreactive_random.parquet")
+    text = "\n".join(cur._yardstick_lines(repo, cfg, 1))
+    assert "## Each strategy minus uniform, under seed 0 and seed 1" in text
+    assert "| dedup | pluto | random | all | +10.0 [+10.0, +10.0] | -2.0 [-2.0, -2.0] | not on both seeds |" in text
