@@ -38,6 +38,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
+import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 from scale_dry_run import (  # noqa: E402
     _copy_project,
@@ -139,6 +140,7 @@ def _yardstick_lines(repo: Path, cfg: CurateConfig, seed: int) -> list[str]:
     when the other seed trained more strategies, each one's difference to uniform under both seeds."""
     from cafe_ad.analysis.config import AnalyzeConfig
     from cafe_ad.analysis.curation_results import CuratedEvals, RunGrid, read_curated_evals, versus_uniform
+    from cafe_ad.analysis.study import seed_t_interval
     from cafe_ad.sim.metrics.config import failed_as_zero
 
     r = cfg.runs
@@ -179,19 +181,23 @@ def _yardstick_lines(repo: Path, cfg: CurateConfig, seed: int) -> list[str]:
         "",
         "Each seed's strategy paired with the same seed's uniform over the same scenarios. A "
         "difference counts only where both seeds put it outside their intervals with the same sign; "
-        "two seeds cannot give the spread over seeds, only whether the sign survives a change of seed.",
+        "two seeds cannot give the spread over seeds, only whether the sign survives a change of seed "
+        f"(the mean's Student-t interval over the two seeds, {boot.confidence:.0%}, 1 degree of freedom, says how "
+        "little they pin it down).",
         "",
-        f"| strategy | planner | test set | group | seed {s0} [interval] | seed {seed} [interval] | reading |",
-        "|---|---|---|---|---|---|---|",
+        f"| strategy | planner | test set | group | seed {s0} [interval] | seed {seed} [interval] | "
+        "mean [t interval over seeds] | reading |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for row in per_seed.itertuples():
         a, b = (row.difference_0, row.low_0, row.high_0), (row.difference_1, row.low_1, row.high_1)
         outside = [lo > 0 or hi < 0 for _, lo, hi in (a, b)]
         same = a[0] * b[0] > 0
         reading = "same sign, both outside: survives the seed" if all(outside) and same else "not on both seeds"
+        lo, hi = seed_t_interval(np.array([a[0], b[0]]), boot.confidence)
         lines.append(
             f"| {row.strategy} | {row.planner} | {row.split} | {row.group} | {a[0]:+.1f} [{a[1]:+.1f}, {a[2]:+.1f}] | "
-            f"{b[0]:+.1f} [{b[1]:+.1f}, {b[2]:+.1f}] | {reading} |"
+            f"{b[0]:+.1f} [{b[1]:+.1f}, {b[2]:+.1f}] | {(a[0] + b[0]) / 2:+.1f} [{lo:+.1f}, {hi:+.1f}] | {reading} |"
         )
     return lines + [""]
 

@@ -200,4 +200,8 @@ def test_the_yardstick_table_pairs_the_two_seeds_of_uniform(tmp_path):
         table.to_parquet(folder / "pluto_nonreactive_random.parquet")
     text = "\n".join(cur._yardstick_lines(repo, cfg, 1))
     assert "## Each strategy minus uniform, under seed 0 and seed 1" in text
-    assert "| dedup | pluto | random | all | +10.0 [+10.0, +10.0] | -2.0 [-2.0, -2.0] | not on both seeds |" in text
+    # the mean +4.0, its t interval 4 +- t(0.975, 1) * sd / sqrt(2) = 4 +- 12.706 * 6.0
+    assert (
+        "| dedup | pluto | random | all | +10.0 [+10.0, +10.0] | -2.0 [-2.0, -2.0] | +4.0 [-72.2, +80.2] | "
+        "not on both seeds |" in text
+    )
