@@ -20,8 +20,8 @@ before a code change is not rerun by it: the figures say which commit ran what.
 
 It then writes ``reports/curation-study/``: curation.md (the report stage's page: the splits,
 the closed-loop section with its figures), curation_figures.json and scenario_scores.csv
-(strategy, planner, observation, split, scenario key, status, score: every curated run's score
-per scenario). The data stays in the work folder.
+(seed, strategy, planner, observation, split, scenario key, status, score: every curated run's
+score per scenario, both seeds). The data stays in the work folder.
 """
 
 from __future__ import annotations
@@ -266,15 +266,19 @@ def _publish(repo: Path, fig: dict, dest: Path, yardstick_seed: int | None = Non
     cfg = load_section(CurateConfig, "curate", repo / "params.yaml")
     yard = [] if yardstick_seed is None else _yardstick_lines(repo, cfg, yardstick_seed)
     (tmp / "README.md").write_text(_readme(fig, yard, _world_line(repo)))
+    roots = {_first_seed(repo): cfg.runs.root}
+    if yardstick_seed is not None:
+        roots[yardstick_seed] = f"{cfg.runs.root}_seed{yardstick_seed}"
     parts = []
-    for s in cfg.runs.strategies:
-        for p in cfg.runs.planners:
-            for table in eval_tables(repo / cfg.runs.root / s / EVAL_DIR / p).values():
-                parts.append(table.assign(strategy=s))
+    for seed, runs_root in roots.items():
+        for s in cfg.runs.strategies:
+            for p in cfg.runs.planners:
+                for table in eval_tables(repo / runs_root / s / EVAL_DIR / p).values():
+                    parts.append(table.assign(seed=seed, strategy=s))
     if parts:
-        cols = ["strategy", "planner", "observation", "split", *outputs.SCENARIO_KEY, "status", "score"]
+        cols = ["seed", "strategy", "planner", "observation", "split", *outputs.SCENARIO_KEY, "status", "score"]
         table = pd.concat(parts, ignore_index=True)[cols]
-        table.sort_values(cols[:7], kind="stable").to_csv(tmp / SCENARIO_SCORES_FILE, index=False)
+        table.sort_values(cols[:8], kind="stable").to_csv(tmp / SCENARIO_SCORES_FILE, index=False)
     shutil.rmtree(dest, ignore_errors=True)
     tmp.replace(dest)
 
