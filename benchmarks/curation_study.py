@@ -76,6 +76,11 @@ def _prepare(workdir: Path) -> Path:
     return repo
 
 
+def _seed_root(root: str, seed: int) -> str:
+    """The runs root of the yardstick seed's trainings and evaluations (beside curate.runs.root)."""
+    return f"{root}_seed{seed}"
+
+
 def _yardstick_params(
     repo: Path, seed: int, variants: list[str] | None = None, strategies: list[str] | None = None
 ) -> str:
@@ -89,7 +94,7 @@ def _yardstick_params(
     unknown = sorted(set(chosen) - set(runs["strategies"]))
     if unknown:
         raise SystemExit(f"--yardstick-strategies {unknown}: not among curate.runs.strategies {runs['strategies']}")
-    runs["root"], runs["strategies"] = f"{runs['root']}_seed{seed}", chosen
+    runs["root"], runs["strategies"] = _seed_root(runs["root"], seed), chosen
     if variants is not None:
         runs["variants"] = list(variants)
         runs["planners"] = [p for p in runs["planners"] if EVAL_PLANNERS[p].variant in variants]
@@ -140,12 +145,13 @@ def _yardstick_lines(repo: Path, cfg: CurateConfig, seed: int) -> list[str]:
     when the other seed trained more strategies, each one's difference to uniform under both seeds."""
     from cafe_ad.analysis.config import AnalyzeConfig
     from cafe_ad.analysis.curation_results import CuratedEvals, RunGrid, read_curated_evals, versus_uniform
+    from cafe_ad.analysis.paired import OUTSIDE
     from cafe_ad.analysis.study import seed_t_interval
     from cafe_ad.sim.metrics.config import failed_as_zero
 
     r = cfg.runs
     first = read_curated_evals(repo / r.root, r.strategies, r.planners, repo)
-    other = read_curated_evals(repo / f"{r.root}_seed{seed}", r.strategies, r.planners, repo)
+    other = read_curated_evals(repo / _seed_root(r.root, seed), r.strategies, r.planners, repo)
     if BASELINE not in first.tables or BASELINE not in other.tables:
         return []
     label, s0 = f"uniform, seed {seed}", _first_seed(repo)
@@ -191,9 +197,8 @@ def _yardstick_lines(repo: Path, cfg: CurateConfig, seed: int) -> list[str]:
     ]
     for row in per_seed.itertuples():
         a, b = (row.difference_0, row.low_0, row.high_0), (row.difference_1, row.low_1, row.high_1)
-        outside = [lo > 0 or hi < 0 for _, lo, hi in (a, b)]
-        same = a[0] * b[0] > 0
-        reading = "same sign, both outside: survives the seed" if all(outside) and same else "not on both seeds"
+        survives = row.reading_0 == row.reading_1 == OUTSIDE and a[0] * b[0] > 0
+        reading = "same sign, both outside: survives the seed" if survives else "not on both seeds"
         lo, hi = seed_t_interval(np.array([a[0], b[0]]), boot.confidence)
         lines.append(
             f"| {row.strategy} | {row.planner} | {row.split} | {row.group} | {a[0]:+.1f} [{a[1]:+.1f}, {a[2]:+.1f}] | "
@@ -268,7 +273,7 @@ def _publish(repo: Path, fig: dict, dest: Path, yardstick_seed: int | None = Non
     (tmp / "README.md").write_text(_readme(fig, yard, _world_line(repo)))
     roots = {_first_seed(repo): cfg.runs.root}
     if yardstick_seed is not None:
-        roots[yardstick_seed] = f"{cfg.runs.root}_seed{yardstick_seed}"
+        roots[yardstick_seed] = _seed_root(cfg.runs.root, yardstick_seed)
     parts = []
     for seed, runs_root in roots.items():
         for s in cfg.runs.strategies:

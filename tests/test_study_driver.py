@@ -180,11 +180,15 @@ def test_the_yardstick_table_pairs_the_two_seeds_of_uniform(tmp_path):
     (repo / outputs.DOMINANT_TYPES).parent.mkdir(parents=True)
     (repo / outputs.DOMINANT_TYPES).write_text(json.dumps({"dominant_types": ["stationary"]}))
     scores = {token(i): 0.1 * (i % 7) for i in range(20)}
-    for root, shift in ((cfg.runs.root, 0.0), (f"{cfg.runs.root}_seed1", 0.05)):
-        folder = repo / root / "uniform" / "eval" / "pluto" / "data" / "eval"
-        folder.mkdir(parents=True)
-        table = eval_table("pluto", {t: s + shift for t, s in scores.items()}, split="random")
-        table.to_parquet(folder / "pluto_nonreactive_random.parquet")
+
+    def evaluated(strategy, shift_seed0, shift_seed1):  # pluto's Test14-random table under both seeds
+        for root, shift in ((cfg.runs.root, shift_seed0), (cur._seed_root(cfg.runs.root, 1), shift_seed1)):
+            folder = repo / root / strategy / "eval" / "pluto" / "data" / "eval"
+            folder.mkdir(parents=True)
+            table = eval_table("pluto", {t: s + shift for t, s in scores.items()}, split="random")
+            table.to_parquet(folder / "pluto_nonreactive_random.parquet")
+
+    evaluated("uniform", 0.0, 0.05)
     text = "\n".join(cur._yardstick_lines(repo, cfg, 1))
     assert "## The yardstick: uniform trained with seed 1 minus seed 0" in text
     assert (
@@ -193,11 +197,7 @@ def test_the_yardstick_table_pairs_the_two_seeds_of_uniform(tmp_path):
     assert "Each strategy minus uniform" not in text  # the other seed trained uniform alone
 
     # dedup under both seeds: +10 under seed 0, +10 then -2 under seed 1 (its uniform is 5 higher)
-    for root, shift in ((cfg.runs.root, 0.1), (f"{cfg.runs.root}_seed1", 0.03)):
-        folder = repo / root / "dedup" / "eval" / "pluto" / "data" / "eval"
-        folder.mkdir(parents=True)
-        table = eval_table("pluto", {t: s + shift for t, s in scores.items()}, split="random")
-        table.to_parquet(folder / "pluto_nonreactive_random.parquet")
+    evaluated("dedup", 0.1, 0.03)
     text = "\n".join(cur._yardstick_lines(repo, cfg, 1))
     assert "## Each strategy minus uniform, under seed 0 and seed 1" in text
     # the mean +4.0, its t interval 4 +- t(0.975, 1) * sd / sqrt(2) = 4 +- 12.706 * 6.0
