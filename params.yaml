@@ -403,7 +403,7 @@ split:
 # the split labels it: MAX of the allowed tags; a multi-tag token counts once, under that label).
 # Outputs per strategy under <out_dir>/<strategy>/: split.parquet (the split table's layout),
 # candidates.parquet, manifest.json, token_list.txt, scenario_filter.yaml. reports/curation.md
-# (report stage) compares them. Training and closed-loop evaluation per strategy: not yet.
+# (report stage) compares them; curate.runs below trains planners on them and evaluates those.
 curate:
   strategies: [uniform, type_cap, balanced, dedup]  # the dvc.yaml matrix reads this list. Not `hard` by default:
                           # its proxy costs ~11 CPU s per scored scenario on the synthetic world (tiny and paper run it)

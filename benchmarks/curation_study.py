@@ -13,7 +13,10 @@ training seed S (``train.seed`` = ``model.csfi_seed`` = S, into ``<curate.runs.r
 and evaluates them the same way: the paired difference between two seeds of one split is the
 yardstick a strategy's difference to ``uniform`` must pass; ``--yardstick-strategies`` trains
 other strategies with seed S too, and the README says whether each difference to uniform keeps
-its sign under both seeds. ``--publish-only`` publishes what the finished steps wrote. Figures go to <workdir>/curation_figures.json as each step ends, so a rerun
+its sign under both seeds. ``--extra-evals PLANNER:OBSERVATION:SPLIT ...`` evaluates more after
+those (post-processing: a variant's ``_hybrid``; CLS-R: ``reactive``) for every run of both seeds
+whose variant it needs, on one test set each (time); they join the copy's ``curate.runs`` so the
+report covers them. ``--publish-only`` publishes what the finished steps wrote. Figures go to <workdir>/curation_figures.json as each step ends, so a rerun
 resumes after the last finished step. Before each run the copy's code and params.yaml are
 refreshed from the checkout (the commit is recorded with every step), so a step that ran
 before a code change is not rerun by it: the figures say which commit ran what.
@@ -103,14 +106,62 @@ def _yardstick_params(
     return name
 
 
+Extra = tuple[str, str, str]  # (planner, observation, split) of one --extra-evals spec
+
+
+def _extra_evals(specs: list[str] | None, cfg: CurateConfig) -> list[Extra]:
+    """The ``--extra-evals`` specs, checked against ``cfg.runs``: a planner whose variant it trains,
+    a closed-loop observation model, one of its test sets (SystemExit naming a bad spec)."""
+    from cafe_ad.analysis.config import OBSERVATIONS
+
+    runs, extra = cfg.runs, []
+    for spec in specs or []:
+        parts = spec.split(":")
+        if len(parts) != 3:
+            raise SystemExit(f"--extra-evals {spec!r}: expected PLANNER:OBSERVATION:SPLIT")
+        planner, obs, split = parts
+        if planner not in EVAL_PLANNERS or EVAL_PLANNERS[planner].variant not in runs.variants:
+            raise SystemExit(
+                f"--extra-evals {spec!r}: {planner!r} is not a planner of curate.runs.variants {list(runs.variants)}"
+            )
+        if obs not in OBSERVATIONS:
+            raise SystemExit(f"--extra-evals {spec!r}: observation {obs!r} is not one of {list(OBSERVATIONS)}")
+        if split not in runs.splits:
+            raise SystemExit(
+                f"--extra-evals {spec!r}: test set {split!r} is not in curate.runs.splits {list(runs.splits)}"
+            )
+        extra.append((planner, obs, split))
+    return extra
+
+
+def _extend_runs(path: Path, extra: list[Extra]) -> None:
+    """Add the extra evaluations' planners and observation models to ``curate.runs`` of a params
+    file (those of the variants it trains), so the report's run grid (RunGrid.of) covers them (a
+    run not evaluated is left out)."""
+    params = yaml.safe_load(path.read_text())
+    runs = params["curate"]["runs"]
+    mine = [(p, o) for p, o, _ in extra if EVAL_PLANNERS[p].variant in runs["variants"]]  # what it trains
+    if not mine:
+        return
+    for key, values in (("planners", [p for p, _ in mine]), ("observations", [o for _, o in mine])):
+        runs[key] = [*runs[key], *(v for v in dict.fromkeys(values) if v not in runs[key])]
+    path.write_text(yaml.safe_dump(params, sort_keys=False))
+
+
 def _steps(
-    cfg: CurateConfig, yardstick: str | None = None, yard_cfg: CurateConfig | None = None
+    cfg: CurateConfig,
+    yardstick: str | None = None,
+    yard_cfg: CurateConfig | None = None,
+    extra: list[Extra] | None = None,
 ) -> list[tuple[str, list[str]]]:
     """Every step, in order: the study's data and test sets, the splits, every training (next to
     each other, so that ``--jobs`` runs them side by side; with the ``yardstick`` params file, its
     ``curate`` section ``yard_cfg``, the other seed's after the first's), then the evaluations,
     one step per run and test set, in curate.runs.splits order, every run of both seeds on a set
-    before the next set (a set added later is one more step per run, the others' results stay)."""
+    before the next set (a set added later is one more step per run, the others' results stay);
+    then each ``extra`` evaluation for every run of both seeds that trains its variant, keyed
+    ``.../<split>/<observation>``. Every step names its observation models: the copy's
+    ``curate.runs`` also lists the extras' (``_extend_runs``)."""
     steps = [(s, [s]) for s in ("synth", "extract", "split", "cache", "mine")]
     steps += [(f"curate@{s}", ["curate", "--strategy", s]) for s in cfg.strategies]
     runs = cfg.runs
@@ -119,23 +170,44 @@ def _steps(
     if yardstick is not None:
         seed = yardstick.removeprefix("params_seed").removesuffix(".yaml")
         passes.append((f"/seed{seed}", ["--params", yardstick], (yard_cfg or cfg).runs))
-    for suffix, extra, r in passes:
+    for suffix, args, r in passes:
         steps += [
-            (f"train_curated@{s}-{v}{suffix}", ["train", "--variant", v, "--curated", s, *extra])
+            (f"train_curated@{s}-{v}{suffix}", ["train", "--variant", v, "--curated", s, *args])
             for s in r.strategies
             for v in r.variants
         ]
     evaluate = ["evaluate", "--no-progress"]
     for split in runs.splits:  # a test set for every run (both seeds) before the next set
-        for suffix, extra, r in passes:
+        for suffix, args, r in passes:
             steps += [
                 (
                     f"evaluate_curated@{s}-{p}{suffix}/{split}",
-                    [*evaluate, "--planner", p, "--curated", s, *extra, "--split", split],
+                    [
+                        *evaluate,
+                        "--planner",
+                        p,
+                        "--curated",
+                        s,
+                        *args,
+                        "--split",
+                        split,
+                        "--observation",
+                        *r.observations,
+                    ],
                 )
                 for s in r.strategies
                 for p in r.planners
                 if split in r.splits
+            ]
+    for planner, obs, split in extra or []:
+        for suffix, args, r in passes:
+            steps += [
+                (
+                    f"evaluate_curated@{s}-{planner}{suffix}/{split}/{obs}",
+                    [*evaluate, "--planner", planner, "--curated", s, *args, "--split", split, "--observation", obs],
+                )
+                for s in r.strategies
+                if EVAL_PLANNERS[planner].variant in r.variants
             ]
     return steps
 
@@ -167,12 +239,13 @@ def _yardstick_lines(repo: Path, cfg: CurateConfig, seed: int) -> list[str]:
         "the same scenarios: a strategy's difference to uniform smaller than this one is not "
         "distinguishable from the seed.",
         "",
-        f"| planner | test set | group | seed {s0} | seed {seed} | difference [interval] | n | reading |",
-        "|---|---|---|---:|---:|---|---:|---|",
+        f"| planner | observation | test set | group | seed {s0} | seed {seed} | difference [interval] | n | reading |",
+        "|---|---|---|---|---:|---:|---|---:|---|",
     ]
     for row in versus.itertuples():
         lines.append(
-            f"| {row.planner} | {row.split} | {row.group} | {row.baseline_score:.1f} | {row.compared_score:.1f} | "
+            f"| {row.planner} | {row.observation} | {row.split} | {row.group} | {row.baseline_score:.1f} | "
+            f"{row.compared_score:.1f} | "
             f"{row.difference:+.1f} [{row.low:+.1f}, {row.high:+.1f}] | {row.n} | {row.reading} |"
         )
     if len(other.strategies) < 2:
@@ -191,9 +264,9 @@ def _yardstick_lines(repo: Path, cfg: CurateConfig, seed: int) -> list[str]:
         f"(the mean's Student-t interval over the two seeds, {boot.confidence:.0%}, 1 degree of freedom, says how "
         "little they pin it down).",
         "",
-        f"| strategy | planner | test set | group | seed {s0} [interval] | seed {seed} [interval] | "
+        f"| strategy | planner | observation | test set | group | seed {s0} [interval] | seed {seed} [interval] | "
         "mean [t interval over seeds] | reading |",
-        "|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for row in per_seed.itertuples():
         a, b = (row.difference_0, row.low_0, row.high_0), (row.difference_1, row.low_1, row.high_1)
@@ -201,7 +274,8 @@ def _yardstick_lines(repo: Path, cfg: CurateConfig, seed: int) -> list[str]:
         reading = "same sign, both outside: survives the seed" if survives else "not on both seeds"
         lo, hi = seed_t_interval(np.array([a[0], b[0]]), boot.confidence)
         lines.append(
-            f"| {row.strategy} | {row.planner} | {row.split} | {row.group} | {a[0]:+.1f} [{a[1]:+.1f}, {a[2]:+.1f}] | "
+            f"| {row.strategy} | {row.planner} | {row.observation} | {row.split} | {row.group} | "
+            f"{a[0]:+.1f} [{a[1]:+.1f}, {a[2]:+.1f}] | "
             f"{b[0]:+.1f} [{b[1]:+.1f}, {b[2]:+.1f}] | {(a[0] + b[0]) / 2:+.1f} [{lo:+.1f}, {hi:+.1f}] | {reading} |"
         )
     return lines + [""]
@@ -298,6 +372,14 @@ def main() -> int:
     ap.add_argument(
         "--yardstick-strategies", nargs="+", default=None, help="... and these strategies with it (default: uniform)"
     )
+    ap.add_argument(
+        "--extra-evals",
+        nargs="+",
+        default=None,
+        metavar="PLANNER:OBSERVATION:SPLIT",
+        help="after the others, evaluate these for every run that trains the planner's variant "
+        "(e.g. pluto_hybrid:nonreactive:random pluto:reactive:random)",
+    )
     ap.add_argument("--until", default=None, help="stop after this step (e.g. mine: the data only)")
     ap.add_argument("--redo", action="store_true", help="start over (drop the work folder's repo and figures)")
     ap.add_argument("--publish-only", action="store_true", help="run no step: publish what the finished steps wrote")
@@ -310,6 +392,10 @@ def main() -> int:
     if args.yardstick_seed is not None:
         yardstick = _yardstick_params(repo, args.yardstick_seed, args.yardstick_variants, args.yardstick_strategies)
         yard_cfg = load_section(CurateConfig, "curate", repo / yardstick)
+    extra = _extra_evals(args.extra_evals, cfg)
+    for name in ("params.yaml", yardstick):  # after the base runs were read: the report covers the extras
+        if name is not None:
+            _extend_runs(repo / name, extra)
     commit, lock = work_commit(), threading.Lock()
 
     def run(key: str, stage_args: list[str], batch: str | None) -> None:
@@ -325,7 +411,7 @@ def main() -> int:
             fig_path.write_text(json.dumps(fig, indent=1))
         print(f"curation-study: {key}: {figures['wall_s']} s", flush=True)
 
-    steps = _steps(cfg, yardstick, yard_cfg)
+    steps = _steps(cfg, yardstick, yard_cfg, extra)
     if args.until is not None:
         steps = steps[: [k for k, _ in steps].index(args.until) + 1]
     todo = [] if args.publish_only else [s for s in steps if s[0] not in fig]

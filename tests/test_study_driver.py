@@ -122,7 +122,9 @@ def test_the_curation_study_trains_and_evaluates_every_run_of_its_overlay(tmp_pa
     assert len(evals) == len(trains) * len(runs["splits"])  # one step per test set
     assert dict(steps)["train_curated@dedup-cafe"] == ["train", "--variant", "cafe", "--curated", "dedup"]
     first, later = runs["splits"][0], runs["splits"][1:]
-    assert dict(steps)[f"evaluate_curated@dedup-cafe/{first}"][-4:] == ["--curated", "dedup", "--split", first]
+    assert dict(steps)[f"evaluate_curated@dedup-cafe/{first}"][-6:] == [
+        "--curated", "dedup", "--split", first, "--observation", *runs["observations"],
+    ]  # fmt: skip
     ends = [k.rsplit("/", 1)[1] for k in evals]
     assert ends == sorted(ends, key=runs["splits"].index)  # every run's first set before the others
     assert later, "the overlay evaluates on more than one test set"
@@ -149,7 +151,9 @@ def test_the_yardstick_trains_uniform_again_with_another_seed_into_its_own_root(
     assert steps["train_curated@uniform-cafe/seed1"] == [
         "train", "--variant", "cafe", "--curated", "uniform", "--params", name,
     ]  # fmt: skip
-    assert steps["evaluate_curated@uniform-pluto/seed1/random"][-2:] == ["--split", "random"]
+    assert steps["evaluate_curated@uniform-pluto/seed1/random"][-4:] == [
+        "--split", "random", "--observation", "nonreactive",
+    ]  # fmt: skip
     more = cur._yardstick_params(repo, 3, ["pluto"], ["balanced"])  # uniform comes with any strategy
     assert yaml.safe_load((repo / more).read_text())["curate"]["runs"]["strategies"] == ["uniform", "balanced"]
     with pytest.raises(SystemExit, match="random_pick"):
@@ -163,6 +167,52 @@ def test_the_yardstick_trains_uniform_again_with_another_seed_into_its_own_root(
         "train_curated@uniform-pluto/seed2",
         *(f"evaluate_curated@uniform-pluto/seed2/{split}" for split in splits),
     ]
+
+
+def test_extra_evaluations_follow_every_other_step_for_both_seeds_and_join_the_report_grid(tmp_path):
+    from cafe_ad.analysis.curation_results import RunGrid
+    from cafe_ad.config import load_section
+    from cafe_ad.curation.config import CurateConfig
+
+    cur = _curation_driver()
+    repo = cur._prepare(tmp_path)
+    main_cfg = load_section(CurateConfig, "curate", repo / "params.yaml")
+    name = cur._yardstick_params(repo, 1, ["pluto"], ["dedup"])
+    yard_cfg = load_section(CurateConfig, "curate", repo / name)
+    extra = cur._extra_evals(["pluto_hybrid:nonreactive:random", "cafe:reactive:random"], main_cfg)
+    assert extra == [("pluto_hybrid", "nonreactive", "random"), ("cafe", "reactive", "random")]
+    for bad, why in (
+        ("pluto_hybrid:random", "PLANNER:OBSERVATION:SPLIT"),
+        ("idm:nonreactive:random", "not a planner of curate.runs.variants"),
+        ("pluto:open_loop:random", "observation 'open_loop'"),
+        ("pluto:reactive:val", "test set 'val'"),
+    ):
+        with pytest.raises(SystemExit, match=why):
+            cur._extra_evals([bad], main_cfg)
+    steps = cur._steps(main_cfg, name, yard_cfg, extra)
+    keys = [k for k, _ in steps]
+    added = [k for k in keys if k.count("/") == 2 + ("/seed1/" in k)]
+    assert keys[-len(added) :] == added  # after every other step
+    strategies = main_cfg.runs.strategies
+    assert added == [
+        *(f"evaluate_curated@{s}-pluto_hybrid/random/nonreactive" for s in strategies),
+        "evaluate_curated@uniform-pluto_hybrid/seed1/random/nonreactive",
+        "evaluate_curated@dedup-pluto_hybrid/seed1/random/nonreactive",
+        *(f"evaluate_curated@{s}-cafe/random/reactive" for s in strategies),  # seed 1 trained no cafe
+    ]
+    assert dict(steps)["evaluate_curated@dedup-pluto_hybrid/seed1/random/nonreactive"][-8:] == [
+        "--curated", "dedup", "--params", name, "--split", "random", "--observation", "nonreactive",
+    ]  # fmt: skip
+    for f in ("params.yaml", name):
+        before = load_section(CurateConfig, "curate", repo / f).runs
+        cur._extend_runs(repo / f, extra)
+        cur._extend_runs(repo / f, extra)  # twice: nothing listed twice
+        grid = RunGrid.of(load_section(CurateConfig, "curate", repo / f).runs)
+        assert grid.planners == (*before.planners, "pluto_hybrid")
+        trains_cafe = "cafe" in before.variants  # the seed-1 file trains pluto alone: cafe's run is not its
+        assert grid.observations == (*before.observations, *(["reactive"] if trains_cafe else []))
+    base = [k for k, _ in cur._steps(main_cfg, name, yard_cfg)]
+    assert keys[: len(base)] == base  # the extras change no earlier step's key
 
 
 def test_the_yardstick_table_pairs_the_two_seeds_of_uniform(tmp_path):
@@ -192,7 +242,7 @@ def test_the_yardstick_table_pairs_the_two_seeds_of_uniform(tmp_path):
     text = "\n".join(cur._yardstick_lines(repo, cfg, 1))
     assert "## The yardstick: uniform trained with seed 1 minus seed 0" in text
     assert (
-        "| pluto | random | all | 28.5 | 33.5 | +5.0 [+5.0, +5.0] | 20 | interval excludes 0 |" in text
+        "| pluto | nonreactive | random | all | 28.5 | 33.5 | +5.0 [+5.0, +5.0] | 20 | interval excludes 0 |" in text
     )  # mean of 0.1 * (i % 7)
     assert "Each strategy minus uniform" not in text  # the other seed trained uniform alone
 
@@ -202,6 +252,6 @@ def test_the_yardstick_table_pairs_the_two_seeds_of_uniform(tmp_path):
     assert "## Each strategy minus uniform, under seed 0 and seed 1" in text
     # the mean +4.0, its t interval 4 +- t(0.975, 1) * sd / sqrt(2) = 4 +- 12.706 * 6.0
     assert (
-        "| dedup | pluto | random | all | +10.0 [+10.0, +10.0] | -2.0 [-2.0, -2.0] | +4.0 [-72.2, +80.2] | "
+        "| dedup | pluto | nonreactive | random | all | +10.0 [+10.0, +10.0] | -2.0 [-2.0, -2.0] | +4.0 [-72.2, +80.2] | "
         "not on both seeds |" in text
     )
