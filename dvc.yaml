@@ -11,6 +11,8 @@ stages:
       - pipeline/synth.py
       - cafe_ad/synth
       - cafe_ad/idm.py
+      - cafe_ad/geometry.py
+      - cafe_ad/constants.py
       - cafe_ad/nuplan
       - cafe_ad/stages/synth.py
     params:
@@ -93,6 +95,8 @@ stages:
       - cafe_ad/stages/cache.py
       - cafe_ad/outputs.py
       - cafe_ad/features
+      - cafe_ad/geometry.py
+      - cafe_ad/constants.py
       - cafe_ad/nuplan
       - data/nuplan
       - data/split/split.parquet

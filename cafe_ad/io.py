@@ -107,8 +107,9 @@ def prepare_resumable_dir(out_dir: Path, fingerprint: Any) -> bool:
     return False
 
 
-def source_digest(*packages: str) -> str:
-    """md5 over the Python sources of ``packages`` (e.g. 'cafe_ad.synth'), for fingerprints.
+def source_digest(*modules: str) -> str:
+    """md5 over the Python sources of ``modules``, for fingerprints: a package (e.g.
+    'cafe_ad.synth') counts with every file under it, a plain module ('cafe_ad.geometry') alone.
 
     A resumable stage's finished pieces depend on the code that made them as much as on its
     params: DVC reruns the stage when the code changes, and the digest makes it redo the pieces.
@@ -117,10 +118,12 @@ def source_digest(*packages: str) -> str:
     import importlib
 
     h = hashlib.md5()
-    for name in sorted(packages):
-        pkg = importlib.import_module(name)
-        base = Path(pkg.__file__).parent
-        for f in sorted(base.rglob("*.py")):
-            h.update(str(f.relative_to(base)).encode())
+    for name in sorted(modules):
+        mod = importlib.import_module(name)
+        path = Path(mod.__file__)
+        files = sorted(path.parent.rglob("*.py")) if hasattr(mod, "__path__") else [path]
+        h.update(name.encode())
+        for f in files:
+            h.update(str(f.relative_to(path.parent)).encode())
             h.update(f.read_bytes())
     return h.hexdigest()

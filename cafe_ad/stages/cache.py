@@ -55,6 +55,11 @@ class ShardJob:
     shards: tuple[tuple[int, Path], ...]  # (k, path): rows [k * size, (k + 1) * size)
 
 
+# Every module whose code shapes a shard's features (tests/test_fingerprints.py checks it against
+# the features package's imports): a finished shard is reused on a rerun only if none changed.
+CACHE_CODE = ("cafe_ad.features", "cafe_ad.nuplan", "cafe_ad.geometry", "cafe_ad.constants")
+
+
 def shard_path(store: FeatureStore, log_name: str, k: int) -> Path:
     return store.shards_dir / f"{log_name}-{k:04d}.parquet"
 
@@ -146,7 +151,7 @@ def build_cache(cfg: FeatureConfig, data: DataConfig, workers: int, executor: Ex
         "cache": {k: v for k, v in dataclasses.asdict(cfg).items() if k != "workers"},
         "split_md5": hashlib.md5(Path(cfg.split_path).read_bytes()).hexdigest(),
         "logs": sorted(p.name for p in roots.db_files),
-        "code": source_digest("cafe_ad.features", "cafe_ad.nuplan"),
+        "code": source_digest(*CACHE_CODE),
     }
     prepare_resumable_dir(store.shards_dir, fingerprint)
     table = pd.read_parquet(cfg.split_path)

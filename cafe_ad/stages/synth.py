@@ -20,6 +20,10 @@ from cafe_ad.nuplan.roots import DataConfig, real_root
 from cafe_ad.outputs import TASK_LEDGER_FILE
 from cafe_ad.synth.config import synth_config_from_mapping
 
+# Every module whose code shapes a log's contents (tests/test_fingerprints.py checks it against
+# the synth package's imports): a finished log is reused on a rerun only if none of them changed.
+SYNTH_CODE = ("cafe_ad.synth", "cafe_ad.nuplan", "cafe_ad.idm", "cafe_ad.geometry", "cafe_ad.constants")
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params file")
@@ -49,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
         if real is not None
         else {
             "synth": dataclasses.asdict(dataclasses.replace(cfg, workers=0)),
-            "code": source_digest("cafe_ad.synth", "cafe_ad.nuplan"),
+            "code": source_digest(*SYNTH_CODE),
         }
     )
     prepare_resumable_dir(out, fingerprint)
