@@ -176,25 +176,15 @@ def _steps(
             for s in r.strategies
             for v in r.variants
         ]
-    evaluate = ["evaluate", "--no-progress"]
+
+    def evaluate(planner: str, strategy: str, args: list[str], split: str, observations: tuple[str, ...]):
+        return ["evaluate", "--no-progress", "--planner", planner, "--curated", strategy, *args,
+                "--split", split, "--observation", *observations]  # fmt: skip
+
     for split in runs.splits:  # a test set for every run (both seeds) before the next set
         for suffix, args, r in passes:
             steps += [
-                (
-                    f"evaluate_curated@{s}-{p}{suffix}/{split}",
-                    [
-                        *evaluate,
-                        "--planner",
-                        p,
-                        "--curated",
-                        s,
-                        *args,
-                        "--split",
-                        split,
-                        "--observation",
-                        *r.observations,
-                    ],
-                )
+                (f"evaluate_curated@{s}-{p}{suffix}/{split}", evaluate(p, s, args, split, tuple(r.observations)))
                 for s in r.strategies
                 for p in r.planners
                 if split in r.splits
@@ -202,10 +192,7 @@ def _steps(
     for planner, obs, split in extra or []:
         for suffix, args, r in passes:
             steps += [
-                (
-                    f"evaluate_curated@{s}-{planner}{suffix}/{split}/{obs}",
-                    [*evaluate, "--planner", planner, "--curated", s, *args, "--split", split, "--observation", obs],
-                )
+                (f"evaluate_curated@{s}-{planner}{suffix}/{split}/{obs}", evaluate(planner, s, args, split, (obs,)))
                 for s in r.strategies
                 if EVAL_PLANNERS[planner].variant in r.variants
             ]

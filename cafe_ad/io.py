@@ -107,6 +107,16 @@ def prepare_resumable_dir(out_dir: Path, fingerprint: Any) -> bool:
     return False
 
 
+def source_files(module: str) -> tuple[Path, list[Path]]:
+    """(the folder names are relative to, the Python sources) of ``module``: a package's every
+    file under it, a plain module's own file alone."""
+    import importlib
+
+    mod = importlib.import_module(module)
+    path = Path(mod.__file__)
+    return path.parent, sorted(path.parent.rglob("*.py")) if hasattr(mod, "__path__") else [path]
+
+
 def source_digest(*modules: str) -> str:
     """md5 over the Python sources of ``modules``, for fingerprints: a package (e.g.
     'cafe_ad.synth') counts with every file under it, a plain module ('cafe_ad.geometry') alone.
@@ -115,15 +125,12 @@ def source_digest(*modules: str) -> str:
     params: DVC reruns the stage when the code changes, and the digest makes it redo the pieces.
     """
     import hashlib
-    import importlib
 
     h = hashlib.md5()
     for name in sorted(modules):
-        mod = importlib.import_module(name)
-        path = Path(mod.__file__)
-        files = sorted(path.parent.rglob("*.py")) if hasattr(mod, "__path__") else [path]
+        base, files = source_files(name)
         h.update(name.encode())
         for f in files:
-            h.update(str(f.relative_to(path.parent)).encode())
+            h.update(str(f.relative_to(base)).encode())
             h.update(f.read_bytes())
     return h.hexdigest()

@@ -5,14 +5,13 @@ the same code as the stage's deps (so DVC reruns the stage when any of it change
 from __future__ import annotations
 
 import ast
-import importlib
 import sys
 from pathlib import Path
 
 import pytest
 import yaml
 
-from cafe_ad.io import source_digest
+from cafe_ad.io import source_digest, source_files
 from cafe_ad.stages.cache import CACHE_CODE
 from cafe_ad.stages.synth import SYNTH_CODE
 
@@ -28,16 +27,10 @@ def _top(name: str) -> str:
     return ".".join(parts[:2])
 
 
-def _files(module: str) -> list[Path]:
-    mod = importlib.import_module(module)
-    path = Path(mod.__file__)
-    return sorted(path.parent.rglob("*.py")) if hasattr(mod, "__path__") else [path]
-
-
 def _imported(module: str) -> set[str]:
     """The cafe_ad modules (package level) the sources of ``module`` import."""
     found = set()
-    for f in _files(module):
+    for f in source_files(module)[1]:
         for node in ast.walk(ast.parse(f.read_text())):
             if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("cafe_ad."):
                 found.add(_top(node.module))
@@ -67,9 +60,8 @@ def test_a_stage_fingerprint_covers_every_module_its_code_imports(stage, code):
 def test_dvc_yaml_declares_a_stage_fingerprinted_code_as_deps(stage, code):
     deps = set(yaml.safe_load((REPO / "dvc.yaml").read_text())["stages"][stage]["deps"])
     for module in code:
-        mod = importlib.import_module(module)
-        path = Path(mod.__file__)
-        declared = path.parent if hasattr(mod, "__path__") else path
+        base, files = source_files(module)
+        declared = files[0] if files == [base / f"{module.rsplit('.', 1)[1]}.py"] else base  # a module: its file
         assert str(declared.relative_to(REPO)) in deps, f"dvc.yaml {stage}: {module} is not among its deps"
 
 
