@@ -2,6 +2,8 @@
 # every knob. `dvc repro` runs what changed; `dvc exp run -S section.key=value` tries a change.
 # Stages marked persist resume after a crash: they keep finished pieces whose fingerprint
 # (the params and inputs that made them) still matches, and redo the rest.
+# Each stage names as deps every module its code reaches through its imports, plumbing aside
+# (config, io, outputs, execution: tests/test_fingerprints.py checks it), so a code change reruns it.
 stages:
   synth:
     # The synthetic nuPlan-format root (maps + log DBs). With a real nuPlan root configured
@@ -27,6 +29,7 @@ stages:
     deps:
       - pipeline/extract.py
       - cafe_ad/stages/extract.py
+      - cafe_ad/geometry.py
       - cafe_ad/outputs.py
       - cafe_ad/scenarios
       - cafe_ad/nuplan
@@ -50,6 +53,7 @@ stages:
     deps:
       - pipeline/split.py
       - cafe_ad/stages/split.py
+      - cafe_ad/nuplan
       - cafe_ad/outputs.py
       - cafe_ad/scenarios
       - data/scenarios/scenarios.parquet
@@ -74,6 +78,11 @@ stages:
     deps:
       - pipeline/curate.py
       - cafe_ad/stages/curate.py
+      - cafe_ad/constants.py
+      - cafe_ad/features
+      - cafe_ad/geometry.py
+      - cafe_ad/model
+      - cafe_ad/nuplan
       - cafe_ad/outputs.py
       - cafe_ad/curation
       - cafe_ad/scenarios
@@ -115,6 +124,10 @@ stages:
     deps:
       - pipeline/train.py
       - cafe_ad/stages/train.py
+      - cafe_ad/curation
+      - cafe_ad/geometry.py
+      - cafe_ad/nuplan
+      - cafe_ad/scenarios
       - cafe_ad/outputs.py
       - cafe_ad/training
       - cafe_ad/model
@@ -148,6 +161,10 @@ stages:
     deps:
       - pipeline/train.py
       - cafe_ad/stages/train.py
+      - cafe_ad/curation
+      - cafe_ad/geometry.py
+      - cafe_ad/nuplan
+      - cafe_ad/scenarios
       - cafe_ad/curation/runs.py
       - cafe_ad/outputs.py
       - cafe_ad/training
@@ -175,6 +192,12 @@ stages:
       - cafe_ad/sim
       - cafe_ad/idm.py
       - cafe_ad/stages/mine.py
+      - cafe_ad/constants.py
+      - cafe_ad/features
+      - cafe_ad/geometry.py
+      - cafe_ad/model
+      - cafe_ad/nuplan
+      - cafe_ad/scenarios
       - cafe_ad/outputs.py
       - data/split/split.parquet
       - data/scenarios/scenarios.parquet
@@ -203,6 +226,13 @@ stages:
       - cafe_ad/sim
       - cafe_ad/idm.py
       - cafe_ad/stages/evaluate.py
+      - cafe_ad/constants.py
+      - cafe_ad/curation
+      - cafe_ad/features
+      - cafe_ad/geometry.py
+      - cafe_ad/model
+      - cafe_ad/nuplan
+      - cafe_ad/scenarios
       - cafe_ad/outputs.py
       - data/mine/test14_hard.parquet
       - data/mine/test14_random.parquet
@@ -244,6 +274,11 @@ stages:
       - cafe_ad/sim
       - cafe_ad/idm.py
       - cafe_ad/stages/evaluate.py
+      - cafe_ad/constants.py
+      - cafe_ad/curation
+      - cafe_ad/geometry.py
+      - cafe_ad/nuplan
+      - cafe_ad/scenarios
       - cafe_ad/outputs.py
       - cafe_ad/model
       - cafe_ad/features
@@ -289,6 +324,11 @@ stages:
       - cafe_ad/sim
       - cafe_ad/idm.py
       - cafe_ad/stages/evaluate.py
+      - cafe_ad/constants.py
+      - cafe_ad/curation
+      - cafe_ad/geometry.py
+      - cafe_ad/nuplan
+      - cafe_ad/scenarios
       - cafe_ad/outputs.py
       - cafe_ad/model
       - cafe_ad/features
@@ -316,6 +356,11 @@ stages:
       - cafe_ad/sim
       - cafe_ad/idm.py
       - cafe_ad/stages/evaluate.py
+      - cafe_ad/constants.py
+      - cafe_ad/curation
+      - cafe_ad/geometry.py
+      - cafe_ad/nuplan
+      - cafe_ad/scenarios
       - cafe_ad/outputs.py
       - cafe_ad/model
       - cafe_ad/features
@@ -359,6 +404,11 @@ stages:
       - cafe_ad/sim
       - cafe_ad/idm.py
       - cafe_ad/stages/evaluate.py
+      - cafe_ad/constants.py
+      - cafe_ad/curation
+      - cafe_ad/geometry.py
+      - cafe_ad/nuplan
+      - cafe_ad/scenarios
       - cafe_ad/curation/runs.py
       - cafe_ad/outputs.py
       - cafe_ad/model
@@ -379,6 +429,12 @@ stages:
       - pipeline/analyze.py
       - cafe_ad/analysis
       - cafe_ad/stages/analyze.py
+      - cafe_ad/constants.py
+      - cafe_ad/features
+      - cafe_ad/geometry.py
+      - cafe_ad/nuplan
+      - cafe_ad/sim
+      - cafe_ad/training
       - cafe_ad/outputs.py
       - cafe_ad/model
       - data/train/pluto
@@ -413,6 +469,15 @@ stages:
       - pipeline/report.py
       - cafe_ad/analysis
       - cafe_ad/stages/report.py
+      - cafe_ad/constants.py
+      - cafe_ad/curation
+      - cafe_ad/features
+      - cafe_ad/geometry.py
+      - cafe_ad/idm.py
+      - cafe_ad/model
+      - cafe_ad/nuplan
+      - cafe_ad/scenarios
+      - cafe_ad/sim
       - cafe_ad/outputs.py
       - notebooks
       - data/eval
@@ -461,6 +526,13 @@ stages:
       - pipeline/browse.py
       - cafe_ad/browse
       - cafe_ad/stages/browse.py
+      - cafe_ad/constants.py
+      - cafe_ad/features
+      - cafe_ad/geometry.py
+      - cafe_ad/idm.py
+      - cafe_ad/model
+      - cafe_ad/nuplan
+      - cafe_ad/sim
       - cafe_ad/sim/history_store.py
       - data/eval
       - data/histories

@@ -4,7 +4,6 @@ the same code as the stage's deps (so DVC reruns the stage when any of it change
 
 from __future__ import annotations
 
-import ast
 import sys
 from pathlib import Path
 
@@ -14,45 +13,18 @@ import yaml
 from cafe_ad.io import source_digest, source_files
 from cafe_ad.stages.cache import CACHE_CODE
 from cafe_ad.stages.synth import SYNTH_CODE
-
-REPO = Path(__file__).resolve().parents[1]
-# Plumbing that reads params, writes files or runs tasks: it does not shape what a piece holds
-# (the params themselves are in each fingerprint).
-PLUMBING = {"cafe_ad.config", "cafe_ad.io", "cafe_ad.outputs", "cafe_ad.execution", "cafe_ad.params_trace"}
+from tests.support.code_graph import REPO, closure, module_name, top_level
 
 
-def _top(name: str) -> str:
-    """The module a fingerprint would name for an import: a package's sub-module is its package's."""
-    parts = name.split(".")
-    return ".".join(parts[:2])
-
-
-def _imported(module: str) -> set[str]:
-    """The cafe_ad modules (package level) the sources of ``module`` import."""
-    found = set()
-    for f in source_files(module)[1]:
-        for node in ast.walk(ast.parse(f.read_text())):
-            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("cafe_ad."):
-                found.add(_top(node.module))
-            elif isinstance(node, ast.Import):
-                found |= {_top(a.name) for a in node.names if a.name.startswith("cafe_ad.")}
-    return found
-
-
-def _closure(modules: tuple[str, ...]) -> set[str]:
-    seen, todo = set(), list(modules)
-    while todo:
-        m = todo.pop()
-        if m in seen or m in PLUMBING:
-            continue
-        seen.add(m)
-        todo += sorted(_imported(m) - seen)
-    return seen
+def _fingerprint_reach(code: tuple[str, ...]) -> set[str]:
+    """The units (top-level packages, plain modules) the fingerprinted modules' files reach."""
+    files = [f for module in code for f in source_files(module)[1]]
+    return {top_level(f) for f in closure(files)}
 
 
 @pytest.mark.parametrize(("stage", "code"), [("synth", SYNTH_CODE), ("cache", CACHE_CODE)])
 def test_a_stage_fingerprint_covers_every_module_its_code_imports(stage, code):
-    missing = sorted(_closure(code) - set(code))
+    missing = sorted(_fingerprint_reach(code) - set(code))
     assert not missing, f"{stage}: its code imports {missing}, which its fingerprint does not cover"
 
 
@@ -63,6 +35,34 @@ def test_dvc_yaml_declares_a_stage_fingerprinted_code_as_deps(stage, code):
         base, files = source_files(module)
         declared = files[0] if files == [base / f"{module.rsplit('.', 1)[1]}.py"] else base  # a module: its file
         assert str(declared.relative_to(REPO)) in deps, f"dvc.yaml {stage}: {module} is not among its deps"
+
+
+def _stages() -> dict[str, dict]:
+    return yaml.safe_load((REPO / "dvc.yaml").read_text())["stages"]
+
+
+def _covered(path: Path, deps: list[str]) -> bool:
+    rel = path.relative_to(REPO)
+    return any(rel == Path(d) or Path(d) in rel.parents for d in deps)
+
+
+@pytest.mark.parametrize("stage", sorted(_stages()))
+def test_dvc_yaml_declares_every_module_a_stage_code_reaches(stage):
+    """DVC reruns a stage only for the deps it names: code the stage module reaches through its
+    imports but dvc.yaml leaves out would change the stage's outputs without a rerun."""
+    deps = [d for d in _stages()[stage].get("deps", []) if isinstance(d, str)]
+    entry = [REPO / d for d in deps if d.startswith("cafe_ad/stages/")]
+    assert len(entry) == 1, f"dvc.yaml {stage}: names {len(entry)} cafe_ad/stages/ modules, not one"
+    script = Path(_stages()[stage]["cmd"].split()[1])
+    assert str(script) in deps, f"dvc.yaml {stage}: its script {script} is not among its deps"
+    missing = sorted(str(f.relative_to(REPO)) for f in closure(entry) if not _covered(f, deps))
+    assert not missing, f"dvc.yaml {stage}: its code reaches {missing}, which its deps leave out"
+
+
+def test_the_import_graph_follows_from_imports_and_stops_at_plumbing():
+    reached = {module_name(f) for f in closure([REPO / "cafe_ad" / "stages" / "synth.py"])}
+    assert {"cafe_ad.stages.synth", "cafe_ad.synth", "cafe_ad.idm", "cafe_ad.nuplan"} <= reached
+    assert not any(m.startswith(("cafe_ad.config", "cafe_ad.execution", "cafe_ad.io")) for m in reached)
 
 
 def test_source_digest_of_a_module_follows_its_file_alone_and_of_a_package_every_file(tmp_path, monkeypatch):

@@ -20,8 +20,7 @@ import pandas as pd
 from cafe_ad import outputs
 from cafe_ad.curation.config import CurateConfig
 from cafe_ad.curation.curate import choose, curated_table
-from cafe_ad.curation.manifest import Manifest, manifest
-from cafe_ad.curation.proxy import ProxyCost
+from cafe_ad.curation.manifest import Manifest, ProxyCost, manifest
 from cafe_ad.io import atomic_path, write_json, write_parquet
 from cafe_ad.scenarios.split import Split
 from cafe_ad.scenarios.token_files import write_scenario_filter, write_token_list

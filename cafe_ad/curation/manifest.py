@@ -9,9 +9,33 @@ from typing import Optional, Sequence
 import pandas as pd
 
 from cafe_ad.config import from_mapping
-from cafe_ad.curation.proxy import ProxyCost
 from cafe_ad.outputs import SCENARIO_TYPE
 from cafe_ad.scenarios.stats import count_types
+
+
+@dataclass(frozen=True)
+class ProxyCost:
+    """What the ``hard`` proxy (``cafe_ad.curation.proxy``) ran and cost: kept here, with the
+    manifest that records it, so reading a manifest does not import the simulator stack.
+
+    Attributes:
+        planner, observation: the proxy. pool: candidates drawn for it. scored: those simulated
+        with a score. failed: simulations that failed (NaN). no_map: pool rows left out, their
+        log's map does not load. hard: scored rows below ``hard_below``. cpu_s: CPU seconds
+        (this process + its simulation workers). wall_s: wall seconds. mean_score: over scored
+        (None with none).
+    """
+
+    planner: str
+    observation: str
+    pool: int
+    scored: int
+    failed: int
+    no_map: int
+    hard: int
+    cpu_s: float
+    wall_s: float
+    mean_score: Optional[float]
 
 
 @dataclass(frozen=True)

@@ -14,41 +14,17 @@ from __future__ import annotations
 import logging
 import resource
 import time
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Sequence
 
 import numpy as np
 import pandas as pd
 
 from cafe_ad.curation.config import HardConfig
+from cafe_ad.curation.manifest import ProxyCost
 from cafe_ad.outputs import SCENARIO_KEY, TOKEN
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class ProxyCost:
-    """What the proxy ran and cost.
-
-    Attributes:
-        planner, observation: the proxy. pool: candidates drawn for it. scored: those simulated
-        with a score. failed: simulations that failed (NaN). no_map: pool rows left out, their
-        log's map does not load. hard: scored rows below ``hard_below``. cpu_s: CPU seconds
-        (this process + its simulation workers). wall_s: wall seconds. mean_score: over scored
-        (None with none).
-    """
-
-    planner: str
-    observation: str
-    pool: int
-    scored: int
-    failed: int
-    no_map: int
-    hard: int
-    cpu_s: float
-    wall_s: float
-    mean_score: Optional[float]
 
 
 def _cpu_seconds() -> float:
