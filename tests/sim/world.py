@@ -13,12 +13,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from shapely.geometry import LineString, box
 
 from cafe_ad.nuplan.map_io import write_map_root
-from cafe_ad.nuplan.map_layers import LOCATIONS, Layer, MapData, MapLayer, layers_from
+from cafe_ad.nuplan.map_layers import LOCATIONS, Layer, MapData, MapLayer
 from cafe_ad.nuplan.schema import CATEGORY_NAMES
 from tests.nuplan.test_map_io import small_map
+from tests.support.junction_map import OX, OY, XA, XB, JunctionRoad, W, b, junction_map  # noqa: F401  (XA, XB: the tests read world.XA)
 from tests.support.nuplan_log import (
     FRAME_US,
     MAP_NAME,
@@ -30,105 +30,19 @@ from tests.support.nuplan_log import (
     write_synthetic_log,
 )
 
-OX, OY = 664_000.0, 3_997_000.0
-W = 3.5
 T0_US = 1_600_000_000_000_000
-XA, XB, XC = 100.0, 110.0, 400.0
+XC = 400.0
 STOP_LINE_X = (98.5, 100.0)
 SPEED_LIMIT = 15.0
 
 
-def _b(x0, y0, x1, y1):
-    return box(OX + x0, OY + y0, OX + x1, OY + y1)
-
-
-def _l(*pts):
-    return LineString([(OX + x, OY + y) for x, y in pts])
-
-
 def build_map() -> MapData:
-    lanes = MapLayer.build(
-        Layer.LANES,
-        [1, 2, 3, 4],
-        [_b(0, 0, XA, W), _b(0, W, XA, 2 * W), _b(XB, 0, XC, W), _b(XB, W, XC, 2 * W)],
-        lane_fid=[1, 2, 3, 4],
-        lane_group_fid=[100, 100, 200, 200],
-        lane_index=[1, 0, 1, 0],
-        left_boundary_fid=[1001, 1002, 1004, 1005],
-        right_boundary_fid=[1000, 1001, 1003, 1004],
-        speed_limit_mps=[SPEED_LIMIT] * 4,
+    """The junction road to x 400 at 15 m/s, connector 10 behind a light with stop polygon 500."""
+    road = JunctionRoad(XC, [SPEED_LIMIT] * 4, [SPEED_LIMIT] * 2, stop_line_fids=("500", None))
+    stop = MapLayer.build(
+        Layer.STOP_POLYGONS, [500], [b(STOP_LINE_X[0], 0, STOP_LINE_X[1], W)], stop_polygon_type_fid=[2]
     )
-    ends = {10: ((XA, 0.5 * W), (XB, 0.5 * W)), 11: ((XA, 1.5 * W), (XB, 1.5 * W))}
-    conns = MapLayer.build(
-        Layer.LANE_CONNECTORS,
-        [10, 11],
-        [_l(*ends[10]), _l(*ends[11])],
-        exit_lane_fid=[1, 2],
-        entry_lane_fid=[3, 4],
-        lane_group_connector_fid=[300, 300],
-        speed_limit_mps=[SPEED_LIMIT] * 2,
-        traffic_light_stop_line_fids=["500", None],
-        intersection_fid=[400, 400],
-    )
-    lc_polys = MapLayer.build(
-        Layer.LANE_CONNECTOR_POLYGONS,
-        [20, 21],
-        [_b(XA, 0, XB, W), _b(XA, W, XB, 2 * W)],
-        lane_connector_fid=[10, 11],
-        left_boundary_fid=[1006, 1007],
-        right_boundary_fid=[1008, 1006],
-    )
-    paths = {
-        1: ((0, 0.5 * W), (XA, 0.5 * W)),
-        2: ((0, 1.5 * W), (XA, 1.5 * W)),
-        3: ((XB, 0.5 * W), (XC, 0.5 * W)),
-        4: ((XB, 1.5 * W), (XC, 1.5 * W)),
-    }
-    baselines = MapLayer.build(
-        Layer.BASELINE_PATHS,
-        [31, 32, 33, 34, 40, 41],
-        [_l(*paths[f]) for f in (1, 2, 3, 4)] + [_l(*ends[10]), _l(*ends[11])],
-        lane_fid=[1, 2, 3, 4, None, None],
-        lane_connector_fid=[None, None, None, None, 10, 11],
-    )
-    bounds = MapLayer.build(
-        Layer.BOUNDARIES,
-        list(range(1000, 1009)),
-        [
-            _l((0, 0), (XA, 0)),
-            _l((0, W), (XA, W)),
-            _l((0, 2 * W), (XA, 2 * W)),
-            _l((XB, 0), (XC, 0)),
-            _l((XB, W), (XC, W)),
-            _l((XB, 2 * W), (XC, 2 * W)),
-            _l((XA, W), (XB, W)),
-            _l((XA, 2 * W), (XB, 2 * W)),
-            _l((XA, 0), (XB, 0)),
-        ],
-        boundary_type_fid=[0] * 9,
-    )
-    layers = layers_from(
-        lanes,
-        conns,
-        lc_polys,
-        baselines,
-        bounds,
-        MapLayer.build(Layer.LANE_GROUPS, [100, 200], [_b(0, 0, XA, 2 * W), _b(XB, 0, XC, 2 * W)]),
-        MapLayer.build(
-            Layer.LANE_GROUP_CONNECTORS,
-            [300],
-            [_b(XA, 0, XB, 2 * W)],
-            from_lane_group_fid=[100],
-            to_lane_group_fid=[200],
-            intersection_fid=[400],
-        ),
-        MapLayer.build(Layer.INTERSECTIONS, [400], [_b(XA, 0, XB, 2 * W)], intersection_type_fid=[1]),
-        MapLayer.build(
-            Layer.STOP_POLYGONS, [500], [_b(STOP_LINE_X[0], 0, STOP_LINE_X[1], W)], stop_polygon_type_fid=[2]
-        ),
-        MapLayer.build(Layer.ROAD_SEGMENTS, [800, 801], [_b(0, 0, XA, 2 * W), _b(XB, 0, XC, 2 * W)]),
-    )
-    return MapData(MAP_NAME, LOCATIONS[MAP_NAME].version, LOCATIONS[MAP_NAME].epsg, dict(layers))
+    return junction_map(road, stop)
 
 
 def write_root(root: Path) -> Path:

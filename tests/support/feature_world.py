@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from shapely.geometry import LineString, box
 
 from cafe_ad.config import from_mapping, read_yaml
 from cafe_ad.features.config import FeatureConfig
@@ -26,8 +25,9 @@ from cafe_ad.features.containers import (
     SampleMeta,
     StaticFeatures,
 )
-from cafe_ad.nuplan.map_layers import Layer, MapData, MapLayer, layers_from
+from cafe_ad.nuplan.map_layers import Layer, MapData, MapLayer
 from cafe_ad.nuplan.schema import CATEGORY_NAMES
+from tests.support.junction_map import OX, OY, JunctionRoad, W, b, junction_map
 from tests.support.nuplan_log import (
     FRAME_US,
     MAP_NAME,
@@ -39,8 +39,6 @@ from tests.support.nuplan_log import (
     write_synthetic_log,
 )
 
-OX, OY = 664_000.0, 3_997_000.0
-W = 3.5
 EGO_X0, EGO_SPEED = 20.0, 5.0  # m, m/s along +x on lane 1 (y = 1.75)
 LEAD_GAP = 10.0  # the lead car's centre is this far ahead of the ego rear axle
 FAR_X = 1000.0  # a car beyond the radius
@@ -48,99 +46,11 @@ CONE_X = 60.0
 PARAMS = Path(__file__).resolve().parents[2] / "params.yaml"
 
 
-def _b(x0, y0, x1, y1):
-    return box(OX + x0, OY + y0, OX + x1, OY + y1)
-
-
-def _l(*pts):
-    return LineString([(OX + x, OY + y) for x, y in pts])
-
-
 def build_map() -> MapData:
-    xa, xb, xc = 100.0, 110.0, 300.0
-    lanes = MapLayer.build(
-        Layer.LANES,
-        [1, 2, 3, 4],
-        [_b(0, 0, xa, W), _b(0, W, xa, 2 * W), _b(xb, 0, xc, W), _b(xb, W, xc, 2 * W)],
-        lane_fid=[1, 2, 3, 4],
-        lane_group_fid=[100, 100, 200, 200],
-        lane_index=[1, 0, 1, 0],
-        left_boundary_fid=[1001, 1002, 1004, 1005],
-        right_boundary_fid=[1000, 1001, 1003, 1004],
-        speed_limit_mps=[15.0, None, 15.0, 15.0],
-    )
-    ends = {10: ((xa, 0.5 * W), (xb, 0.5 * W)), 11: ((xa, 1.5 * W), (xb, 1.5 * W))}
-    conns = MapLayer.build(
-        Layer.LANE_CONNECTORS,
-        [10, 11],
-        [_l(*ends[10]), _l(*ends[11])],
-        exit_lane_fid=[1, 2],
-        entry_lane_fid=[3, 4],
-        lane_group_connector_fid=[300, 300],
-        speed_limit_mps=[10.0, 10.0],
-        traffic_light_stop_line_fids=[None, None],
-        intersection_fid=[400, 400],
-    )
-    lc_polys = MapLayer.build(
-        Layer.LANE_CONNECTOR_POLYGONS,
-        [20, 21],
-        [_b(xa, 0, xb, W), _b(xa, W, xb, 2 * W)],
-        lane_connector_fid=[10, 11],
-        left_boundary_fid=[1006, 1007],
-        right_boundary_fid=[1008, 1006],
-    )
-    paths = {
-        1: ((0, 0.5 * W), (xa, 0.5 * W)),
-        2: ((0, 1.5 * W), (xa, 1.5 * W)),
-        3: ((xb, 0.5 * W), (xc, 0.5 * W)),
-        4: ((xb, 1.5 * W), (xc, 1.5 * W)),
-    }
-    baselines = MapLayer.build(
-        Layer.BASELINE_PATHS,
-        [31, 32, 33, 34, 40, 41],
-        [_l(*paths[f]) for f in (1, 2, 3, 4)] + [_l(*ends[10]), _l(*ends[11])],
-        lane_fid=[1, 2, 3, 4, None, None],
-        lane_connector_fid=[None, None, None, None, 10, 11],
-    )
-    # Boundary 1000 is stored reversed, to check that sides are aligned with the centerline.
-    bounds = MapLayer.build(
-        Layer.BOUNDARIES,
-        [1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008],
-        [
-            _l((xa, 0), (0, 0)),
-            _l((0, W), (xa, W)),
-            _l((0, 2 * W), (xa, 2 * W)),
-            _l((xb, 0), (xc, 0)),
-            _l((xb, W), (xc, W)),
-            _l((xb, 2 * W), (xc, 2 * W)),
-            _l((xa, W), (xb, W)),
-            _l((xa, 2 * W), (xb, 2 * W)),
-            _l((xa, 0), (xb, 0)),
-        ],
-        boundary_type_fid=[0] * 9,
-    )
-    groups = MapLayer.build(Layer.LANE_GROUPS, [100, 200], [_b(0, 0, xa, 2 * W), _b(xb, 0, xc, 2 * W)])
-    lgc = MapLayer.build(
-        Layer.LANE_GROUP_CONNECTORS,
-        [300],
-        [_b(xa, 0, xb, 2 * W)],
-        from_lane_group_fid=[100],
-        to_lane_group_fid=[200],
-        intersection_fid=[400],
-    )
-    layers = layers_from(
-        lanes,
-        conns,
-        lc_polys,
-        baselines,
-        bounds,
-        groups,
-        lgc,
-        MapLayer.build(Layer.INTERSECTIONS, [400], [_b(xa, 0, xb, 2 * W)], intersection_type_fid=[1]),
-        MapLayer.build(Layer.CROSSWALKS, [600], [_b(150, 0, 154, 2 * W)]),
-        MapLayer.build(Layer.ROAD_SEGMENTS, [800, 801], [_b(0, 0, xa, 2 * W), _b(xb, 0, xc, 2 * W)]),
-    )
-    return MapData(MAP_NAME, "9.15.1915", 32611, dict(layers))
+    """The junction road to x 300, lane 2 without a speed limit, no lights, boundary 1000 stored
+    reversed (to check that sides are aligned with the centreline), a crosswalk at x 150..154."""
+    road = JunctionRoad(300.0, [15.0, None, 15.0, 15.0], [10.0, 10.0], reversed_boundary=True)
+    return junction_map(road, MapLayer.build(Layer.CROSSWALKS, [600], [b(150, 0, 154, 2 * W)]))
 
 
 def write_log(path: Path, n_frames: int = 200, seed: int = 0) -> list[str]:
