@@ -6,8 +6,9 @@ loop. The generator is passed in: the same seed gives the same interval, bit for
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import dataclass
-from typing import Optional
+from typing import Hashable, Optional
 
 import numpy as np
 
@@ -38,6 +39,14 @@ class Interval:
 
 
 _EMPTY = Interval(float("nan"), float("nan"), float("nan"), 0)
+
+
+def keyed_rng(seed: int, *key: Hashable) -> np.random.Generator:
+    """The generator of one interval: from the seed and the interval's own key (its run, group,
+    statistic), so an interval is the same whichever other rows its table holds and in whatever
+    order (one stream shared by a table's rows moved every later row's interval when a run was
+    added). Key parts count by their ``str``."""
+    return np.random.default_rng([int(seed), *(zlib.crc32(str(k).encode()) for k in key)])
 
 
 def _percentiles(stats: np.ndarray, confidence: float) -> tuple[float, float]:

@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from cafe_ad import outputs
-from cafe_ad.analysis.bootstrap import mean_ci
+from cafe_ad.analysis.bootstrap import keyed_rng, mean_ci
 from cafe_ad.analysis.config import BootstrapConfig
 from cafe_ad.analysis.paired import DIFF_COLUMNS, keyed_scores, paired_row
 from cafe_ad.analysis.scenario_scores import eval_tables
@@ -107,10 +107,10 @@ def group_scores(
     cfg: BootstrapConfig,
 ) -> pd.DataFrame:
     """GROUP_COLUMNS: each run's score x100 over all / dominant / rare scenarios, with its interval."""
-    rng = np.random.default_rng(cfg.seed)
     rows = []
     for strategy, planner, split, obs, table in _runs(evals, grid):
         for group, s in _groups(keyed_scores(table, failed_as_zero), evals.dominant_types).items():
+            rng = keyed_rng(cfg.seed, "mean", strategy, planner, split, obs, group)
             iv = mean_ci(s.to_numpy(np.float64), cfg.resamples, cfg.confidence, rng)
             est = [PERCENT * v if iv.n else np.nan for v in (iv.estimate, iv.low, iv.high)]
             rows.append([strategy, planner, split, obs, group, *est, iv.n])
@@ -125,7 +125,6 @@ def versus_uniform(
 ) -> pd.DataFrame:
     """VERSUS_COLUMNS: strategy - uniform (x100) per run and group, paired over the scenarios both
     ran (``reading`` says whether the interval excludes 0); nothing without a uniform run."""
-    rng = np.random.default_rng(cfg.seed)
     base_tables = evals.tables.get(BASELINE, {})
     rows = []
     for strategy, planner, split, obs, table in _runs(evals, grid):
@@ -137,6 +136,7 @@ def versus_uniform(
         )
         for group, pair in _groups(both, evals.dominant_types).items():
             if len(pair):
+                rng = keyed_rng(cfg.seed, "versus", strategy, planner, split, obs, group)
                 rows.append(
                     [strategy, planner, split, obs, group, *paired_row(pair.iloc[:, 0], pair.iloc[:, 1], cfg, rng)]
                 )

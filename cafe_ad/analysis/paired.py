@@ -15,7 +15,7 @@ from typing import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from cafe_ad.analysis.bootstrap import diff_ci, mean_ci
+from cafe_ad.analysis.bootstrap import diff_ci, keyed_rng, mean_ci
 from cafe_ad.analysis.config import BootstrapConfig
 from cafe_ad.analysis.long_tail import counted_scores
 from cafe_ad.analysis.tables import PERCENT, run_stem
@@ -55,7 +55,6 @@ def score_intervals(
 ) -> pd.DataFrame:
     """One row per (planner label, split, observation) whose run exists: its score x100 with the
     interval over scenarios (SCORE_COLUMNS). ``planners``: (label, evaluate planner name)."""
-    rng = np.random.default_rng(cfg.seed)
     rows = []
     for split in splits:
         for obs in observations:
@@ -63,6 +62,7 @@ def score_intervals(
                 table = tables.get(run_stem(planner, obs, split))
                 if table is None:
                     continue
+                rng = keyed_rng(cfg.seed, "mean", planner, split, obs)
                 iv = mean_ci(
                     keyed_scores(table, failed_as_zero).to_numpy(np.float64), cfg.resamples, cfg.confidence, rng
                 )
@@ -81,7 +81,6 @@ def paired_differences(
     """compared - baseline (x100) over the scenarios both ran, bootstrapped over the pairs
     (DIFF_COLUMNS); ``reading`` says whether the interval excludes 0. ``pairs`` are evaluate
     planner names (baseline, compared); a pair with a missing run is left out."""
-    rng = np.random.default_rng(cfg.seed)
     rows = []
     for split in splits:
         for obs in observations:
@@ -92,6 +91,7 @@ def paired_differences(
                 both = pd.concat(
                     [keyed_scores(a, failed_as_zero), keyed_scores(b, failed_as_zero)], axis=1, join="inner"
                 )
+                rng = keyed_rng(cfg.seed, "diff", base, comp, split, obs)
                 rows.append([base, comp, split, obs, *paired_row(both.iloc[:, 0], both.iloc[:, 1], cfg, rng)])
     return pd.DataFrame(rows, columns=DIFF_COLUMNS)
 
@@ -113,16 +113,16 @@ def seed_differences(
     every seed ran) and bootstraps that paired difference over the scenarios: its interval
     holds the test set's noise with the seed noise averaged in, not a spread over seeds (the
     per-seed rows show that)."""
-    rng = np.random.default_rng(cfg.seed)
     rows, base_cols, comp_cols = [], [], []
     for seed, (a, b) in sorted(runs.items()):
         both = pd.concat([keyed_scores(a, failed_as_zero), keyed_scores(b, failed_as_zero)], axis=1, join="inner")
         base_cols.append(both.iloc[:, 0].rename(seed))
         comp_cols.append(both.iloc[:, 1].rename(seed))
-        rows.append([seed, *paired_row(both.iloc[:, 0], both.iloc[:, 1], cfg, rng)])
+        rows.append([seed, *paired_row(both.iloc[:, 0], both.iloc[:, 1], cfg, keyed_rng(cfg.seed, "seed", seed))])
     if rows:
         base = pd.concat(base_cols, axis=1, join="inner").mean(axis=1)
         comp = pd.concat(comp_cols, axis=1, join="inner").mean(axis=1)
+        rng = keyed_rng(cfg.seed, "seed", SEED_MEAN)
         rows.append([SEED_MEAN, *paired_row(base, comp.reindex(base.index), cfg, rng)])
     return pd.DataFrame(rows, columns=SEED_COLUMNS)
 

@@ -15,6 +15,7 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 
+from cafe_ad.analysis.bootstrap import keyed_rng
 from cafe_ad.analysis.config import BootstrapConfig
 from cafe_ad.analysis.paired import DIFF_COLUMNS, keyed_scores, paired_row
 from cafe_ad.outputs import SCENARIO_KEY
@@ -68,7 +69,6 @@ def paired_across(
     scenarios both ran (ACROSS_COLUMNS; ``reading`` says whether the interval excludes 0). Runs
     of one table only are left out; ``n`` tells how many scenarios paired, ``n_baseline`` and
     ``n_compared`` how many each run counted (fewer paired: the worlds or mined sets differ)."""
-    rng = np.random.default_rng(cfg.seed)
     runs = compared.groupby(list(RUN_KEY), sort=True)
     rows = []
     for key, base in baseline.groupby(list(RUN_KEY), sort=True):
@@ -76,5 +76,6 @@ def paired_across(
             continue
         a, b = keyed_scores(base, failed_as_zero), keyed_scores(runs.get_group(key), failed_as_zero)
         both = pd.concat([a, b], axis=1, join="inner")
+        rng = keyed_rng(cfg.seed, "across", *key)
         rows.append([*key, *paired_row(both.iloc[:, 0], both.iloc[:, 1], cfg, rng), len(a), len(b)])
     return pd.DataFrame(rows, columns=ACROSS_COLUMNS)

@@ -17,7 +17,7 @@ from typing import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from cafe_ad.analysis.bootstrap import diff_ci, mean_ci
+from cafe_ad.analysis.bootstrap import diff_ci, keyed_rng, mean_ci
 from cafe_ad.analysis.config import BootstrapConfig
 from cafe_ad.outputs import SCENARIO_TYPE
 
@@ -49,7 +49,7 @@ def progress_summary(tables: Mapping[str, pd.DataFrame], cfg: BootstrapConfig) -
         for stype, g in _groups(table):
             failed = int((g["status"] != "ok").sum())
             for metric in METRICS:
-                rng = np.random.default_rng([cfg.seed, len(rows)])
+                rng = keyed_rng(cfg.seed, "mean", label, stype, metric)
                 ci = mean_ci(g[metric].to_numpy(np.float64), cfg.resamples, cfg.confidence, rng)
                 rows.append([label, stype, metric, ci.estimate, ci.low, ci.high, ci.n, failed])
     return pd.DataFrame(rows, columns=COLUMNS)
@@ -63,7 +63,7 @@ def paired_difference(
     rows = []
     for stype, g in _groups(both):
         for metric in METRICS:
-            rng = np.random.default_rng([cfg.seed, len(rows), 1])
+            rng = keyed_rng(cfg.seed, "diff", base_label, other_label, stype, metric)
             ci = diff_ci(
                 g[f"{metric}_a"].to_numpy(np.float64),
                 g[f"{metric}_b"].to_numpy(np.float64),

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from cafe_ad.analysis.bootstrap import diff_ci, mean_ci
+from cafe_ad.analysis.bootstrap import diff_ci, keyed_rng, mean_ci
 
 
 def test_interval_covers_a_known_mean_at_about_the_nominal_rate():
@@ -31,3 +31,23 @@ def test_paired_difference_of_a_constant_shift_is_exact():
     assert unpaired.low < 0.25 < unpaired.high
     with pytest.raises(ValueError):
         diff_ci(a, a[:3], 10, 0.9, np.random.default_rng(0), paired=True)
+
+
+def test_keyed_rng_follows_the_seed_and_every_key_part():
+    draw = lambda *a: keyed_rng(*a).integers(0, 2**31, 4).tolist()  # noqa: E731
+    assert draw(0, "mean", "pluto", 1) == draw(0, "mean", "pluto", 1)
+    assert (
+        len(
+            {
+                str(draw(*k))
+                for k in [
+                    (0, "mean", "pluto", 1),
+                    (1, "mean", "pluto", 1),
+                    (0, "diff", "pluto", 1),
+                    (0, "mean", "cafe", 1),
+                    (0, "mean", "pluto", 2),
+                ]
+            }
+        )
+        == 5
+    )

@@ -82,3 +82,17 @@ def test_a_token_in_the_split_under_two_types_pairs_per_type():
     tables = {"pluto_nonreactive_hard": base, "cafe_nonreactive_hard": comp}
     d = paired_differences(tables, [("pluto", "cafe")], ["hard"], ["nonreactive"], True, CFG).iloc[0]
     assert d["n"] == len(BASE) + 1 and d["difference"] == pytest.approx(100 / (len(BASE) + 1))
+
+
+def test_a_run_interval_does_not_depend_on_the_other_runs_of_its_table():
+    """Each interval draws from its own generator (keyed_rng): adding a run, or listing the runs in
+    another order, leaves every other row as it was."""
+    other = {token(i): s for i, s in enumerate([1.0, 0.0, 0.3, 0.7, 0.1, 0.6])}
+    alone = score_intervals(_tables(BASE), [("PLUTO", "pluto")], ["hard"], ["nonreactive"], True, CFG)
+    both = score_intervals(_tables(other), [("CAFE", "cafe"), ("PLUTO", "pluto")], ["hard"], ["nonreactive"], True, CFG)
+    assert both[both["planner"] == "PLUTO"].reset_index(drop=True).equals(alone)
+    d1 = paired_differences(_tables(other), [("pluto", "cafe")], ["hard"], ["nonreactive"], True, CFG)
+    d2 = paired_differences(
+        _tables(other), [("cafe", "pluto"), ("pluto", "cafe")], ["hard"], ["nonreactive"], True, CFG
+    )
+    assert d2.iloc[1].equals(d1.iloc[0])
