@@ -72,10 +72,10 @@ study: setup
 # the curation comparison on the study's world and budget (benchmarks/curation_study.py: resumes
 # likewise; its report goes to reports/curation-study/). CURATION_ARGS="--yardstick-seed 1
 # --yardstick-strategies dedup balanced --yardstick-variants pluto --extra-evals
-# pluto_hybrid:nonreactive:random pluto:reactive:random" trains those splits' pluto again with
-# seed 1 (uniform always) and evaluates PLUTO with post-processing and under CLS-R on
-# Test14-random too, as reports/curation-study/ did (its CLS-R runs of seed 1's dedup and
-# balanced were not run: time)
+# pluto_hybrid:nonreactive:random pluto:reactive:random cafe_hybrid:nonreactive:random
+# cafe:reactive:random" trains those splits' pluto again with seed 1 (uniform always) and
+# evaluates PLUTO and CAFE-AD with post-processing and under CLS-R on Test14-random too, as
+# reports/curation-study/ did
 CURATION_DIR ?= /tmp/cafe-ad-curation
 curation-study: setup
 	$(PY) benchmarks/curation_study.py --workdir $(CURATION_DIR) --jobs 2 $(CURATION_ARGS)
