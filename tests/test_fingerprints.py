@@ -4,6 +4,7 @@ the same code as the stage's deps (so DVC reruns the stage when any of it change
 
 from __future__ import annotations
 
+import functools
 import sys
 from pathlib import Path
 
@@ -22,6 +23,12 @@ def _fingerprint_reach(code: tuple[str, ...]) -> set[str]:
     return {top_level(f) for f in closure(files)}
 
 
+@functools.cache
+def _stages() -> dict[str, dict]:
+    """dvc.yaml's stages, read once for every test here."""
+    return yaml.safe_load((REPO / "dvc.yaml").read_text())["stages"]
+
+
 @pytest.mark.parametrize(("stage", "code"), [("synth", SYNTH_CODE), ("cache", CACHE_CODE)])
 def test_a_stage_fingerprint_covers_every_module_its_code_imports(stage, code):
     missing = sorted(_fingerprint_reach(code) - set(code))
@@ -30,15 +37,11 @@ def test_a_stage_fingerprint_covers_every_module_its_code_imports(stage, code):
 
 @pytest.mark.parametrize(("stage", "code"), [("synth", SYNTH_CODE), ("cache", CACHE_CODE)])
 def test_dvc_yaml_declares_a_stage_fingerprinted_code_as_deps(stage, code):
-    deps = set(yaml.safe_load((REPO / "dvc.yaml").read_text())["stages"][stage]["deps"])
+    deps = set(_stages()[stage]["deps"])
     for module in code:
         base, files = source_files(module)
         declared = files[0] if files == [base / f"{module.rsplit('.', 1)[1]}.py"] else base  # a module: its file
         assert str(declared.relative_to(REPO)) in deps, f"dvc.yaml {stage}: {module} is not among its deps"
-
-
-def _stages() -> dict[str, dict]:
-    return yaml.safe_load((REPO / "dvc.yaml").read_text())["stages"]
 
 
 def _covered(path: Path, deps: list[str]) -> bool:

@@ -10,6 +10,7 @@ writes (the params themselves are declared, and their tests pin the rest).
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
@@ -39,9 +40,10 @@ def is_plumbing(name: str) -> bool:
     return any(name == p or name.startswith(p + ".") for p in PLUMBING)
 
 
-def imported_files(path: Path) -> set[Path]:
+@functools.cache
+def imported_files(path: Path) -> frozenset[Path]:
     """The project files ``path`` imports: each named module, and each name imported from a
-    package that is a sub-module of it."""
+    package that is a sub-module of it (parsed once per file for all the tests of a session)."""
     names = set()
     for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
         if isinstance(node, ast.ImportFrom) and node.level == 0 and (node.module or "").startswith(PACKAGE):
@@ -59,7 +61,7 @@ def imported_files(path: Path) -> set[Path]:
             f = module_file(".".join(parts[:n]))
             if f is not None:
                 found.add(f)
-    return found
+    return frozenset(found)
 
 
 def closure(start: list[Path]) -> set[Path]:
