@@ -1,7 +1,7 @@
 """Paper-scale dry run on synthetic data: the data paths at the paper's sizes, timed stage by stage.
 
     .venv/bin/python benchmarks/scale_dry_run.py --workdir /tmp/scale [--executors local ray]
-        [--train-steps 5] [--mine-types T [T ...]] [--logs N] [--redo]
+        [--ray-stages extract cache] [--train-steps 5] [--mine-types T [T ...]] [--logs N] [--redo]
 
 In a copy of the checkout (<workdir>/repo) with ``cafe-ad params --profile scale`` applied, it runs
 the pipeline's own stage scripts, each in a fresh process: synth, extract, split, cache, a few
@@ -207,20 +207,35 @@ def _figures_of(repo: Path, stage: str) -> dict:
     return {}
 
 
+LOCAL_KEPT = ".local"  # suffix of a local output set aside while its Ray rerun writes the same path
+
+
+def restore_set_aside(repo: Path, outs: list[str]) -> None:
+    """Put back local outputs that an interrupted Ray rerun left set aside (the process killed
+    before its ``finally``): what stands at the path then is the rerun's partial output."""
+    for rel in outs:
+        kept = repo / f"{rel}{LOCAL_KEPT}"
+        if kept.exists():
+            shutil.rmtree(repo / rel, ignore_errors=True)
+            shutil.move(kept, repo / rel)
+
+
+RAY_STAGES = {"extract": ["data/scenarios"], "cache": ["data/cache"]}  # rerun on ray: their outputs compared
+
+
 def _ray_rerun(repo: Path, stage: str, env: dict, record: dict) -> dict:
     """Rerun ``stage`` with executor.kind = ray over the same inputs; compare its outputs."""
-    outs = {"extract": ["data/scenarios"], "cache": ["data/cache"]}[stage]
+    outs = RAY_STAGES[stage]
+    restore_set_aside(repo, outs)
     for rel in outs:
-        shutil.move(repo / rel, repo / f"{rel}.local")
+        shutil.move(repo / rel, repo / f"{rel}{LOCAL_KEPT}")
     _overlay(repo, "_ray", "executor:\n  kind: ray\n  num_cpus: 2\n")
     try:
         fig = _run_stage(repo, [stage], env)
     finally:
         _overlay(repo, "_local", "executor:\n  kind: local\n")
-    same = _digest([repo / r for r in outs]) == _digest([repo / f"{r}.local" for r in outs])
-    for rel in outs:
-        shutil.rmtree(repo / rel)
-        shutil.move(repo / f"{rel}.local", repo / rel)
+    same = _digest([repo / r for r in outs]) == _digest([repo / f"{r}{LOCAL_KEPT}" for r in outs])
+    restore_set_aside(repo, outs)
     return {**fig, "cpu_s": None, "outputs_identical_to_local": same}
 
 
@@ -266,6 +281,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workdir", type=Path, required=True)
     ap.add_argument("--executors", nargs="+", default=["local", "ray"], choices=["local", "ray"])
+    ap.add_argument("--ray-stages", nargs="+", default=list(RAY_STAGES), choices=RAY_STAGES, help="stages rerun on ray")
     ap.add_argument("--train-steps", type=int, default=5, help="optimiser steps of the paper-size cafe model")
     ap.add_argument("--mine-types", nargs="+", default=None, help="challenge types mined (default: all 14)")
     ap.add_argument("--logs", type=int, default=None, help="override synth.logs (a quick try)")
@@ -288,7 +304,7 @@ def main() -> int:
             print(f"scale: {stage} ...", flush=True)
             fig[key] = {**_run_stage(repo, [stage, *extra], env), **_figures_of(repo, stage)}
             fig_path.write_text(json.dumps(fig, indent=1))
-        if "ray" in args.executors and stage in ("extract", "cache") and f"{stage}/ray" not in fig:
+        if "ray" in args.executors and stage in args.ray_stages and f"{stage}/ray" not in fig:
             print(f"scale: {stage} on ray ...", flush=True)
             fig[f"{stage}/ray"] = {**_ray_rerun(repo, stage, env, fig), "items": fig[key]["items"]}
             fig_path.write_text(json.dumps(fig, indent=1))

@@ -8,7 +8,7 @@ synth:
   log_duration_s: 600.0   # long logs: the devkit's 2 + 2 edge scenes cost 13% instead of 36%
 split:
   train_size: 100000      # the paper's 100k
-  test_log_fraction: 0.05 # 7 test logs (~5,000 tokens: >= 100 of each common challenge type) ...
+  test_log_fraction: 0.05 # 7 test logs (~5,900 tokens; >= 100 of only 3 challenge types: see mine.pool_split) ...
   val_log_fraction: 0.02  # ... 3 val logs; the rest trains
   test_log_fraction_max: 0.1  # the type cover may take up to 14 test logs
 # The paper-size model (profiles/paper.yaml), a few steps of the release's per-device batch.
@@ -34,6 +34,9 @@ train:
   limit_val_batches: 2
 # Test14 as PlanTF built it: 100 per type mined with PDM-Closed, the 20 worst kept; 20 random.
 mine:
+  pool_split: train       # the 7 test logs hold < 100 of 11 of the 14 types; the 100k training split holds >= 100 of
+                          #   12 (changing_lane 80, near_multiple_vehicles none). Mining's cost is per pool scenario,
+                          #   whichever split it comes from: the dry run mines where the paper's N exists
   pool_per_type: 100
   keep_per_type: 20
   stationary_per_type: 0  # the stationary set is the analyses' input, not part of this dry run

@@ -69,6 +69,22 @@ def test_the_work_folder_gets_the_code_and_params_but_no_data_or_reports_of_the_
     assert not any(c.startswith(("reports/", "data/")) for c in copied)
 
 
+def test_a_ray_rerun_killed_midway_gets_the_local_outputs_back(tmp_path):
+    _driver()  # puts benchmarks/ on the path
+    import scale_dry_run
+
+    local, partial = tmp_path / "data/cache.local", tmp_path / "data/cache"
+    (local / "shards").mkdir(parents=True)
+    (local / "shards/a.parquet").write_bytes(b"local")
+    partial.mkdir()
+    (partial / "half.parquet").write_bytes(b"ray, unfinished")
+    scale_dry_run.restore_set_aside(tmp_path, ["data/cache", "data/scenarios"])
+    assert not local.exists()
+    assert [p.relative_to(partial).as_posix() for p in partial.rglob("*") if p.is_file()] == ["shards/a.parquet"]
+    scale_dry_run.restore_set_aside(tmp_path, ["data/cache"])  # nothing set aside: nothing moves
+    assert (partial / "shards/a.parquet").read_bytes() == b"local"
+
+
 def test_a_resumed_study_runs_the_checkouts_code_and_keeps_its_profile(tmp_path):
     study = _driver()
     repo = study._prepare(tmp_path, [0, 1], None)
